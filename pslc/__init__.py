@@ -1,0 +1,44 @@
+"""pslc: a compiler and exact runtime for Probabilistic Soft Logic.
+
+The public facade. Everything is imported lazily, so ``import pslc`` is cheap
+and needs neither the solver nor the vision extras.
+
+Example:
+    >>> import pslc
+    >>> program = pslc.parse("1.0: Knows(A, B) & Knows(B, C) >> Knows(A, C) ^2")
+    >>> len(program.rules)
+    1
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    "parse": "pslc.syntax.parse:parse",
+    "load": "pslc.api:load",
+    "lint": "pslc.api:lint",
+    "lint_text": "pslc.api:lint_text",
+    "format_text": "pslc.syntax.unparse:format_text",
+    "resolve": "pslc.model.resolve:resolve",
+    "load_database": "pslc.data.load:load_database",
+    "compile": "pslc.pipeline:compile",
+    "infer": "pslc.pipeline:infer",
+    "Diagnostic": "pslc.diagnostics:Diagnostic",
+    "Severity": "pslc.diagnostics:Severity",
+    "PslcError": "pslc.errors:PslcError",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str):
+    target = _EXPORTS.get(name)
+    if target is None:
+        raise AttributeError(f"module 'pslc' has no attribute {name!r}")
+    mod, attr = target.split(":")
+    value = getattr(importlib.import_module(mod), attr)
+    globals()[name] = value
+    return value

@@ -1,0 +1,5 @@
+import sys
+
+from pslc.cli import main
+
+sys.exit(main())

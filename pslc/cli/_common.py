@@ -1,0 +1,65 @@
+"""Shared CLI plumbing: error reporting, exit codes, output formats."""
+
+from __future__ import annotations
+
+import sys
+from typing import Sequence
+
+import click
+
+from pslc.diagnostics import Diagnostic, Severity, render
+from pslc.errors import PslcError
+
+EXIT_OK, EXIT_INPUT, EXIT_TOOL = 0, 1, 2
+
+FORMATS = click.Choice(["full", "concise", "json", "sarif"])
+
+
+def echo_diagnostics(diags: Sequence[Diagnostic], fmt: str = "full", err: bool = True) -> None:
+    if not diags and fmt not in ("json", "sarif"):
+        return
+    text = render(list(diags), fmt)
+    click.echo(text, err=err and fmt in ("full", "concise"))
+
+
+def fail(diags: Sequence[Diagnostic] | Diagnostic, fmt: str = "full") -> "click.exceptions.Exit":
+    """Print diagnostics and return an exception that exits with code 1."""
+    if isinstance(diags, Diagnostic):
+        diags = [diags]
+    echo_diagnostics(diags, fmt)
+    return click.exceptions.Exit(EXIT_INPUT)
+
+
+def exit_code(diags: Sequence[Diagnostic], strict: bool = False) -> int:
+    worst = max((d.severity.rank for d in diags), default=-1)
+    if worst >= Severity.ERROR.rank or (strict and worst >= Severity.WARNING.rank):
+        return EXIT_INPUT
+    return EXIT_OK
+
+
+def run_cli(group: click.Group, argv: list[str] | None) -> int:
+    try:
+        group.main(args=argv, prog_name="pslc", standalone_mode=False)
+    except click.exceptions.Exit as e:
+        return int(e.exit_code or 0)
+    except click.ClickException as e:  # usage errors: bad options, missing files
+        e.show()
+        return EXIT_INPUT if not isinstance(e, click.UsageError) else EXIT_TOOL
+    except click.exceptions.Abort:
+        click.echo("aborted", err=True)
+        return EXIT_TOOL
+    except PslcError as e:
+        echo_diagnostics(e.diagnostics)
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        click.echo("interrupted", err=True)
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+    except Exception as e:  # the tool failed: say so briefly, exit 2
+        click.echo(f"pslc: internal error: {type(e).__name__}: {e}", err=True)
+        click.echo("please report this with the input that caused it", err=True)
+        if "--debug" in (argv or sys.argv):
+            raise
+        return EXIT_TOOL
+    return EXIT_OK

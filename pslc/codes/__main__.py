@@ -1,0 +1,3 @@
+from pslc.codes import markdown
+
+print(markdown(), end="")

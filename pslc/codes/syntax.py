@@ -1,0 +1,53 @@
+"""PSL0xx: syntax. The reference stops at the first of these, often without a position."""
+
+from pslc.codes import Code
+from pslc.diagnostics import Severity
+
+E = Severity.ERROR
+
+CODES = (
+    Code("PSL001", "unexpected-token", E, "a token that the grammar does not allow here",
+         what="Reports the first token of a rule that cannot continue the rule, with what was expected.",
+         why="The reference parser stops with ANTLR's `no viable alternative`; the rule is not loaded.",
+         example="1.0: Knows(A, B) Knows(B, C) >> Knows(A, C)",
+         instead="1.0: Knows(A, B) & Knows(B, C) >> Knows(A, C)"),
+    Code("PSL002", "missing-terminator", E, "a rule without a weight does not end with `.`",
+         what="A rule with no `w:` weight is a hard constraint and must end with ` .`.",
+         why="Without the `.` the reference cannot tell where the rule ends.",
+         example="Knows(A, B) >> Knows(B, A)", instead="Knows(A, B) >> Knows(B, A) ."),
+    Code("PSL003", "mixed-connectives", E, "`|` in a body, `&` in a head, or a bare conjunction",
+         what="The body of a rule must be a conjunction and its head a disjunction.",
+         why="PSL turns a rule into one hinge by negating it; other shapes are not one clause.",
+         example="1: A(X) | B(X) >> C(X)", instead="1: A(X) >> C(X)\n1: B(X) >> C(X)"),
+    Code("PSL004", "invalid-character", E, "a character that is not part of the language",
+         example="1: A(X) >> B(X) ;", instead="1: A(X) >> B(X)"),
+    Code("PSL005", "unterminated-string", E, "a quoted constant that is never closed",
+         example="1: A(X, 'a) >> B(X)", instead="1: A(X, 'a') >> B(X)"),
+    Code("PSL006", "unterminated-comment", E, "a `/*` comment that is never closed",
+         example="/* weights from 2021\n1: A(X) >> B(X)", instead="/* weights from 2021 */\n1: A(X) >> B(X)"),
+    Code("PSL007", "invalid-exponent", E, "an exponent other than `^1` or `^2`",
+         what="Only `^2` (squared hinge) and `^1` (linear, the default) exist, written as one token.",
+         example="1: A(X) >> B(X) ^3", instead="1: A(X) >> B(X) ^2"),
+    Code("PSL008", "invalid-number", E, "a number written in a form PSL does not lex",
+         what="PSL numbers need a leading digit (`0.1`, not `.1`) and an exponent takes `-` but not `+`.",
+         example=".5: A(X) >> B(X)", instead="0.5: A(X) >> B(X)"),
+    Code("PSL009", "empty-program", E, "the file holds no rule",
+         why="The reference rejects an empty program (`NoViableAltException`).",
+         example="// nothing yet", instead="1.0: A(X) >> B(X) ^2"),
+    Code("PSL010", "negated-compound", E, "`~` applied to a conjunction or disjunction",
+         example="1: ~(A(X) & B(X)) >> C(X)", instead="1: ~A(X) >> C(X)\n1: ~B(X) >> C(X)"),
+    Code("PSL011", "invalid-arithmetic", E, "an arithmetic expression PSL cannot read as linear",
+         what="Arithmetic rules are linear: coefficients times atoms, compared with `=`, `<=` or `>=`.",
+         example="1: A(X) * B(X) <= 1", instead="1: A(X) + B(X) <= 1"),
+    Code("PSL012", "division-by-zero", E, "a coefficient divides by zero",
+         example="A(X) / (2 - 2) = 1 .", instead="A(X) / 2 = 1 ."),
+    Code("PSL013", "squared-hard-rule", E, "`^2` on a rule without a weight",
+         why="Hard rules are constraints; squaring has no meaning for them.",
+         example="A(X) >> B(X) ^2", instead="1.0: A(X) >> B(X) ^2"),
+    Code("PSL014", "filter-on-logical-rule", E, "a `{X: ...}` filter after a logical rule",
+         example="1: A(X) >> B(X) {X: C(X)}", instead="1: A(X) & C(X) >> B(X)"),
+    Code("PSL016", "nested-implication", E, "more than one `>>` or `<<` in a rule",
+         example="1: A(X) >> B(X) >> C(X)", instead="1: A(X) & B(X) >> C(X)"),
+    Code("PSL017", "incomplete-rule", E, "the text ends in the middle of a rule",
+         example="1: A(X) >>", instead="1: A(X) >> B(X)"),
+)

@@ -1,0 +1,272 @@
+"""Diagnostics as values, and their renderers (full, concise, json, sarif).
+
+Stages return or raise diagnostics; only the CLI prints them.
+"""
+
+from __future__ import annotations
+
+import enum
+import json
+from dataclasses import dataclass, field, replace
+from typing import Iterable, Sequence
+
+from pslc.source import SourceFile, Span
+
+
+class Severity(str, enum.Enum):
+    ERROR = "error"
+    WARNING = "warning"
+    INFO = "info"
+
+    @property
+    def rank(self) -> int:
+        return {"error": 2, "warning": 1, "info": 0}[self.value]
+
+
+@dataclass(frozen=True, slots=True)
+class Label:
+    """A secondary span with a short message (rendered with ``-`` under it)."""
+
+    span: Span
+    message: str = ""
+    source: SourceFile | None = None
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """One finding: a stable code, a message, a location and a hint.
+
+    The location is a ``(source, span)`` pair for rule text, or an explicit
+    ``path``/``line``/``column`` for data files, where keeping the whole text
+    would be wasteful.
+    """
+
+    code: str
+    message: str
+    severity: Severity | None = None
+    source: SourceFile | None = None
+    span: Span | None = None
+    label: str = ""
+    labels: tuple[Label, ...] = ()
+    help: str | None = None
+    notes: tuple[str, ...] = ()
+    path: str | None = None
+    line: int | None = None
+    column: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.severity is None:
+            from pslc.codes import lookup
+
+            code = lookup(self.code)
+            object.__setattr__(self, "severity", code.severity if code else Severity.ERROR)
+
+    # -- location ---------------------------------------------------------
+    @property
+    def file(self) -> str | None:
+        return self.source.name if self.source is not None else self.path
+
+    @property
+    def name(self) -> str:
+        from pslc.codes import lookup
+
+        code = lookup(self.code)
+        return code.name if code else ""
+
+    def location(self) -> tuple[int | None, int | None, int | None, int | None]:
+        """(line, column, end_line, end_column), 1-based; ``None`` where unknown."""
+        if self.source is not None and self.span is not None:
+            line, col = self.source.line_col(self.span.start)
+            end_line, end_col = self.source.line_col(self.span.end)
+            return line, col, end_line, end_col
+        return self.line, self.column, self.line, self.column
+
+    def with_severity(self, severity: Severity) -> "Diagnostic":
+        return replace(self, severity=severity)
+
+    def one_line(self) -> str:
+        return render_concise(self)
+
+
+# -- sink ---------------------------------------------------------------------
+@dataclass
+class DiagnosticSink:
+    """Collects diagnostics; stages keep going after an error and raise once."""
+
+    items: list[Diagnostic] = field(default_factory=list)
+
+    def add(self, diagnostic: Diagnostic) -> None:
+        self.items.append(diagnostic)
+
+    def extend(self, diagnostics: Iterable[Diagnostic]) -> None:
+        self.items.extend(diagnostics)
+
+    @property
+    def has_errors(self) -> bool:
+        return any(d.severity is Severity.ERROR for d in self.items)
+
+    def errors(self) -> list[Diagnostic]:
+        return [d for d in self.items if d.severity is Severity.ERROR]
+
+
+def sort_key(d: Diagnostic) -> tuple:
+    line, col, _, _ = d.location()
+    return (d.file or "", line or 0, col or 0, d.code)
+
+
+# -- renderers ------------------------------------------------------------------
+def render_concise(d: Diagnostic) -> str:
+    line, col, _, _ = d.location()
+    where = d.file or "<input>"
+    if line is not None:
+        where += f":{line}"
+        if col is not None:
+            where += f":{col}"
+    sev = "" if d.severity is Severity.ERROR else f"[{d.severity.value}] "
+    return f"{where}: {d.code} {sev}{d.message}"
+
+
+def _excerpt(source: SourceFile, span: Span, marker: str, label: str) -> list[tuple[int, str, str]]:
+    """Lines of ``span`` with their caret rows: (line number, text, carets)."""
+    l0, c0 = source.line_col(span.start)
+    l1, c1 = source.line_col(span.end)
+    rows = []
+    for ln in range(l0, l1 + 1):
+        text = source.line_text(ln).expandtabs(1)
+        start = c0 if ln == l0 else 1
+        end = c1 if ln == l1 else len(text) + 1
+        width = max(1, end - start)
+        carets = " " * (start - 1) + marker * width
+        if ln == l1 and label:
+            carets += " " + label
+        rows.append((ln, text, carets))
+        if ln - l0 >= 4:  # long spans: show the first lines only
+            break
+    return rows
+
+
+def render_full(d: Diagnostic) -> str:
+    """rustc/ruff-style text with a source excerpt and carets."""
+    out = [f"{d.severity.value}[{d.code}]: {d.message}"]
+    line, col, _, _ = d.location()
+    where = d.file or "<input>"
+    if line is not None:
+        where += f":{line}:{col or 1}"
+    rows: list[tuple[int, str, str]] = []
+    if d.source is not None and d.span is not None:
+        rows = _excerpt(d.source, d.span, "^", d.label)
+        for lab in d.labels:
+            src = lab.source or d.source
+            if src is d.source:
+                rows += _excerpt(src, lab.span, "-", lab.message)
+    gutter = len(str(max((r[0] for r in rows), default=line or 1)))
+    out.append(f"{' ' * gutter}--> {where}")
+    if rows:
+        out.append(f"{' ' * gutter} |")
+        seen: dict[int, int] = {}
+        merged: list[tuple[int, str, list[str]]] = []
+        for ln, text, carets in sorted(rows, key=lambda r: r[0]):
+            if ln in seen:
+                merged[seen[ln]][2].append(carets)
+            else:
+                seen[ln] = len(merged)
+                merged.append((ln, text, [carets]))
+        prev = None
+        for ln, text, carets_list in merged:
+            if prev is not None and ln > prev + 1:
+                out.append(f"{' ' * gutter} ...")
+            out.append(f"{str(ln).rjust(gutter)} | {text}")
+            for carets in carets_list:
+                out.append(f"{' ' * gutter} | {carets}")
+            prev = ln
+        out.append(f"{' ' * gutter} |")
+    for lab in d.labels:
+        if lab.source is not None and lab.source is not d.source:
+            l, c = lab.source.line_col(lab.span.start)
+            out.append(f"{' ' * gutter} = note: {lab.message} at {lab.source.name}:{l}:{c}")
+    for note in d.notes:
+        out.append(f"{' ' * gutter} = note: {note}")
+    if d.help:
+        out.append(f"help: {d.help}")
+    return "\n".join(out)
+
+
+def to_dict(d: Diagnostic) -> dict:
+    line, col, end_line, end_col = d.location()
+    labels = []
+    for lab in d.labels:
+        src = lab.source or d.source
+        if src is not None:
+            l0, c0 = src.line_col(lab.span.start)
+            l1, c1 = src.line_col(lab.span.end)
+            labels.append({"message": lab.message, "file": src.name,
+                           "start": {"line": l0, "column": c0}, "end": {"line": l1, "column": c1}})
+    return {
+        "code": d.code,
+        "name": d.name,
+        "severity": d.severity.value,
+        "message": d.message,
+        "file": d.file,
+        "line": line,
+        "column": col,
+        "start": {"line": line, "column": col},
+        "end": {"line": end_line, "column": end_col},
+        "labels": labels,
+        "help": d.help,
+        "notes": list(d.notes),
+    }
+
+
+def render_json(diags: Sequence[Diagnostic]) -> str:
+    return json.dumps([to_dict(d) for d in diags], indent=2)
+
+
+def render_sarif(diags: Sequence[Diagnostic], tool_version: str = "0") -> str:
+    """SARIF 2.1.0 log with one run, rules taken from the code registry."""
+    from pslc.codes import lookup
+
+    level = {"error": "error", "warning": "warning", "info": "note"}
+    rule_ids = sorted({d.code for d in diags})
+    rules = []
+    for rid in rule_ids:
+        code = lookup(rid)
+        rules.append({
+            "id": rid,
+            "name": code.name if code else rid,
+            "shortDescription": {"text": code.summary if code else rid},
+            "helpUri": f"https://pslc.invalid/codes#{rid.lower()}",
+        })
+    results = []
+    for d in diags:
+        line, col, end_line, end_col = d.location()
+        loc: dict = {"physicalLocation": {"artifactLocation": {"uri": d.file or "<input>"}}}
+        if line is not None:
+            region = {"startLine": line, "startColumn": col or 1}
+            if end_line is not None:
+                region.update({"endLine": end_line, "endColumn": end_col or 1})
+            loc["physicalLocation"]["region"] = region
+        msg = d.message + (f"\nhelp: {d.help}" if d.help else "")
+        results.append({"ruleId": d.code, "ruleIndex": rule_ids.index(d.code),
+                        "level": level[d.severity.value], "message": {"text": msg},
+                        "locations": [loc]})
+    log = {
+        "$schema": "https://json.schemastore.org/sarif-2.1.0.json",
+        "version": "2.1.0",
+        "runs": [{"tool": {"driver": {"name": "pslc", "version": tool_version,
+                                      "informationUri": "https://pslc.invalid", "rules": rules}},
+                  "results": results}],
+    }
+    return json.dumps(log, indent=2)
+
+
+def render(diags: Sequence[Diagnostic], fmt: str = "full") -> str:
+    diags = sorted(diags, key=sort_key)
+    if fmt == "json":
+        return render_json(diags)
+    if fmt == "sarif":
+        from pslc import __version__
+
+        return render_sarif(diags, __version__)
+    if fmt == "concise":
+        return "\n".join(render_concise(d) for d in diags)
+    return "\n\n".join(render_full(d) for d in diags)
