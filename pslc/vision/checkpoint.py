@@ -28,16 +28,22 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import torch
 from pydantic import BaseModel
 
 from pslc.vision.erfnet import ERFNet
 
-__all__ = ["CHECKPOINT_FORMAT", "CHECKPOINT_VERSION", "CheckpointError", "save_checkpoint",
-           "load_checkpoint"]
+__all__ = [
+    "CHECKPOINT_FORMAT",
+    "CHECKPOINT_VERSION",
+    "CheckpointError",
+    "load_checkpoint",
+    "save_checkpoint",
+]
 
 CHECKPOINT_FORMAT = "pslc-erfnet-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -103,7 +109,7 @@ def save_checkpoint(
             "input_size": size,
             "config": _jsonable(config, "config"),
             "report": _jsonable(report, "report"),
-            "torch_version": torch.__version__,
+            "torch_version": str(torch.__version__),
         },
     }
     target = Path(path)
@@ -119,6 +125,15 @@ def save_checkpoint(
         Path(tmp).unlink(missing_ok=True)
         raise
     return target
+
+
+def _first_line(exc: BaseException) -> str:
+    """The informative line of a (possibly long, multi-line) torch error message."""
+    text = str(exc).strip()
+    marker = "WeightsUnpickler error:"
+    if marker in text:
+        text = text.split(marker, 1)[1].strip()
+    return (text.splitlines() or [""])[0][:200]
 
 
 def _fail(path: Path, reason: str) -> CheckpointError:
@@ -137,7 +152,8 @@ def _check_meta(path: Path, meta: Any) -> dict[str, Any]:
         raise _fail(path, f"class_names {names!r} do not list {n} class names")
     size = meta.get("input_size")
     if (
-        not isinstance(size, (list, tuple)) or len(size) != 2
+        not isinstance(size, (list, tuple))
+        or len(size) != 2
         or not all(isinstance(v, int) and v >= 8 and v % 8 == 0 for v in size)
     ):
         raise _fail(path, f"bad input_size {size!r}")
@@ -170,8 +186,8 @@ def load_checkpoint(
         raise CheckpointError(f"{p}: checkpoint file not found")
     try:
         payload = torch.load(p, map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many types for corrupt/foreign files
-        first = (str(exc).strip().splitlines() or [""])[0][:200]
+    except Exception as exc:  # noqa: BLE001 - torch raises many types for bad files
+        first = _first_line(exc)
         raise _fail(p, f"cannot be read ({type(exc).__name__}: {first})") from None
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         raise _fail(p, "no 'format' marker (is it a checkpoint of another program?)")
@@ -185,9 +201,10 @@ def load_checkpoint(
     try:
         model.load_state_dict(state, strict=True)
     except RuntimeError as exc:
-        first = (str(exc).strip().splitlines() or [""])[0][:200]
-        raise _fail(p, f"weights do not fit ERFNet({meta['n_classes']}, width={meta['width']}): "
-                       f"{first}") from None
+        first = _first_line(exc)
+        raise _fail(
+            p, f"weights do not fit ERFNet({meta['n_classes']}, width={meta['width']}): {first}"
+        ) from None
     model.class_names = list(meta["class_names"])
     model.input_size = (int(meta["input_size"][0]), int(meta["input_size"][1]))
     model.to(device).eval()

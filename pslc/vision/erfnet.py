@@ -23,21 +23,21 @@ one: 2,066,836 for 20 classes, 2,065,478 for 13.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import torch
 from torch import nn
 from torch.nn import functional as F
 
 __all__ = [
-    "BN_EPS",
     "BASE_CHANNELS",
+    "BN_EPS",
     "DownsamplerBlock",
+    "ERFNet",
     "NonBottleneck1d",
     "UpsamplerBlock",
-    "ERFNet",
-    "erfnet_channels",
     "count_parameters",
+    "erfnet_channels",
 ]
 
 BN_EPS = 1e-3
@@ -68,7 +68,7 @@ def erfnet_channels(width: float = 1.0) -> tuple[int, int, int]:
     channels: list[int] = []
     previous = 3
     for base in BASE_CHANNELS:
-        c = max(int(round(base * width)), previous + 1)
+        c = max(round(base * width), previous + 1)
         channels.append(c)
         previous = c
     return channels[0], channels[1], channels[2]

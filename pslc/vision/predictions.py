@@ -20,22 +20,23 @@ A stem with both a ``.npy`` and a ``.png`` file is an error (ambiguous).
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Iterable, Literal, Sequence
+from typing import Literal
 
 import numpy as np
 
 __all__ = [
-    "VOID",
     "PREDICTION_SUFFIXES",
+    "VOID",
     "PredictionError",
     "PredictionSource",
-    "load_probabilities",
     "load_predictions",
-    "read_label_png",
+    "load_probabilities",
     "one_hot",
-    "save_probabilities",
+    "read_label_png",
     "save_label_png",
+    "save_probabilities",
 ]
 
 VOID = 255
@@ -100,7 +101,7 @@ def read_label_png(path: str | os.PathLike[str]) -> np.ndarray:
                 arr = np.array(im)
         except PredictionError:
             raise
-        except Exception as exc:
+        except (OSError, ValueError, SyntaxError) as exc:
             raise PredictionError(f"{p}: cannot read label PNG ({exc})") from None
     else:  # pragma: no cover
         import cv2
@@ -143,7 +144,7 @@ def _to_chw(arr: np.ndarray, n_classes: int, layout: Layout, path: Path) -> np.n
 def _load_npy(path: Path, n_classes: int, layout: Layout) -> np.ndarray:
     try:
         arr = np.load(path, allow_pickle=False)
-    except Exception as exc:
+    except (OSError, ValueError, EOFError) as exc:
         raise PredictionError(f"{path}: cannot read .npy file ({exc})") from None
     if not np.issubdtype(arr.dtype, np.floating):
         raise PredictionError(f"{path}: probabilities must be floats, got dtype {arr.dtype}")
@@ -336,8 +337,9 @@ def load_predictions(
     images = list(images)
     missing = source.missing(images)
     if missing:
-        shown = ", ".join(missing[:10]) + (f" and {len(missing) - 10} more" if len(missing) > 10
-                                           else "")
+        shown = ", ".join(missing[:10]) + (
+            f" and {len(missing) - 10} more" if len(missing) > 10 else ""
+        )
         raise PredictionError(
             f"{source.directory}: no prediction file for {len(missing)} image(s): {shown}"
         )

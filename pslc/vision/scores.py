@@ -12,16 +12,17 @@ Numpy only (no torch).
 
 from __future__ import annotations
 
-from typing import Literal, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Literal
 
 import numpy as np
 
 __all__ = [
-    "PSL_CLASSES",
     "DEFAULT_PSL_CLASS_MAP",
+    "PSL_CLASSES",
+    "class_priors",
     "network_score",
     "network_scores",
-    "class_priors",
 ]
 
 PSL_CLASSES = ("ped", "tr_sign", "tr_signal")

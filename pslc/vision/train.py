@@ -25,8 +25,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Callable, Iterator, Literal, Sequence
+from typing import Literal
 
 import numpy as np
 import torch
@@ -39,16 +40,16 @@ from pslc.vision.erfnet import ERFNet, count_parameters
 __all__ = [
     "VOID",
     "TrainConfig",
-    "TrainReport",
     "TrainProgress",
-    "train_segmenter",
+    "TrainReport",
     "class_frequencies",
     "class_weights",
-    "resolve_device",
+    "predict_labels",
+    "predict_proba",
     "resize_images",
     "resize_labels",
-    "predict_proba",
-    "predict_labels",
+    "resolve_device",
+    "train_segmenter",
 ]
 
 VOID = 255
@@ -115,7 +116,7 @@ class TrainConfig(BaseModel):
         return value
 
     @classmethod
-    def quick(cls, **overrides: object) -> "TrainConfig":
+    def quick(cls, **overrides: object) -> TrainConfig:
         """CPU-friendly settings for a whole experiment within ~15 minutes on 2 cores.
 
         The paper's network (width 1) at 128×256, batch 8, 30 epochs, stopped after
@@ -124,9 +125,13 @@ class TrainConfig(BaseModel):
         Returns:
             The configuration.
         """
-        values: dict[str, object] = dict(
-            epochs=30, batch_size=8, input_size=(128, 256), width=1.0, max_seconds=360.0
-        )
+        values: dict[str, object] = {
+            "epochs": 30,
+            "batch_size": 8,
+            "input_size": (128, 256),
+            "width": 1.0,
+            "max_seconds": 360.0,
+        }
         values.update(overrides)
         return cls(**values)
 
@@ -271,9 +276,7 @@ def resize_labels(labels: np.ndarray, size: tuple[int, int]) -> torch.Tensor:
     t = torch.from_numpy(np.ascontiguousarray(labels.astype(np.uint8, copy=False)))
     if tuple(t.shape[-2:]) == tuple(size):
         return t.clone()
-    return F.interpolate(t[:, None].float(), size=size, mode="nearest-exact")[:, 0].to(
-        torch.uint8
-    )
+    return F.interpolate(t[:, None].float(), size=size, mode="nearest-exact")[:, 0].to(torch.uint8)
 
 
 def class_frequencies(labels: np.ndarray | torch.Tensor, n_classes: int) -> np.ndarray:
@@ -356,8 +359,8 @@ class _Budget:
 
     def record(self, seconds: float) -> None:
         # Running estimate that follows slow-downs quickly but ignores one-off stalls.
-        self.step_seconds = seconds if self.step_seconds == 0 else (
-            0.7 * self.step_seconds + 0.3 * seconds
+        self.step_seconds = (
+            seconds if self.step_seconds == 0 else (0.7 * self.step_seconds + 0.3 * seconds)
         )
 
 
@@ -380,7 +383,10 @@ def _run_stage(
         weight=torch.as_tensor(weights, dtype=torch.float32, device=device), ignore_index=VOID
     )
     optimizer = torch.optim.Adam(
-        model.parameters(), lr=config.lr, betas=(0.9, 0.999), eps=1e-8,
+        model.parameters(),
+        lr=config.lr,
+        betas=(0.9, 0.999),
+        eps=1e-8,
         weight_decay=config.weight_decay,
     )
     power = config.lr_power
@@ -421,9 +427,14 @@ def _run_stage(
             if progress is not None:
                 progress(
                     TrainProgress(
-                        stage=stage, epoch=epoch, epochs=n_epochs, step=b + 1,
-                        steps_per_epoch=steps_per_epoch, loss=value,
-                        lr=optimizer.param_groups[0]["lr"], seconds=budget.elapsed(),
+                        stage=stage,
+                        epoch=epoch,
+                        epochs=n_epochs,
+                        step=b + 1,
+                        steps_per_epoch=steps_per_epoch,
+                        loss=value,
+                        lr=optimizer.param_groups[0]["lr"],
+                        seconds=budget.elapsed(),
                         epoch_loss=total / count if last else None,
                     )
                 )
@@ -480,21 +491,39 @@ def train_segmenter(
         gen = torch.Generator().manual_seed(config.seed)
         model = ERFNet(len(names), width=config.width).to(device)
         report = TrainReport(
-            device=str(device), n_params=count_parameters(model), input_size=size,
+            device=str(device),
+            n_params=count_parameters(model),
+            input_size=size,
             class_weights=class_weights(freq, config.class_weight_c).tolist(),
         )
         stopped = False
         if config.encoder_epochs:
             enc_w = class_weights(freq, config.encoder_class_weight_c)
             losses, _, steps, stopped = _run_stage(
-                "encoder", model, data, enc_w, config.encoder_epochs, config, device, gen,
-                budget, progress,
+                "encoder",
+                model,
+                data,
+                enc_w,
+                config.encoder_epochs,
+                config,
+                device,
+                gen,
+                budget,
+                progress,
             )
             report.encoder_epoch_losses, report.steps = losses, steps
         if not stopped:
             losses, completed, steps, stopped = _run_stage(
-                "full", model, data, np.asarray(report.class_weights), config.epochs, config,
-                device, gen, budget, progress,
+                "full",
+                model,
+                data,
+                np.asarray(report.class_weights),
+                config.epochs,
+                config,
+                device,
+                gen,
+                budget,
+                progress,
             )
             report.epoch_losses, report.epochs_completed = losses, completed
             report.steps += steps

@@ -1,0 +1,376 @@
+"""ast.Program + declarations -> ir.Model, with the reference's semantic checks (PSL1xx)."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from pslc.diagnostics import Diagnostic, Label
+from pslc.model import ir
+from pslc.model.schema import Schema
+from pslc.source import Span
+from pslc.syntax import ast
+
+_VAR_NAME = re.compile(r"^[a-zA-Z]\w*$")
+_PRED_NAME = re.compile(r"^\w+$")
+
+
+class _RuleError(Exception):
+    def __init__(self, diag: Diagnostic):
+        self.diag = diag
+
+
+@dataclass
+class _PredTable:
+    schema: Schema | None
+    source: object
+    preds: dict
+    first_use: dict
+    diags: list
+
+    def lookup(self, atom: ast.Atom) -> int:
+        name = atom.predicate
+        upper = name.upper()
+        if not _PRED_NAME.match(name):
+            raise _RuleError(Diagnostic(
+                "PSL106", f"invalid predicate name `{name}`", source=self.source, span=atom.name_span,
+                help="predicate names may use letters, digits and `_` only"))
+        if upper not in self.preds:
+            decl = self.schema.get(upper) if self.schema is not None else None
+            if self.schema is not None and decl is None:
+                known = ", ".join(sorted(self.schema.predicates)[:8])
+                raise _RuleError(Diagnostic(
+                    "PSL101", f"undeclared predicate `{name}`", source=self.source, span=atom.name_span,
+                    help=f"declare it in {self.schema.origin or 'the schema'}"
+                         + (f" (declared: {known})" if known else "")))
+            if decl is not None:
+                pred = ir.Predicate(len(self.preds), upper, decl.arity, tuple(decl.args),
+                                    None if decl.open is None else not decl.open, decl.domain_list(),
+                                    True, self.schema.origin)
+            else:
+                n = len(atom.args)
+                pred = ir.Predicate(len(self.preds), upper, n, tuple(f"arg{i}" for i in range(n)),
+                                    None, (None,) * n, False, None)
+                self.first_use[upper] = atom
+            self.preds[upper] = pred
+        pred = self.preds[upper]
+        if len(atom.args) != pred.arity:
+            where = (f"declared as `{pred.signature()}` in {pred.declared_in}" if pred.declared
+                     else "it is used with {} argument{} earlier".format(pred.arity, "" if pred.arity == 1 else "s"))
+            labels = ()
+            first = self.first_use.get(upper)
+            if first is not None and not pred.declared:
+                labels = (Label(first.span, f"first used with {pred.arity} here"),)
+            raise _RuleError(Diagnostic(
+                "PSL102", f"`{pred.name}` takes {pred.arity} argument{'s' if pred.arity != 1 else ''}, "
+                          f"but {len(atom.args)} {'were' if len(atom.args) != 1 else 'was'} given",
+                source=self.source, span=atom.span, label=f"{len(atom.args)} given", labels=labels,
+                help=where))
+        return pred.id
+
+
+class _Resolver:
+    def __init__(self, program: ast.Program, schema: Schema | None):
+        self.program = program
+        self.source = program.source
+        self.table = _PredTable(schema, self.source, {}, {}, [])
+        self.diags: list[Diagnostic] = []
+
+    def err(self, code, message, span, help=None, label=""):
+        return _RuleError(Diagnostic(code, message, source=self.source, span=span, help=help, label=label))
+
+    # -- terms -----------------------------------------------------------
+    def var_index(self, name: str, span: Span, names: dict) -> int:
+        if not _VAR_NAME.match(name):
+            raise self.err("PSL105", f"invalid variable name `{name}`", span,
+                           help="variables start with a letter and use letters, digits and `_`")
+        if name not in names:
+            names[name] = len(names)
+        return names[name]
+
+    def ratom(self, atom: ast.AnyAtom, names: dict, allow_sum: bool = False) -> ir.RAtom:
+        args = []
+        terms = (atom.left, atom.right) if isinstance(atom, ast.SpecialAtom) else atom.args
+        for t in terms:
+            if isinstance(t, ast.Variable):
+                args.append(ir.Arg(ir.ArgKind.VAR, self.var_index(t.name, t.span, names)))
+            elif isinstance(t, ast.SumVariable):
+                args.append(ir.Arg(ir.ArgKind.SUM, self.var_index(t.name, t.span, names)))
+            else:
+                args.append(ir.Arg(ir.ArgKind.CONST, value=t.value))
+        if isinstance(atom, ast.SpecialAtom):
+            return ir.RAtom(-1, tuple(args), atom.span, atom.op)
+        return ir.RAtom(self.table.lookup(atom), tuple(args), atom.span)
+
+    # -- logical -----------------------------------------------------------
+    def logical(self, index: int, rule: ast.LogicalRule) -> ir.LogicalRule:
+        names: dict[str, int] = {}
+        pos, neg = [], []
+        for side, lits in (("body", rule.body), ("head", rule.head)):
+            seen = {}
+            for lit in lits:
+                ra = self.ratom(lit.atom, names)
+                key = (ra.predicate, ra.special, ra.args, lit.negated)
+                if key in seen:
+                    if len(lits) == 2 or len({(self.ratom(x.atom, names).args, x.negated, x.atom.span)
+                                              for x in lits}) <= 1:
+                        raise self.err(
+                            "PSL114", "the same literal twice", lit.span,
+                            help="the reference merges repeated literals and then has a single "
+                                 "literal where it needs two; remove the repetition",
+                            label="repeats an earlier literal")
+                    continue
+                seen[key] = True
+                in_p = (side == "body") != lit.negated
+                (pos if in_p else neg).append(ra)
+        variables = tuple(names)
+        if not variables:
+            raise self.err("PSL104", "rule has no variables", rule.span,
+                           help="a rule of constants only contributes a constant; use variables, "
+                                "or observe the atoms directly")
+        bound = {a.var for r in pos if not r.is_special for a in r.args if a.kind == ir.ArgKind.VAR}
+        unbound = sorted(v for i, v in enumerate(variables) if i not in bound)
+        if unbound:
+            spans = [t.span for lit in rule.body + rule.head for t in _terms(lit.atom)
+                     if isinstance(t, ast.Variable) and t.name in unbound]
+            listed = ", ".join(f"`{v}`" for v in unbound)
+            raise _RuleError(Diagnostic(
+                "PSL103", f"variable{'s' if len(unbound) > 1 else ''} {listed} not bound by a positive literal",
+                source=self.source, span=spans[0] if spans else rule.span,
+                labels=tuple(Label(s, "") for s in spans[1:]),
+                help="every variable must occur in a non-negated body atom (or a negated head atom) "
+                     "of a real predicate; `==`, `!=` and `%` do not bind. For a positive prior use "
+                     "an observed prior predicate or `w: P(A) = 0.3`",
+                label="only here"))
+        weight = rule.weight.value if rule.weight is not None else None
+        return ir.LogicalRule(index, weight, rule.squared, variables, tuple(pos), tuple(neg),
+                              rule.span, rule)
+
+    # -- arithmetic ------------------------------------------------------------
+    def arithmetic(self, index: int, rule: ast.ArithmeticRule) -> list[ir.ArithmeticRule]:
+        names: dict[str, int] = {}
+        sum_vars: dict[str, Span] = {}
+        plain: dict[str, Span] = {}
+        terms: list[ir.LinearTerm] = []
+        const_parts: list[tuple[int, ast.Coefficient]] = []
+        for sign, side in ((1, rule.lhs), (-1, rule.rhs)):
+            for s in side:
+                if s.atom is None:
+                    const_parts.append((-sign, s.coefficient))
+                    continue
+                for t in _terms(s.atom):
+                    if isinstance(t, ast.SumVariable):
+                        if t.name in sum_vars:
+                            raise self.err("PSL107", f"summation variable `+{t.name}` used twice", t.span,
+                                           help="each `+X` may appear once per rule; use another name")
+                        sum_vars[t.name] = t.span
+                    elif isinstance(t, ast.Variable):
+                        plain.setdefault(t.name, t.span)
+                ra = self.ratom(s.atom, names, allow_sum=True)
+                coef = s.coefficient if sign > 0 else ast.BinaryCoefficient(
+                    "*", ast.Number(-1.0, "-1", s.span), s.coefficient, s.coefficient.span)
+                terms.append(ir.LinearTerm(coef, self.fold(coef, sum_vars), ra))
+        for name in sum_vars:
+            if name in plain:
+                raise self.err("PSL108", f"summation variable `+{name}` also used as `{name}`", plain[name],
+                               help=f"a summation variable cannot be a normal variable; rename one of them")
+        for sign, c in const_parts:
+            self.check_cardinality(c, sum_vars)
+        constant = None
+        for sign, c in const_parts:
+            c = c if sign > 0 else ast.BinaryCoefficient("*", ast.Number(-1.0, "-1", c.span), c, c.span)
+            constant = c if constant is None else ast.BinaryCoefficient("+", constant, c, c.span)
+        if constant is None:
+            constant = ast.Number(0.0, "0", rule.span)
+        constant_value = self.fold(constant, sum_vars)
+        # filters
+        clauses_per_filter = []
+        for f in rule.filters:
+            if not sum_vars:
+                raise self.err("PSL112", "filter on a rule without summation", f.span,
+                               help="filters restrict `+X` summation variables; this rule has none")
+            if f.variable not in sum_vars:
+                raise self.err("PSL110", f"filter key `{f.variable}` is not a summation variable",
+                               f.variable_span,
+                               help=f"summation variables here: {', '.join('+' + v for v in sum_vars)}")
+            clauses = []
+            for clause in _dnf(f.formula):
+                lits = []
+                for atom, negated in clause:
+                    for t in _terms(atom):
+                        if isinstance(t, ast.Variable) and t.name != f.variable and t.name not in names:
+                            raise self.err("PSL111", f"unknown variable `{t.name}` in filter", t.span,
+                                           help="a filter may use its key and the rule's variables")
+                    ra = self.ratom(atom, names)
+                    if not ra.is_special and self.table.preds_by_id(ra.predicate).closed is False:
+                        p = self.table.preds_by_id(ra.predicate)
+                        raise self.err("PSL113", f"open predicate `{p.name}` in a filter", atom.span,
+                                       help="filters are evaluated on observed data; use a closed predicate")
+                    lits.append(ir.FilterLiteral(ra, negated))
+                clauses.append((names[f.variable], tuple(lits)))
+            clauses_per_filter.append(clauses)
+        variables = tuple(names)
+        weight = rule.weight.value if rule.weight is not None else None
+        sv = frozenset(names[v] for v in sum_vars)
+        combos = [[]]
+        for clauses in clauses_per_filter:
+            combos = [c + [cl] for c in combos for cl in clauses]
+        out = []
+        for combo in combos:
+            out.append(ir.ArithmeticRule(index, weight, rule.squared, variables, sv, tuple(terms),
+                                         rule.relation, constant, constant_value, tuple(combo),
+                                         rule.span, rule, split_of=index if len(combos) > 1 else None))
+        return out
+
+    def check_cardinality(self, c: ast.Coefficient, sum_vars) -> None:
+        for node in _coef_nodes(c):
+            if isinstance(node, ast.Cardinality) and node.variable not in sum_vars:
+                raise self.err("PSL109", f"`|{node.variable}|` of a variable that is not summed", node.span,
+                               help=f"cardinality counts the constants of a summation variable `+{node.variable}`")
+
+    def fold(self, c: ast.Coefficient, sum_vars) -> float | None:
+        """Evaluate a coefficient without cardinalities; ``None`` if it needs ``|X|``."""
+        self.check_cardinality(c, sum_vars)
+        try:
+            return evaluate_coefficient(c, None)
+        except _NeedsCardinality:
+            return None
+        except ZeroDivisionError as e:
+            span = e.args[0] if e.args and isinstance(e.args[0], Span) else c.span
+            raise self.err("PSL012", "division by zero", span,
+                           help="the divisor evaluates to 0; the reference throws `ArithmeticException`")
+
+    # -- program ------------------------------------------------------------------
+    def run(self) -> tuple[ir.Model, list[Diagnostic]]:
+        rules: list[ir.Rule] = []
+        dups: list[ir.Duplicate] = []
+        keys: dict = {}
+        for node in self.program.rules:
+            try:
+                if isinstance(node, ast.LogicalRule):
+                    built = [self.logical(len(rules), node)]
+                else:
+                    built = self.arithmetic(len(rules), node)
+            except _RuleError as e:
+                self.diags.append(e.diag)
+                continue
+            key = rule_key(built[0]) if len(built) == 1 else tuple(rule_key(b) for b in built)
+            if key in keys:
+                dups.append(ir.Duplicate(keys[key], node, built[0].weight))
+                continue
+            keys[key] = len(rules)
+            base = len(rules)
+            for b in built:
+                rules.append(_reindex(b, base + built.index(b)) if len(built) > 1 else _reindex(b, base))
+        preds = tuple(sorted(self.table.preds.values(), key=lambda p: p.id))
+        model = ir.Model(preds, tuple(rules), self.program, tuple(dups),
+                         self.table.schema.origin if self.table.schema else None)
+        return model, self.diags
+
+
+def _reindex(rule, index):
+    from dataclasses import replace
+
+    return rule if rule.index == index else replace(rule, index=index)
+
+
+def _preds_by_id(self, pid: int) -> ir.Predicate:
+    for p in self.preds.values():
+        if p.id == pid:
+            return p
+    raise KeyError(pid)
+
+
+_PredTable.preds_by_id = _preds_by_id
+
+
+def _terms(atom):
+    if isinstance(atom, ast.SpecialAtom):
+        return (atom.left, atom.right)
+    return atom.args
+
+
+def _coef_nodes(c):
+    yield c
+    if isinstance(c, (ast.BinaryCoefficient, ast.MinMax)):
+        yield from _coef_nodes(c.left)
+        yield from _coef_nodes(c.right)
+
+
+class _NeedsCardinality(Exception):
+    pass
+
+
+def evaluate_coefficient(c: ast.Coefficient, cardinality: dict[str, int] | None) -> float:
+    """Evaluate a coefficient; ``cardinality`` maps summation variable names to counts."""
+    if isinstance(c, ast.Number):
+        return c.value
+    if isinstance(c, ast.Cardinality):
+        if cardinality is None:
+            raise _NeedsCardinality()
+        return float(cardinality[c.variable])
+    if isinstance(c, ast.MinMax):
+        a = evaluate_coefficient(c.left, cardinality)
+        b = evaluate_coefficient(c.right, cardinality)
+        return max(a, b) if c.function == "@Max" else min(a, b)
+    a = evaluate_coefficient(c.left, cardinality)
+    b = evaluate_coefficient(c.right, cardinality)
+    if c.op == "+":
+        return a + b
+    if c.op == "-":
+        return a - b
+    if c.op == "*":
+        return a * b
+    if b == 0.0:
+        raise ZeroDivisionError(c.right.span)
+    return a / b
+
+
+def _dnf(f) -> list[list[tuple[ast.AnyAtom, bool]]]:
+    """Disjunctive normal form of a filter formula, as clauses of (atom, negated)."""
+    def go(node, neg):
+        if isinstance(node, ast.FilterNot):
+            return go(node.operand, not neg)
+        if isinstance(node, (ast.FilterAnd, ast.FilterOr)):
+            conj = isinstance(node, ast.FilterAnd) != neg
+            parts = [go(o, neg) for o in node.operands]
+            if conj:
+                out = [[]]
+                for p in parts:
+                    out = [a + b for a in out for b in p]
+                return out
+            return [c for p in parts for c in p]
+        return [[(node, neg)]]
+    return go(f, False)
+
+
+def _atom_key(a: ir.RAtom, names: tuple[str, ...]):
+    return (a.predicate, a.special,
+            tuple((x.kind, names[x.var] if x.kind != ir.ArgKind.CONST else x.value) for x in a.args))
+
+
+def rule_key(rule: ir.Rule):
+    """Equality as the reference's ``equals`` (weight ignored)."""
+    n = rule.variables
+    if isinstance(rule, ir.LogicalRule):
+        return ("L", rule.is_hard, rule.squared, frozenset(_atom_key(a, n) for a in rule.positive),
+                frozenset(_atom_key(a, n) for a in rule.negative))
+    return ("A", rule.is_hard, rule.squared, rule.comparator, rule.constant_value,
+            frozenset((t.value, _atom_key(t.atom, n)) for t in rule.terms),
+            tuple((n[v], frozenset((_atom_key(l.atom, n), l.negated) for l in lits))
+                  for v, lits in rule.filters))
+
+
+def resolve(program: ast.Program, schema: Schema | None = None) -> tuple[ir.Model, list[Diagnostic]]:
+    """Resolve names and check rules as the reference does.
+
+    Returns the model of the valid rules and the diagnostics; the caller decides
+    whether errors are fatal. Without a schema, declarations are inferred from use.
+
+    Example:
+        >>> from pslc.syntax.parse import parse
+        >>> model, diags = resolve(parse("1: Knows(A, B) >> Knows(B, A) ^2"))
+        >>> [p.name for p in model.predicates], diags
+        (['KNOWS'], [])
+    """
+    return _Resolver(program, schema).run()

@@ -1,0 +1,185 @@
+"""Predicate declarations: a schema file beside the rules, a PSL 2.4 runtime
+config (JSON/YAML) or a PSL 2.3 ``.data`` file.
+
+Schema file (``<rules>.schema.toml`` or ``schema.toml`` in the same folder)::
+
+    [predicates.ISTYPE]
+    args = ["object", "class", "image"]
+    open = true
+    domains = { class = ["ped", "tr_sign", "tr_signal"] }
+
+    [predicates.DISTANCE]
+    args = ["object1", "object2", "image"]   # open = false: observed (closed)
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import tomllib
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from pslc.diagnostics import Diagnostic
+from pslc.errors import ConfigError
+
+
+class PredicateDecl(BaseModel):
+    """One predicate's declaration."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(pattern=r"^\w+$")
+    arity: int | None = Field(default=None, ge=1)
+    args: list[str] | None = None
+    open: bool | None = None
+    domains: dict[str, list[str]] = Field(default_factory=dict)
+
+    @model_validator(mode="after")
+    def _check(self) -> "PredicateDecl":
+        if self.arity is None and self.args is None:
+            raise ValueError("give `arity` or `args`")
+        if self.arity is None:
+            self.arity = len(self.args)
+        if self.args is None:
+            self.args = [f"arg{i}" for i in range(self.arity)]
+        if len(self.args) != self.arity:
+            raise ValueError(f"`args` has {len(self.args)} names but `arity` is {self.arity}")
+        for key in self.domains:
+            if key not in self.args and not (key.isdigit() and int(key) < self.arity):
+                raise ValueError(f"domain for unknown argument `{key}` (arguments: {self.args})")
+        return self
+
+    def domain_list(self) -> tuple[frozenset[str] | None, ...]:
+        out = []
+        for i, a in enumerate(self.args):
+            d = self.domains.get(a, self.domains.get(str(i)))
+            out.append(frozenset(d) if d is not None else None)
+        return tuple(out)
+
+
+class Schema(BaseModel):
+    """All declarations, keyed by upper-cased predicate name."""
+
+    predicates: dict[str, PredicateDecl] = Field(default_factory=dict)
+    origin: str | None = None
+
+    def get(self, name: str) -> PredicateDecl | None:
+        return self.predicates.get(name.upper())
+
+
+def _error(path: Path | str, message: str, help: str | None = None, line: int | None = None) -> ConfigError:
+    return ConfigError(Diagnostic("PSL401", message, path=str(path), line=line, help=help))
+
+
+def _from_mapping(raw: dict, origin: str) -> Schema:
+    preds = {}
+    for key, body in (raw.get("predicates") or {}).items():
+        body = dict(body or {})
+        body.setdefault("name", key)
+        try:
+            decl = PredicateDecl(**body)
+        except ValidationError as e:
+            first = e.errors()[0]
+            loc = ".".join(str(x) for x in first["loc"])
+            raise _error(origin, f"predicate `{key}`: {first['msg']}" + (f" (at `{loc}`)" if loc else ""),
+                         help="a declaration is `[predicates.NAME]` with `args = [...]`, `open = true|false`")
+        preds[decl.name.upper()] = decl
+    return Schema(predicates=preds, origin=origin)
+
+
+def load_schema_file(path: Path) -> Schema:
+    """Load a ``.toml``/``.json``/``.yaml`` schema file, a PSL 2.4 runtime config or a ``.data`` file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise _error(path, f"cannot read schema: {e}")
+    suffix = path.suffix.lower()
+    if suffix == ".toml":
+        try:
+            raw = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            m = re.search(r"line (\d+)", str(e))
+            raise _error(path, f"invalid TOML: {e}", line=int(m.group(1)) if m else None)
+        return _from_mapping(raw, str(path))
+    raw = _load_json_or_yaml(path, text)
+    if suffix == ".data":
+        return schema_from_data_file(raw, path)
+    if isinstance(raw, dict) and any("/" in k for k in (raw.get("predicates") or {})):
+        return schema_from_runtime_config(raw, path)
+    if not isinstance(raw, dict):
+        raise _error(path, "schema must be a mapping with a `predicates` table")
+    return _from_mapping(raw, str(path))
+
+
+def _load_json_or_yaml(path: Path, text: str):
+    import yaml
+
+    try:
+        if path.suffix.lower() == ".json":
+            return json.loads(text)
+        return yaml.safe_load(text)
+    except json.JSONDecodeError as e:
+        raise _error(path, f"invalid JSON: {e.msg}", line=e.lineno)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        raise _error(path, f"invalid YAML: {getattr(e, 'problem', e)}",
+                     line=mark.line + 1 if mark is not None else None)
+
+
+_NAME_ARITY = re.compile(r"^(\w+)/(\d+)$")
+
+
+def schema_from_runtime_config(raw: dict, path: Path | str) -> Schema:
+    """PSL 2.4 runtime config: ``{"predicates": {"Name/2": {"targets": [...], ...}}}``.
+
+    A predicate is open when it has targets or ``force-open``, as in the reference.
+    """
+    preds = {}
+    for key, body in (raw.get("predicates") or {}).items():
+        body = body or {}
+        m = _NAME_ARITY.match(key.strip())
+        name = m.group(1) if m else key.strip()
+        arity = int(m.group(2)) if m else body.get("arity")
+        if arity is None and body.get("types"):
+            arity = len(body["types"])
+        if arity is None:
+            raise _error(path, f"predicate `{key}` has no arity", help="write it as `Name/2` or give `arity`")
+        targets = body.get("targets")
+        is_open = bool(targets) or bool(body.get("force-open", False))
+        preds[name.upper()] = PredicateDecl(name=name, arity=int(arity), open=is_open)
+    return Schema(predicates=preds, origin=str(path))
+
+
+def schema_from_data_file(raw: dict, path: Path | str) -> Schema:
+    """PSL 2.3 ``.data`` file: ``predicates: {Name/2: open|closed}``."""
+    if not isinstance(raw, dict) or "predicates" not in raw:
+        raise _error(path, "a .data file needs a `predicates` section")
+    preds = {}
+    for key, body in (raw.get("predicates") or {}).items():
+        m = _NAME_ARITY.match(str(key).strip())
+        props = body if isinstance(body, list) else [body]
+        props = [str(p).lower() for p in props if not isinstance(p, dict)]
+        types = next((p["types"] for p in (body if isinstance(body, list) else []) if isinstance(p, dict)
+                      and "types" in p), None)
+        if m:
+            name, arity = m.group(1), int(m.group(2))
+        elif types:
+            name, arity = str(key), len(types)
+        else:
+            raise _error(path, f"predicate `{key}` has no arity", help="write it as `Name/2: open`")
+        if "open" not in props and "closed" not in props:
+            raise _error(path, f"predicate `{key}` must be declared `open` or `closed`")
+        preds[name.upper()] = PredicateDecl(name=name, arity=arity, open="open" in props)
+    return Schema(predicates=preds, origin=str(path))
+
+
+def find_schema(rules_path: Path) -> Path | None:
+    """The schema beside a rule file: ``<stem>.schema.toml``, then ``schema.toml``."""
+    for cand in (rules_path.with_name(rules_path.stem + ".schema.toml"),
+                 rules_path.with_name("schema.toml")):
+        if cand.is_file():
+            return cand
+    return None
