@@ -1,0 +1,87 @@
+"""Clarabel: an interior-point solver for the conic program (exact MAP).
+
+Clarabel is imported only when a program is solved.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from pslc.backend.conic import ConicProgram
+from pslc.backend.solution import Status
+
+
+class SolverConfig(BaseModel):
+    """Solver settings (Clarabel's names where they exist)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    tol_gap_abs: float = Field(1e-9, gt=0)
+    tol_gap_rel: float = Field(1e-9, gt=0)
+    tol_feas: float = Field(1e-9, gt=0)
+    max_iter: int = Field(200, ge=1)
+    time_limit: float = Field(float("inf"), gt=0)
+    blocks: str = Field("auto", pattern="^(auto|whole|split)$",
+                        description="solve independent blocks separately (split), all at once (whole), "
+                                    "or choose by size (auto)")
+    threads: int = Field(1, ge=1, description="worker processes for independent blocks")
+    block_size: int = Field(4000, ge=1, description="merge independent blocks into solves of about "
+                                                    "this many variables")
+    verbose: bool = False
+
+
+REQUIRED_MODULES = ("clarabel",)
+
+STATUS_MAP = {
+    "Solved": Status.OPTIMAL,
+    "AlmostSolved": Status.OPTIMAL_INACCURATE,
+    "PrimalInfeasible": Status.INFEASIBLE,
+    "AlmostPrimalInfeasible": Status.INFEASIBLE,
+    "DualInfeasible": Status.UNBOUNDED,
+    "AlmostDualInfeasible": Status.UNBOUNDED,
+    "MaxIterations": Status.ITERATION_LIMIT,
+    "MaxTime": Status.TIME_LIMIT,
+    "NumericalError": Status.NUMERICAL_ERROR,
+    "InsufficientProgress": Status.OPTIMAL_INACCURATE,
+}
+
+
+@dataclass
+class RawResult:
+    status: Status
+    x: np.ndarray  # primal z = [atoms, slacks]
+    z: np.ndarray  # duals of A z + s = b
+    iterations: int
+    solve_time: float
+    raw_status: str
+
+
+def solve_conic(cp: ConicProgram, config: SolverConfig | None = None) -> RawResult:
+    """Solve one conic program with Clarabel."""
+    import clarabel
+
+    config = config or SolverConfig()
+    settings = clarabel.DefaultSettings()
+    settings.verbose = config.verbose
+    settings.tol_gap_abs = config.tol_gap_abs
+    settings.tol_gap_rel = config.tol_gap_rel
+    settings.tol_feas = config.tol_feas
+    settings.max_iter = config.max_iter
+    if np.isfinite(config.time_limit):
+        settings.time_limit = config.time_limit
+    cones = []
+    if cp.n_zero:
+        cones.append(clarabel.ZeroConeT(cp.n_zero))
+    if cp.n_nonneg:
+        cones.append(clarabel.NonnegativeConeT(cp.n_nonneg))
+    t0 = time.perf_counter()
+    solver = clarabel.DefaultSolver(cp.P, cp.q, cp.A, cp.b, cones, settings)
+    sol = solver.solve()
+    raw = str(sol.status)
+    status = STATUS_MAP.get(raw.split(".")[-1], Status.NUMERICAL_ERROR)
+    return RawResult(status, np.asarray(sol.x), np.asarray(sol.z), int(sol.iterations),
+                     time.perf_counter() - t0, raw)

@@ -1,0 +1,550 @@
+"""ir.Model + ObjectDatabase -> GroundProgram, with the reference's semantics.
+
+Logical rules are grounded by joining the positive literals of the negated
+clause (rows that exist in the data); the other atoms are looked up after
+(closed-world 0 for missing closed atoms). Arithmetic rules join all their
+atoms, then expand summations over the constants found. Everything is numpy
+over integer id arrays; the only Python loops are over rules and atoms.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from pslc.data.database import ObjectDatabase
+from pslc.diagnostics import Diagnostic, Label
+from pslc.errors import DataError, GroundingError
+from pslc.ground.program import EQ, LE, AtomTable, GroundProgram
+from pslc.ground.relations import AtomIndex, Relation, encode_pair, expand_matches, join, unique_rows
+from pslc.model import ir
+from pslc.model.resolve import evaluate_coefficient
+
+# The reference's float tolerance for "observed at 0" / "observed at 1".
+EPSILON = 1e-5
+
+
+@dataclass(frozen=True)
+class GroundConfig:
+    """Grounding settings.
+
+    Attributes:
+        max_ground_rules: refuse a rule whose estimated (or actual) groundings exceed this.
+        missing_targets: ``"error"`` (the reference's default, ``pam.throw=true``) or
+            ``"drop"`` (drop ground rules that need an unlisted target atom).
+    """
+
+    max_ground_rules: int = 50_000_000
+    missing_targets: str = "error"
+
+
+@dataclass
+class _Rows:
+    """Ground rows of one rule before assembly (COO)."""
+
+    row: list = field(default_factory=list)
+    col: list = field(default_factory=list)
+    val: list = field(default_factory=list)
+
+
+class _Context:
+    def __init__(self, model: ir.Model, db: ObjectDatabase, config: GroundConfig):
+        self.model, self.db, self.config = model, db, config
+        self.radix = max(len(db.constants), 1)
+        self.rank = db.rank() if db.constants else np.zeros(0, np.int64)
+        names, args, sizes, truth, init = [], [], [], [], []
+        self.indexes: dict[int, AtomIndex] = {}
+        self.rows: dict[int, np.ndarray] = {}
+        self.closed: dict[int, bool] = {}
+        offset = 0
+        for p in model.predicates:
+            pd = db.predicates.get(p.name)
+            if pd is None:
+                obs_a = np.zeros((0, p.arity), np.int32)
+                obs_v = np.zeros(0)
+                tgt = np.zeros((0, p.arity), np.int32)
+                tinit = np.zeros(0)
+                closed = True
+                truth_rows = None
+            else:
+                if pd.arity != p.arity:
+                    raise DataError(Diagnostic(
+                        "PSL452", f"data for `{p.name}` has {pd.arity} arguments, the rules use {p.arity}",
+                        path=pd.observed.path or pd.targets.path,
+                        help="fix the data files' columns or the rule's atoms"))
+                obs_a, obs_v = pd.observed.args, pd.observed.values
+                tgt = pd.targets.args
+                if len(pd.targets):
+                    order = unique_rows(pd.targets.args, self.radix)
+                    tgt = pd.targets.args[order]
+                    tinit = pd.targets.values[order]
+                else:
+                    tinit = np.zeros(0)
+                closed = pd.closed
+                truth_rows = pd.truth
+            var = np.arange(offset, offset + len(tgt), dtype=np.int64)
+            self.indexes[p.id] = AtomIndex(p.arity, self.radix, tgt, var, obs_a, obs_v)
+            self.rows[p.id] = np.concatenate([obs_a, tgt]) if len(tgt) else obs_a
+            self.closed[p.id] = closed
+            names.append(p.name)
+            args.append(tgt)
+            init.append(tinit)
+            t = np.full(len(tgt), np.nan)
+            if truth_rows is not None and len(truth_rows) and len(tgt):
+                kind, tv, _ = AtomIndex(p.arity, self.radix, tgt, var, np.zeros((0, p.arity), np.int32),
+                                        np.zeros(0)).lookup(truth_rows.args)
+                ok = kind == AtomIndex.FREE
+                t[tv[ok] - offset] = truth_rows.values[ok]
+            truth.append(t)
+            sizes.append(len(tgt))
+            offset += len(tgt)
+        self.atoms = AtomTable(names, args, np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
+                               np.concatenate(truth) if truth else np.zeros(0),
+                               np.concatenate(init) if init else np.zeros(0))
+        self.missing: list[Diagnostic] = []
+
+    # -- helpers ---------------------------------------------------------------
+    def const_id(self, value: str) -> int:
+        i = self.db.constant_id(value)
+        return -1 if i is None else i
+
+    def relation(self, atom: ir.RAtom) -> Relation:
+        """The bindings an atom's existing rows give its variables (and summation variables)."""
+        data = self.rows[atom.predicate]
+        mask = np.ones(len(data), dtype=bool)
+        first: dict[int, int] = {}
+        for pos, a in enumerate(atom.args):
+            if a.kind == ir.ArgKind.CONST:
+                mask &= data[:, pos] == self.const_id(a.value)
+            elif a.var in first:
+                mask &= data[:, pos] == data[:, first[a.var]]
+            else:
+                first[a.var] = pos
+        sel = data[mask][:, list(first.values())] if first else np.zeros((int(mask.sum()), 0), np.int32)
+        return Relation(tuple(first), sel.astype(np.int32, copy=False)).distinct(self.radix)
+
+    def ground_args(self, atom: ir.RAtom, rel: Relation) -> tuple[np.ndarray, np.ndarray]:
+        """Argument ids [n, arity] of an atom under each binding, and a mask of
+        rows whose constants exist in the database."""
+        n = len(rel)
+        out = np.empty((n, len(atom.args)), dtype=np.int32)
+        ok = np.ones(n, dtype=bool)
+        for pos, a in enumerate(atom.args):
+            if a.kind == ir.ArgKind.CONST:
+                cid = self.const_id(a.value)
+                out[:, pos] = max(cid, 0)
+                if cid < 0:
+                    ok[:] = False
+            else:
+                out[:, pos] = rel.column(a.var)
+        return out, ok
+
+    def special_true(self, atom: ir.RAtom, rel: Relation) -> np.ndarray:
+        cols = []
+        for a in atom.args:
+            if a.kind == ir.ArgKind.CONST:
+                cid = self.const_id(a.value)
+                cols.append(np.full(len(rel), cid, np.int64))
+            else:
+                cols.append(rel.column(a.var).astype(np.int64))
+        left, right = cols
+        if atom.special == "==":
+            return left == right
+        if atom.special == "!=":
+            return left != right
+        # `%`: left < right in the constants' order (the reference compares the string ids)
+        if (left < 0).any() or (right < 0).any():
+            consts = self.db.constants
+
+            def strings(col, arg):
+                return np.array([consts[i] if i >= 0 else arg.value for i in col], dtype=object)
+
+            return np.asarray(strings(left, atom.args[0]) < strings(right, atom.args[1]), dtype=bool)
+        return self.rank[left] < self.rank[right]
+
+    def lookup(self, atom: ir.RAtom, rel: Relation):
+        args, ok = self.ground_args(atom, rel)
+        kind, var, value = self.indexes[atom.predicate].lookup(args)
+        kind = np.where(ok, kind, AtomIndex.MISSING).astype(np.int8)
+        return kind, var, value, args
+
+    def check_size(self, rule: ir.Rule, n: float, what: str) -> None:
+        if n > self.config.max_ground_rules:
+            line = self.model.rule_line(rule)
+            raise GroundingError(Diagnostic(
+                "PSL450", f"rule at line {line} would ground to about {int(n):,} {what}",
+                source=self.model.source, span=rule.span,
+                label=f"{int(n):,} {what} (limit {self.config.max_ground_rules:,})",
+                help="restrict the rule with more body atoms or `!=`/`%`, or raise "
+                     "`max_ground_rules` in the solver settings"))
+
+    def join_all(self, rule: ir.Rule, atoms: list[ir.RAtom], specials: list[ir.RAtom]) -> Relation:
+        """Join the atoms' relations, applying comparisons as soon as their variables are bound."""
+        rels = [self.relation(a) for a in atoms]
+        if not rels:
+            return Relation((), np.zeros((0, 0), np.int32))
+        self.check_size(rule, estimate(rels), "groundings")
+        pending = list(range(len(rels)))
+        pending.sort(key=lambda i: len(rels[i]))
+        cur = rels[pending.pop(0)]
+        todo = list(specials)
+        cur, todo = self._apply_specials(cur, todo)
+        while pending:
+            shared = [i for i in pending if set(rels[i].vars) & set(cur.vars)]
+            pick = min(shared or pending, key=lambda i: len(rels[i]))
+            pending.remove(pick)
+            nxt = rels[pick]
+            if not (set(nxt.vars) & set(cur.vars)):
+                self.check_size(rule, float(len(cur)) * len(nxt), "groundings")
+            cur = join(cur, nxt, self.radix)
+            self.check_size(rule, len(cur), "groundings")
+            cur, todo = self._apply_specials(cur, todo)
+            if len(cur) == 0:
+                break
+        return cur
+
+    def _apply_specials(self, rel: Relation, todo: list[ir.RAtom]):
+        rest = []
+        for sa in todo:
+            vs = [a.var for a in sa.args if a.kind != ir.ArgKind.CONST]
+            if all(v in rel.vars for v in vs):
+                rel = rel.select(self.special_true(sa, rel))
+            else:
+                rest.append(sa)
+        return rel, rest
+
+    def missing_target(self, rule: ir.Rule, atom: ir.RAtom, args_row: np.ndarray) -> None:
+        if len(self.missing) >= 10:
+            return
+        pred = self.model.predicates[atom.predicate]
+        consts = ", ".join(repr(self.db.constants[int(i)]) for i in args_row)
+        self.missing.append(Diagnostic(
+            "PSL451", f"ground rule needs `{pred.name}({consts})`, which is not a listed target",
+            source=self.model.source, span=atom.span, label="this atom",
+            help=f"add the atom to `{pred.name.lower()}_targets`, observe it, or ground with "
+                 "missing_targets='drop' (the reference's pam.throw=false)"))
+
+
+def estimate(rels: list[Relation]) -> float:
+    """Join size estimate: |R1| * prod |Ri| / distinct(shared vars in Ri) (uniformity)."""
+    if not rels:
+        return 0.0
+    order = sorted(rels, key=len)
+    est = float(len(order[0]))
+    bound = set(order[0].vars)
+    rest = order[1:]
+    while rest:
+        nxt = next((r for r in rest if set(r.vars) & bound), rest[0])
+        rest.remove(nxt)
+        shared = [v for v in nxt.vars if v in bound]
+        if shared and len(nxt):
+            distinct = len(unique_rows(nxt.project(tuple(shared)).data))
+            est *= len(nxt) / max(distinct, 1)
+        else:
+            est *= len(nxt)
+        bound |= set(nxt.vars)
+    return est
+
+
+# ---------------------------------------------------------------- logical ----
+def _ground_logical(ctx: _Context, rule: ir.LogicalRule):
+    p_std = [a for a in rule.positive if not a.is_special]
+    p_spec = [a for a in rule.positive if a.is_special]
+    n_std = [a for a in rule.negative if not a.is_special]
+    n_spec = [a for a in rule.negative if a.is_special]
+    rel = ctx.join_all(rule, p_std, p_spec)
+    if len(rel) == 0:
+        return None
+    for sa in n_spec:  # a true comparison in N satisfies the rule
+        rel = rel.select(~ctx.special_true(sa, rel))
+    nvars = len(rule.variables)
+    rel = Relation(rel.vars, rel.data)
+    n = len(rel)
+    keep = np.ones(n, dtype=bool)
+    const = np.full(n, 1.0 - len(p_std))
+    entries = []  # (atom, sign, kind, var, args)
+    for sign, atoms in ((1.0, p_std), (-1.0, n_std)):
+        for atom in atoms:
+            kind, var, value, args = ctx.lookup(atom, rel)
+            obs = kind == AtomIndex.OBSERVED
+            missing = kind == AtomIndex.MISSING
+            closed = ctx.closed[atom.predicate]
+            if sign > 0:
+                keep &= ~(obs & (value <= EPSILON))
+                if closed:
+                    keep &= ~missing  # closed-world 0 in P: the body is false
+            else:
+                keep &= ~(obs & (value >= 1.0 - EPSILON))
+            const += np.where(obs, sign * value, 0.0)
+            entries.append((atom, sign, kind, var, args, closed))
+    free_any = np.zeros(n, dtype=bool)
+    for atom, sign, kind, var, args, closed in entries:
+        free_any |= kind == AtomIndex.FREE
+    keep &= free_any
+    n_lit = len(p_std) + len(n_std)
+    # open atoms that are not targets: the reference's PersistedAtomManagementException
+    unlisted = np.zeros(n, dtype=bool)
+    for atom, sign, kind, var, args, closed in entries:
+        if not closed:
+            miss = keep & (kind == AtomIndex.MISSING)
+            if miss.any():
+                unlisted |= miss
+                if ctx.config.missing_targets == "error":
+                    for i in np.flatnonzero(miss)[:3]:
+                        ctx.missing_target(rule, atom, args[i])
+    keep &= ~unlisted
+    rows_idx = np.flatnonzero(keep)
+    if len(rows_idx) == 0:
+        return None
+    # COO of free atoms
+    r_list, c_list, v_list = [], [], []
+    for atom, sign, kind, var, args, closed in entries:
+        f = keep & (kind == AtomIndex.FREE)
+        r_list.append(np.flatnonzero(f))
+        c_list.append(var[f])
+        v_list.append(np.full(int(f.sum()), sign))
+    rr = np.concatenate(r_list)
+    cc = np.concatenate(c_list)
+    vv = np.concatenate(v_list)
+    if n_lit >= 2:
+        # tautology: the same free atom with both signs
+        key = rr.astype(np.int64) * (ctx.atoms.n + 1) + cc
+        order = np.argsort(key, kind="stable")
+        ks, vs = key[order], vv[order]
+        same = ks[1:] == ks[:-1]
+        opposite = same & (vs[1:] != vs[:-1])
+        if opposite.any():
+            bad_rows = np.unique(rr[order][1:][opposite])
+            keep[bad_rows] = False
+            sel = keep[rr]
+            rr, cc, vv = rr[sel], cc[sel], vv[sel]
+            rows_idx = np.flatnonzero(keep)
+    # renumber rows
+    new_id = np.full(n, -1, dtype=np.int64)
+    new_id[rows_idx] = np.arange(len(rows_idx))
+    mat = sp.csr_matrix((vv, (new_id[rr], cc)), shape=(len(rows_idx), ctx.atoms.n))
+    mat.sum_duplicates()
+    binding = np.empty((len(rows_idx), nvars), dtype=np.int32)
+    for j, v in enumerate(rel.vars):
+        binding[:, v] = rel.data[rows_idx, j]
+    return mat, const[rows_idx], binding, n_lit >= 2
+
+
+# ------------------------------------------------------------- arithmetic ----
+def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
+    sumv = rule.sum_variables
+    std_terms = [t for t in rule.terms if not t.atom.is_special]
+    specials = [t.atom for t in rule.terms if t.atom.is_special]
+    rel_all = ctx.join_all(rule, [t.atom for t in std_terms], [])
+    plain = tuple(v for v in rel_all.vars if v not in sumv)
+    if len(rel_all) == 0:
+        return None
+    rel = rel_all.project(plain).distinct(ctx.radix) if plain else Relation((), np.zeros((1, 0), np.int32))
+    rel, rest = ctx._apply_specials(rel, specials)
+    n = len(rel)
+    if n == 0:
+        return None
+    r_list, c_list, v_list = [], [], []
+    obs_sum = np.zeros(n)
+    unlisted = np.zeros(n, dtype=bool)
+    card: dict[int, np.ndarray] = {}
+    term_parts = []
+    for t in std_terms:
+        a = t.atom
+        if not any(x.kind == ir.ArgKind.SUM for x in a.args):
+            kind, var, value, args = ctx.lookup(a, rel)
+            term_parts.append((t, np.arange(n), kind, var, value, args))
+            continue
+        b_idx, kind, var, value, cand_vals = _summation_candidates(ctx, rule, a, rel)
+        for sv, vals in cand_vals.items():
+            card[sv] = np.bincount(b_idx, minlength=n)
+        term_parts.append((t, b_idx, kind, var, value, None))
+    coef_cache = _CoefficientEvaluator(rule, card, n)
+    for t, b_idx, kind, var, value, args in term_parts:
+        coef = coef_cache.term(t)[b_idx]
+        free = kind == AtomIndex.FREE
+        obs = kind == AtomIndex.OBSERVED
+        np.add.at(obs_sum, b_idx[obs], coef[obs] * value[obs])
+        if not ctx.closed[t.atom.predicate]:
+            miss = kind == AtomIndex.MISSING
+            if miss.any():
+                unlisted[b_idx[miss]] = True
+                if ctx.config.missing_targets == "error" and args is not None:
+                    for i in np.flatnonzero(miss)[:3]:
+                        ctx.missing_target(rule, t.atom, args[i])
+        nz = free & (coef != 0.0)
+        r_list.append(b_idx[nz])
+        c_list.append(var[nz])
+        v_list.append(coef[nz])
+    rhs = coef_cache.constant() - obs_sum
+    rr = np.concatenate(r_list) if r_list else np.zeros(0, np.int64)
+    cc = np.concatenate(c_list) if c_list else np.zeros(0, np.int64)
+    vv = np.concatenate(v_list) if v_list else np.zeros(0)
+    mat = sp.csr_matrix((vv, (rr, cc)), shape=(n, ctx.atoms.n))
+    mat.sum_duplicates()
+    mat.eliminate_zeros()
+    nnz = np.diff(mat.indptr)
+    keep = (nnz > 0) & ~unlisted
+    # single-atom rules that no value in [0, 1] can violate
+    single = keep & (nnz == 1)
+    if single.any():
+        a = np.zeros(n)
+        a[single] = mat.data[mat.indptr[:-1][single]]
+        lo, hi = np.minimum(a, 0.0), np.maximum(a, 0.0)
+        if rule.comparator == ">=":
+            keep &= ~(single & (rhs <= lo))
+        elif rule.comparator == "<=":
+            keep &= ~(single & (rhs >= hi))
+    rows_idx = np.flatnonzero(keep)
+    if len(rows_idx) == 0:
+        return None
+    mat = mat[rows_idx]
+    binding = np.full((len(rows_idx), len(rule.variables)), -1, dtype=np.int32)
+    for j, v in enumerate(rel.vars):
+        binding[:, v] = rel.data[rows_idx, j]
+    return mat, rhs[rows_idx], binding
+
+
+def _summation_candidates(ctx: _Context, rule: ir.ArithmeticRule, atom: ir.RAtom, rel: Relation):
+    """Expand a summation atom: for each binding, the rows of its predicate that match."""
+    data = ctx.rows[atom.predicate]
+    mask = np.ones(len(data), dtype=bool)
+    for pos, a in enumerate(atom.args):
+        if a.kind == ir.ArgKind.CONST:
+            mask &= data[:, pos] == ctx.const_id(a.value)
+    cand = data[mask]
+    cand = cand[unique_rows(cand, ctx.radix)] if len(cand) else cand
+    fixed = [(pos, a.var) for pos, a in enumerate(atom.args) if a.kind == ir.ArgKind.VAR]
+    if fixed:
+        lk, rk = encode_pair([rel.column(v) for _, v in fixed], [cand[:, p] for p, _ in fixed], ctx.radix)
+        b_idx, c_idx = expand_matches(lk, rk)
+    else:
+        b_idx = np.repeat(np.arange(len(rel)), len(cand))
+        c_idx = np.tile(np.arange(len(cand)), len(rel))
+    rows = cand[c_idx]
+    sum_pos = {a.var: pos for pos, a in enumerate(atom.args) if a.kind == ir.ArgKind.SUM}
+    # filters on this atom's summation variables
+    keep = np.ones(len(b_idx), dtype=bool)
+    for sv, lits in rule.filters:
+        if sv not in sum_pos:
+            continue
+        for lit in lits:
+            truth = _filter_literal(ctx, rule, lit, rel, b_idx, sv, rows[:, sum_pos[sv]])
+            keep &= truth != lit.negated
+    b_idx, rows = b_idx[keep], rows[keep]
+    kind, var, value = ctx.indexes[atom.predicate].lookup(rows)
+    return b_idx, kind, var, value, {sv: rows[:, p] for sv, p in sum_pos.items()}
+
+
+def _filter_literal(ctx, rule, lit: ir.FilterLiteral, rel: Relation, b_idx, sv: int, sv_vals) -> np.ndarray:
+    cols = {v: rel.column(v)[b_idx] for v in rel.vars}
+    cols[sv] = sv_vals
+    sub = Relation(tuple(cols), np.stack([cols[v] for v in cols], axis=1) if cols else
+                   np.zeros((len(b_idx), 0), np.int32))
+    if lit.atom.is_special:
+        return ctx.special_true(lit.atom, sub)
+    kind, var, value, _ = ctx.lookup(lit.atom, sub)
+    return (kind == AtomIndex.OBSERVED) & (value > 0.0)
+
+
+class _CoefficientEvaluator:
+    """Coefficients per binding; only ``|X|`` makes them vary."""
+
+    def __init__(self, rule: ir.ArithmeticRule, card: dict[int, np.ndarray], n: int):
+        self.rule, self.card, self.n = rule, card, n
+
+    def _eval(self, coef, folded):
+        if folded is not None:
+            return np.full(self.n, folded)
+        names = self.rule.variables
+        cols = {names[v]: c for v, c in self.card.items()}
+        keys = np.stack(list(cols.values()), axis=1) if cols else np.zeros((self.n, 0), np.int64)
+        uniq, inv = np.unique(keys, axis=0, return_inverse=True)
+        vals = np.array([evaluate_coefficient(coef, dict(zip(cols, map(int, u)))) for u in uniq])
+        return vals[inv.reshape(-1)]
+
+    def term(self, t: ir.LinearTerm) -> np.ndarray:
+        return self._eval(t.coefficient, t.value)
+
+    def constant(self) -> np.ndarray:
+        return self._eval(self.rule.constant, self.rule.constant_value)
+
+
+# ------------------------------------------------------------------ entry ----
+def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | None = None) -> GroundProgram:
+    """Ground every rule of ``model`` over ``database``.
+
+    Raises:
+        GroundingError: a rule would exceed ``config.max_ground_rules``.
+        DataError: a ground rule needs an open atom that is not a target
+            (with ``missing_targets="error"``, the reference's default).
+    """
+    config = config or GroundConfig()
+    t0 = time.perf_counter()
+    ctx = _Context(model, database, config)
+    pots, cons = [], []
+    bindings: list[np.ndarray] = []
+    for rule in model.rules:
+        if isinstance(rule, ir.LogicalRule):
+            out = _ground_logical(ctx, rule)
+            if out is None:
+                bindings.append(np.zeros((0, len(rule.variables)), np.int32))
+                continue
+            mat, const, binding, hinge = out
+            bindings.append(binding)
+            m = mat.shape[0]
+            b = np.arange(m)
+            if rule.is_hard:
+                cons.append((mat, -const, np.full(m, LE, np.int8), rule.index, b))
+            else:
+                pots.append((mat, const, rule.index, 2 if rule.squared else 1, hinge, b))
+        else:
+            out = _ground_arithmetic(ctx, rule)
+            if out is None:
+                bindings.append(np.zeros((0, len(rule.variables)), np.int32))
+                continue
+            mat, rhs, binding = out
+            bindings.append(binding)
+            m = mat.shape[0]
+            b = np.arange(m)
+            cmp = rule.comparator
+            if rule.is_hard:
+                if cmp == ">=":
+                    cons.append((-mat, -rhs, np.full(m, LE, np.int8), rule.index, b))
+                else:
+                    cons.append((mat, rhs, np.full(m, EQ if cmp == "=" else LE, np.int8), rule.index, b))
+            else:
+                p = 2 if rule.squared else 1
+                if cmp in ("<=", "="):
+                    pots.append((mat, -rhs, rule.index, p, True, b))
+                if cmp in (">=", "="):
+                    pots.append((-mat, rhs, rule.index, p, True, b))
+    if ctx.missing:
+        raise DataError(ctx.missing)
+    n = ctx.atoms.n
+    empty = sp.csr_matrix((0, n))
+
+    def stack(mats):
+        return sp.vstack(mats, format="csr") if mats else empty
+
+    prog = GroundProgram(
+        model=model, database=database, atoms=ctx.atoms,
+        pot_matrix=stack([p[0] for p in pots]),
+        pot_constant=np.concatenate([p[1] for p in pots]) if pots else np.zeros(0),
+        pot_rule=np.concatenate([np.full(p[0].shape[0], p[2], np.int32) for p in pots]) if pots else np.zeros(0, np.int32),
+        pot_power=np.concatenate([np.full(p[0].shape[0], p[3], np.int8) for p in pots]) if pots else np.zeros(0, np.int8),
+        pot_hinge=np.concatenate([np.full(p[0].shape[0], p[4], bool) for p in pots]) if pots else np.zeros(0, bool),
+        pot_binding=np.concatenate([p[5] for p in pots]) if pots else np.zeros(0, np.int64),
+        con_matrix=stack([c[0] for c in cons]),
+        con_rhs=np.concatenate([c[1] for c in cons]) if cons else np.zeros(0),
+        con_sense=np.concatenate([c[2] for c in cons]) if cons else np.zeros(0, np.int8),
+        con_rule=np.concatenate([np.full(c[0].shape[0], c[3], np.int32) for c in cons]) if cons else np.zeros(0, np.int32),
+        con_binding=np.concatenate([c[4] for c in cons]) if cons else np.zeros(0, np.int64),
+        bindings=bindings,
+        weights=np.array([np.nan if r.weight is None else r.weight for r in model.rules], dtype=np.float64),
+    )
+    prog.timings["ground_s"] = time.perf_counter() - t0
+    return prog
