@@ -177,9 +177,14 @@ def schema_from_data_file(raw: dict, path: Path | str) -> Schema:
 
 
 def find_schema(rules_path: Path) -> Path | None:
-    """The schema beside a rule file: ``<stem>.schema.toml``, then ``schema.toml``."""
+    """The schema beside a rule file: ``<stem>.schema.toml``, then ``schema.toml``, then
+    the only ``*.schema.toml`` in the folder (so variants of one rule set can share it)."""
     for cand in (rules_path.with_name(rules_path.stem + ".schema.toml"),
                  rules_path.with_name("schema.toml")):
         if cand.is_file():
             return cand
-    return None
+    try:
+        others = sorted(p for p in rules_path.parent.glob("*.schema.toml") if p.is_file())
+    except OSError:
+        return None
+    return others[0] if len(others) == 1 else None

@@ -1,28 +1,41 @@
 """Rule text -> :class:`pslc.syntax.ast.Program`, with every error as a diagnostic.
 
-Parsing runs in three steps:
+Parsing runs in four steps:
 
-1. lex the whole text (lark's basic lexer), recovering after a bad character,
-   an unterminated string or an unterminated comment;
+1. lex the whole text with one regular expression built from the grammar's own
+   terminal definitions (same priorities and order as lark's basic lexer),
+   recovering after a bad character, an unterminated string or an
+   unterminated comment (:func:`_lex`);
 2. cut the token stream into chunks at places where a new rule must start
    (a weight ``w:``, or after ``.``/``^2``/``}`` that no filter follows), so a
    broken rule does not hide the errors in the rules after it;
-3. parse each chunk with the LALR parser and turn its tree into AST rules
-   (:class:`_Builder`), checking the shape the reference grammar imposes.
+3. parse each chunk with the LALR parser. LALR parsing depends only on the
+   token *types*, and an atom ``Name(arg, ...)`` always parses the same way
+   wherever it occurs, so a chunk's *shape* is its type sequence with each
+   atom folded into one symbol. The first chunk of each shape is parsed by
+   lark; its tree becomes a *skeleton* (nested tuples whose leaves are
+   positions in the shape) that every later chunk of that shape reuses with
+   its own tokens. Only successful parses are cached: a chunk that does not
+   parse always goes through lark, so diagnostics are exactly lark's;
+4. turn each skeleton into AST rules (:class:`_Builder`), checking the shape
+   the reference grammar imposes.
 
 Only this module knows lark trees.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Iterator
+import functools
+import gc
+import itertools
+import re
 
 from pslc import codes as _codes  # noqa: F401  (registry must be importable)
 from pslc.diagnostics import Diagnostic
 from pslc.errors import ParseError
 from pslc.source import SourceFile, Span
 from pslc.syntax import ast
+from pslc.syntax._fast import maker as _maker
 from pslc.syntax.grammar import parser as _parser
 
 _READABLE = {
@@ -51,84 +64,300 @@ class _Failure(Exception):
         self.code, self.message, self.span, self.help, self.label = code, message, span, help, label
 
 
-# ------------------------------------------------------------------ lexing ----
-def _lex(source: SourceFile, diags: list[Diagnostic], comments: list[ast.Comment]) -> list:
-    lark = _parser()
-    text = source.text
-    out: list = []
-    pos = 0
-    import lark as lark_mod
-    import lark.exceptions as lx
+# Fast constructors (same objects as the dataclasses' own __init__, see _fast.py).
+_mk_span = _maker(Span)
+_mk_var = _maker(ast.Variable)
+_mk_const = _maker(ast.Constant)
+_mk_sumvar = _maker(ast.SumVariable)
+_mk_atom = _maker(ast.Atom)
+_mk_special = _maker(ast.SpecialAtom)
+_mk_literal = _maker(ast.Literal)
+_mk_number = _maker(ast.Number)
+_mk_logical = _maker(ast.LogicalRule)
+_mk_comment = _maker(ast.Comment)
 
-    while pos <= len(text):
-        try:
-            for t in lark.lex(text[pos:], dont_ignore=True):
-                s = pos + t.start_pos
-                e = pos + t.end_pos
-                typ = t.type
-                if typ == "WS":
-                    continue
-                if typ in ("LINE_COMMENT", "BLOCK_COMMENT"):
-                    comments.append(ast.Comment(str(t), Span(s, e)))
-                    continue
-                if pos:
-                    t = lark_mod.Token(typ, str(t), start_pos=s, end_pos=e)
-                out.append(t)
-            break
-        except lx.UnexpectedCharacters as err:
-            at = pos + err.pos_in_stream
-            ch = text[at]
+
+# ------------------------------------------------------------------ lexing ----
+# One character per token type, for the shape keys and the regular expressions
+# over the token stream below. Types not listed get a private-use character.
+_CODE_CHARS = {
+    "IDENT": "i", "NUMBER": "n", "STRING": "s", "EXPONENT": "e", "THEN": ">", "IMPLIEDBY": "<",
+    "AND": "&", "OR": "|", "NOT": "~", "TERM_OPERATOR": "o", "RELATION": "r", "MIN_MAX": "m",
+    "PLUS": "+", "MINUS": "-", "STAR": "*", "SLASH": "/", "DOT": ".", "COLON": ":", "COMMA": ",",
+    "LPAR": "(", "RPAR": ")", "LBRACE": "{", "RBRACE": "}", "LSQB": "[", "RSQB": "]",
+}
+# an atom with plain arguments: Name(X, 'c', +Y)
+_ATOM_RE = re.compile(r"i\((?:\+i|[is])(?:,(?:\+i|[is]))*\)")
+_END_RE = re.compile(r"[.e}](?!\{)")      # a rule may end after these (unless a filter follows)
+_START_RE = re.compile(r"-?n:")           # a weight starts a rule
+ATOM_KIND = "atom"
+
+
+def _noncapturing(regex: str) -> str | None:
+    """``regex`` with every capturing group made non-capturing (``None`` if unsure)."""
+    out = []
+    i, n = 0, len(regex)
+    in_class = False
+    while i < n:
+        c = regex[i]
+        if c == "\\":
+            out.append(regex[i:i + 2])
+            i += 2
+            continue
+        if in_class:
+            if c == "]":
+                in_class = False
+            out.append(c)
+        elif c == "[":
+            in_class = True
+            out.append(c)
+            j = i + 1
+            if j < n and regex[j] == "^":
+                out.append("^")
+                j += 1
+            if j < n and regex[j] == "]":
+                out.append("]")
+                j += 1
+            i = j
+            continue
+        elif c == "(" and not regex.startswith("(?", i):
+            out.append("(?:")
+        elif c == "(" and regex.startswith("(?P<", i):
+            return None
+        else:
+            out.append(c)
+        i += 1
+    result = "".join(out)
+    try:
+        if re.compile(result).groups:
+            return None
+    except re.error:
+        return None
+    return result
+
+
+class _LexSpec:
+    """The lexer, derived from the grammar's terminals (lark's order and priorities)."""
+
+    def __init__(self):
+        lexer = _parser().parser.lexer
+        lexer.scanner  # noqa: B018 - builds lark's callbacks (keyword-in-regex terminals)
+        if lexer.callback:  # pragma: no cover - this grammar has none
+            raise RuntimeError("grammar terminals need lark callbacks; extend pslc.syntax.parse._lex")
+        terms = list(lexer.terminals)  # sorted as lark's BasicLexer tries them
+        self.ignore = frozenset(str(n) for n in lexer.ignore_types)
+        self.names = [str(t.name) for t in terms]
+        chars = dict(_CODE_CHARS)
+        spare = iter(chr(c) for c in range(0xE000, 0xF8FF))
+        for name in self.names:
+            if name not in chars:
+                chars[name] = next(spare)
+        self.code = chars
+        self.skip = {str(t.name) for t in terms if t.name in self.ignore
+                     and re.compile(t.pattern.to_regexp()).fullmatch(" ")}
+        spaces = _space_chars(terms, self.skip)
+        self.del_spaces = str.maketrans("", "", spaces) if spaces else None
+        # slow path: one anchored match per token, with an error alternative
+        alts = "|".join(f"(?P<{t.name}>{t.pattern.to_regexp()})" for t in terms)
+        self.master = re.compile(f"{alts}|(?P<_ERROR>[\\s\\S])", _parser().lexer_conf.g_regex_flags)
+        # fast path: re.split on all non-whitespace terminals as one group
+        inner = [_noncapturing(t.pattern.to_regexp()) for t in terms if t.name not in self.skip]
+        self.splitter = None
+        if self.del_spaces is not None and all(x is not None for x in inner):
+            self.splitter = re.compile("(" + "|".join(f"(?:{x})" for x in inner) + ")",
+                                       _parser().lexer_conf.g_regex_flags)
+        self.classify_re = re.compile(
+            "|".join(f"(?P<{t.name}>{t.pattern.to_regexp()})" for t in terms if t.name not in self.skip),
+            _parser().lexer_conf.g_regex_flags)
+        self.memo: dict[str, str] = {}
+        self.comment_codes = "".join(chars[n] for n in self.ignore if n not in self.skip)
+
+    def type_of(self, value: str) -> str:
+        t = self.memo.get(value)
+        if t is None:
+            t = self.classify_re.match(value).lastgroup
+            if len(self.memo) < 200_000:
+                self.memo[value] = t
+        return t
+
+
+def _space_chars(terms, skip) -> str | None:
+    """The characters the skipped (whitespace) terminals are made of, if they are
+    character runs that the fast lexer can drop between tokens."""
+    pats = [re.compile(t.pattern.to_regexp()) for t in terms if t.name in skip]
+    chars = "".join(chr(c) for c in range(0x3100) if any(p.fullmatch(chr(c)) for p in pats))
+    if not chars or not all(p.fullmatch(chars * 2) for p in pats[:1]) or len(pats) != 1:
+        return None
+    return chars
+
+
+@functools.cache
+def _spec() -> _LexSpec:
+    return _LexSpec()
+
+
+class _Tokens:
+    """The tokens of a text as parallel lists, and their type codes as one string."""
+
+    __slots__ = ("types", "values", "starts", "ends", "code")
+
+    def __init__(self, types, values, starts, ends, code):
+        self.types, self.values, self.starts, self.ends, self.code = types, values, starts, ends, code
+
+    def __len__(self) -> int:
+        return len(self.types)
+
+    def lark(self, lo: int, hi: int) -> list:
+        from lark import Token
+
+        T, V, S, E = self.types, self.values, self.starts, self.ends
+        return [Token(T[i], V[i], start_pos=S[i], end_pos=E[i]) for i in range(lo, hi)]
+
+
+def _lex(source: SourceFile, diags: list[Diagnostic], comments: list[ast.Comment]) -> _Tokens:
+    spec = _spec()
+    text = source.text
+    if spec.splitter is not None:
+        toks = _lex_fast(spec, text, comments)
+        if toks is not None:
+            return toks
+    return _lex_slow(spec, source, diags, comments)
+
+
+def _lex_fast(spec: _LexSpec, text: str, comments: list) -> _Tokens | None:
+    """``re.split`` lexing for text without lexical errors; ``None`` when there are some."""
+    parts = spec.splitter.split(text)
+    if "".join(parts[0::2]).translate(spec.del_spaces):
+        return None  # something between tokens that is not whitespace: a lexical error
+    values = parts[1::2]
+    offs = list(itertools.accumulate(map(len, parts)))
+    starts = offs[0::2]
+    del starts[-1]
+    ends = offs[1::2]
+    memo = spec.memo
+    get = memo.get
+    type_of = spec.type_of
+    types = [get(v) or type_of(v) for v in values]
+    chars = spec.code
+    code = "".join(map(chars.__getitem__, types))
+    if spec.comment_codes and any(c in code for c in spec.comment_codes):
+        ign = spec.ignore
+        keep = []
+        for i, t in enumerate(types):
+            if t in ign:
+                comments.append(_mk_comment(values[i], _mk_span(starts[i], ends[i])))
+            else:
+                keep.append(i)
+        types = [types[i] for i in keep]
+        values = [values[i] for i in keep]
+        starts = [starts[i] for i in keep]
+        ends = [ends[i] for i in keep]
+        code = "".join(map(chars.__getitem__, types))
+    slash = chars.get("SLASH")
+    if slash is not None and slash in code and "/*" in text:
+        for i in (m.start() for m in re.finditer(re.escape(slash), code)):
+            if text.startswith("/*", starts[i]):
+                return None  # an unterminated block comment: the slow path reports it
+    return _Tokens(types, values, starts, ends, code)
+
+
+def _lex_slow(spec: _LexSpec, source: SourceFile, diags: list[Diagnostic],
+              comments: list[ast.Comment]) -> _Tokens:
+    """Token by token, recovering after a lexical error."""
+    text = source.text
+    n = len(text)
+    match = spec.master.match
+    ign = spec.ignore
+    skip = spec.skip
+    types, values, starts, ends = [], [], [], []
+    pos = 0
+    while pos < n:
+        m = match(text, pos)
+        typ = m.lastgroup
+        end = m.end()
+        if typ == "_ERROR":
+            ch = text[pos]
             if ch in "'\"":
-                nl = text.find("\n", at)
-                stop = len(text) if nl == -1 else nl
+                nl = text.find("\n", pos)
+                stop = n if nl == -1 else nl
                 diags.append(Diagnostic(
-                    "PSL005", "unterminated string", source=source, span=Span(at, stop),
+                    "PSL005", "unterminated string", source=source, span=Span(pos, stop),
                     label="the quote is never closed",
                     help=f"close the constant with a matching {ch}, or escape quotes inside it as \\{ch}"))
                 pos = stop
             else:
                 diags.append(Diagnostic(
-                    "PSL004", f"unexpected character `{ch}`", source=source, span=Span(at, at + 1),
+                    "PSL004", f"unexpected character `{ch}`", source=source, span=Span(pos, pos + 1),
                     help="PSL rules use names, quoted constants, numbers and the operators "
                          "`& | ~ ! >> -> << <- == != % = <= >= + - * / ^2 :`"))
-                pos = at + 1
-    # An unterminated /* lexes as SLASH STAR (a closed one is a BLOCK_COMMENT).
-    for i, t in enumerate(out):
-        if t.type == "SLASH" and text.startswith("/*", t.start_pos):
+                pos += 1
+            continue
+        if typ in ign:
+            if typ not in skip:
+                comments.append(ast.Comment(m.group(), Span(pos, end)))
+        elif typ == "SLASH" and text.startswith("/*", pos):
+            # An unterminated /* (a closed one is a BLOCK_COMMENT): the rest is comment.
             diags.append(Diagnostic(
                 "PSL006", "unterminated block comment", source=source,
-                span=Span(t.start_pos, t.start_pos + 2), label="this `/*` is never closed",
+                span=Span(pos, pos + 2), label="this `/*` is never closed",
                 help="close the comment with `*/`"))
-            comments.append(ast.Comment(text[t.start_pos:], Span(t.start_pos, len(text))))
-            del out[i:]
+            comments.append(ast.Comment(text[pos:], Span(pos, n)))
             break
-    return out
+        else:
+            types.append(typ)
+            values.append(m.group())
+            starts.append(pos)
+            ends.append(end)
+        pos = end
+    chars = spec.code
+    return _Tokens(types, values, starts, ends, "".join(map(chars.__getitem__, types)))
 
 
-def _chunks(toks: list) -> Iterator[list]:
-    """Cut tokens where a new rule must begin."""
-    start = 0
-    n = len(toks)
-    i = 0
-    while i < n:
-        t = toks[i]
-        boundary_before = i > start and (
-            (t.type == "NUMBER" and i + 1 < n and toks[i + 1].type == "COLON"
-             and not (toks[i - 1].type == "DOT" and toks[i - 1].end_pos == t.start_pos))
-            or (t.type == "MINUS" and i + 2 < n and toks[i + 1].type == "NUMBER"
-                and toks[i + 2].type == "COLON"))
-        if boundary_before:
-            yield toks[start:i]
-            start = i
-        if t.type in ("DOT", "EXPONENT", "RBRACE") and not (i + 1 < n and toks[i + 1].type == "LBRACE"):
-            # `.` inside a broken number like `.1` or `1.e5` is not a terminator
-            if not (t.type == "DOT" and i + 1 < n and toks[i + 1].type == "NUMBER"
-                    and toks[i + 1].start_pos == t.end_pos):
-                yield toks[start:i + 1]
-                start = i + 1
-        i += 1
-    if start < n:
-        yield toks[start:]
+# ----------------------------------------------------------------- chunking ----
+def _fold_atoms(toks: _Tokens) -> tuple[str, list[int], list[int]]:
+    """The shape string (each plain atom folded into ``A``) and, per shape position,
+    its first and last token index."""
+    code = toks.code
+    ks: list[int] = []
+    ke: list[int] = []
+    pieces = []
+    prev = 0
+    for m in _ATOM_RE.finditer(code):
+        a, b = m.span()
+        if a > prev:
+            r = range(prev, a)
+            ks.extend(r)
+            ke.extend(r)
+            pieces.append(code[prev:a])
+        ks.append(a)
+        ke.append(b - 1)
+        pieces.append("A")
+        prev = b
+    n = len(code)
+    if prev < n:
+        r = range(prev, n)
+        ks.extend(r)
+        ke.extend(r)
+        pieces.append(code[prev:])
+    return "".join(pieces), ks, ke
+
+
+def _chunk_bounds(shape: str, ks: list[int], toks: _Tokens) -> list[int]:
+    """Shape positions where chunks begin (sorted, first 0, last ``len(shape)``)."""
+    S, E = toks.starts, toks.ends
+    cuts = {0, len(shape)}
+    for m in _END_RE.finditer(shape):
+        i = m.start()
+        # `.` inside a broken number like `.1` or `1.e5` is not a terminator
+        if shape[i] == "." and shape.startswith("n", i + 1) and S[ks[i + 1]] == E[ks[i]]:
+            continue
+        cuts.add(i + 1)
+    for m in _START_RE.finditer(shape):
+        i = m.start()
+        if shape[i] == "n" and i > 0 and shape[i - 1] == "." and E[ks[i - 1]] == S[ks[i]]:
+            continue  # `.5:` is a broken number, reported as such
+        cuts.add(i)
+    return sorted(cuts)
 
 
 # ----------------------------------------------------------------- parsing ----
@@ -212,8 +441,7 @@ def _hint(tok, expected: set[str]) -> str:
 
 
 def _parse_chunk(source: SourceFile, chunk: list):
-    """Parse one chunk; returns (tree | None, diagnostic | None)."""
-    import lark
+    """Parse one chunk of lark tokens; returns (tree | None, diagnostic | None, index)."""
     from lark.exceptions import UnexpectedToken
 
     ip = _parser().parse_interactive("")
@@ -248,23 +476,239 @@ def _split_around(text: str, chunk: list, at: int) -> tuple[list, list]:
     return before, chunk[j:]
 
 
+# ----------------------------------------------------------------- skeletons ----
+class _Inconsistent(Exception):
+    """A tree that does not map onto the chunk's shape (then it is not cached)."""
+
+
+def _skeleton(tree, at_start: dict, at_end: dict):
+    """A lark tree as nested tuples ``(kind, first, last, *children)``: ``first`` and
+    ``last`` are the positions of its first and last token (lark's span), a child is a
+    node or the position of a token; an atom is ``("atom", first, last)``."""
+    if not hasattr(tree, "data"):
+        try:
+            return at_start[tree.start_pos]
+        except KeyError:
+            raise _Inconsistent() from None
+    meta = tree.meta
+    try:
+        lo = at_start[meta.start_pos]
+        hi = at_end[meta.end_pos]
+    except (KeyError, AttributeError):
+        raise _Inconsistent() from None
+    if tree.data == ATOM_KIND:
+        return (ATOM_KIND, lo, hi)
+    return (tree.data, lo, hi) + tuple(_skeleton(c, at_start, at_end) for c in tree.children)
+
+
+def _count_atoms(node) -> int:
+    if type(node) is int:
+        return 0
+    if node[0] == ATOM_KIND:
+        return 1
+    return sum(_count_atoms(c) for c in node[3:])
+
+
+def _shape_skeleton(tree, shape: str, a: int, b: int, ks: list[int], ke: list[int],
+                    toks: _Tokens):
+    """The cacheable skeleton of a parsed chunk (shape positions relative to ``a``),
+    or ``None`` if the tree does not fit the shape."""
+    S, E = toks.starts, toks.ends
+    at_start = {S[ks[k]]: k - a for k in range(a, b)}
+    at_end = {E[ke[k]]: k - a for k in range(a, b)}
+    try:
+        skel = tuple(_skeleton(r, at_start, at_end) for r in tree.children)
+    except _Inconsistent:
+        return None
+    n_atoms = shape.count("A", a, b)
+    if sum(_count_atoms(r) for r in skel) != n_atoms or not _atoms_folded(skel, shape, a):
+        return None
+    return skel
+
+
+def _atoms_folded(node, shape: str, a: int) -> bool:
+    if type(node) is int:
+        return True
+    if node and type(node[0]) is tuple:  # a tuple of rules
+        return all(_atoms_folded(r, shape, a) for r in node)
+    if node[0] == ATOM_KIND:
+        return node[1] == node[2] and shape[a + node[1]] == "A"
+    return all(_atoms_folded(c, shape, a) for c in node[3:])
+
+
+class _Driver:
+    """LALR(1) over lark's own parse table, building skeletons directly.
+
+    It mirrors lark's tree builder (``?rule`` with one child inlined, ``_rule``
+    and ``__star`` helpers spliced into their parent, anonymous tokens filtered,
+    a node's span from its first to its last token) but makes tuples instead of
+    trees; an ``atom`` becomes ``("atom", first, last)``. A test checks it
+    against lark's trees. It only says *whether* a chunk parses; the diagnostic
+    for one that does not comes from lark.
+    """
+
+    def __init__(self):
+        from lark.parsers.lalr_analysis import Shift
+
+        inner = _parser().parser.parser.parser
+        table = inner.parse_table
+        self.start = table.start_states["start"]
+        self.end = table.end_states["start"]
+        infos: dict = {}
+        rows = {}
+        for state, acts in table.states.items():
+            row = {}
+            for term, (action, arg) in acts.items():
+                term = str(term)  # lark's names are Tokens: slow to compare
+                if action is Shift:
+                    row[term] = (True, arg)
+                else:
+                    info = infos.get(id(arg))
+                    if info is None:
+                        info = infos[id(arg)] = self._rule_info(arg)
+                    row[term] = (False, info)
+            rows[state] = row
+        self.rows = rows
+
+    @staticmethod
+    def _rule_info(rule):
+        opts = rule.options
+        keep = opts.keep_all_tokens
+        include = tuple((i, not sym.is_term and sym.name.startswith("_"))
+                        for i, sym in enumerate(rule.expansion)
+                        if keep or not (sym.is_term and sym.filter_out))
+        name = str(rule.alias or opts.template_source or rule.origin.name)
+        expand1 = bool(opts.expand1 and not rule.alias)
+        return (str(rule.origin.name), len(rule.expansion), include, expand1, name, name == ATOM_KIND)
+
+    def run(self, types: list[str], positions: list[int]):
+        """The rule skeletons of a token sequence, or ``None`` if it does not parse."""
+        rows = self.rows
+        states = [self.start]
+        values: list = []
+        end = self.end
+        n = len(types)
+        i = 0
+        while True:
+            typ = types[i] if i < n else "$END"
+            act = rows[states[-1]].get(typ)
+            if act is None:
+                return None
+            shift, arg = act
+            if shift:
+                if i >= n:  # pragma: no cover - lark never shifts $END
+                    return None
+                states.append(arg)
+                values.append(positions[i])
+                i += 1
+                continue
+            origin, size, include, expand1, name, is_atom = arg
+            s = values[-size:]
+            del states[-size:]
+            del values[-size:]
+            first, last = s[0], s[-1]
+            lo = first if type(first) is int else first[1]
+            hi = last if type(last) is int else last[2]
+            if is_atom:
+                value = (ATOM_KIND, lo, hi)
+            else:
+                kids: list = []
+                for j, expand in include:
+                    c = s[j]
+                    if expand:
+                        kids.extend(c[3:])
+                    else:
+                        kids.append(c)
+                if expand1 and len(kids) == 1:
+                    value = kids[0]
+                else:
+                    value = (name, lo, hi, *kids)
+            goto = rows[states[-1]].get(origin)
+            if goto is None:  # pragma: no cover - a well-formed table always has it
+                return None
+            states.append(goto[1])
+            values.append(value)
+            if i >= n and states[-1] == end:
+                return tuple(values[-1][3:])
+
+
+@functools.cache
+def _driver() -> _Driver:
+    return _Driver()
+
+
+_CACHE: dict[str, tuple] = {}
+_CACHE_LIMIT = 100_000
+
+
+def clear_cache() -> None:
+    """Forget the parsed chunk shapes (for benchmarks and tests)."""
+    _CACHE.clear()
+
+
+def _kind(node) -> str | None:
+    return node[0] if type(node) is tuple else None
+
+
+def _has_kind(node, kinds) -> bool:
+    if type(node) is not tuple:
+        return False
+    if node[0] in kinds:
+        return True
+    return any(_has_kind(c, kinds) for c in node[3:])
+
+
+_ATOMIC = ("atom", "special_atom")
+_COMPOUND = ("and_", "or_", "implies", "implied_by")
+
+
+def _is_compound(node) -> bool:
+    k = _kind(node)
+    return k in _COMPOUND or (k == "paren" and _is_compound(node[3]))
+
+
+def _has_atom(node) -> bool:
+    return _has_kind(node, _ATOMIC)
+
+
 # ------------------------------------------------------------- AST building ----
-def _span(node) -> Span:
-    if hasattr(node, "meta") and not node.meta.empty:
-        return Span(node.meta.start_pos, node.meta.end_pos)
-    return Span(node.start_pos, node.end_pos)
-
-
 class _Builder:
-    """Turns one lark rule tree into an AST rule, raising :class:`_Failure`."""
+    """Turns rule skeletons into AST rules, raising :class:`_Failure`.
 
-    def __init__(self, source: SourceFile):
+    Positions in a skeleton are shape positions relative to ``base``; ``ks``/``ke``
+    give the first/last token index of each shape position.
+    """
+
+    def __init__(self, source: SourceFile, toks: _Tokens):
         self.source = source
+        self.T, self.V, self.S, self.E = toks.types, toks.values, toks.starts, toks.ends
+        self.base = 0
+        self.ks: list[int] | range = range(len(toks))
+        self.ke: list[int] | range = self.ks
+
+    # -- positions -------------------------------------------------------------
+    def span(self, node) -> Span:
+        b = self.base
+        if type(node) is int:
+            t = self.ks[b + node]
+            return _mk_span(self.S[t], self.E[t])
+        return _mk_span(self.S[self.ks[b + node[1]]], self.E[self.ke[b + node[2]]])
+
+    def tok(self, pos: int) -> int:
+        return self.ks[self.base + pos]
+
+    def value(self, pos: int) -> str:
+        return self.V[self.ks[self.base + pos]]
+
+    def type(self, node) -> str | None:
+        if type(node) is int:
+            return self.T[self.ks[self.base + node]]
+        return None
 
     # -- rules ---------------------------------------------------------------
-    def rule(self, tree) -> ast.Rule:
-        kind = tree.data
-        kids = tree.children
+    def rule(self, node) -> ast.Rule:
+        kind = node[0]
+        kids = node[3:]
         if kind == "weighted_rule":
             weight = self.weight(kids[0])
             expr = kids[1]
@@ -277,99 +721,118 @@ class _Builder:
         exp_span = None
         filters = []
         for k in rest:
-            if getattr(k, "type", None) == "EXPONENT":
-                squared = k.value == "^2"
-                exp_span = Span(k.start_pos, k.end_pos)
-            elif getattr(k, "data", None) == "filter":
+            if type(k) is int:
+                if self.type(k) == "EXPONENT":
+                    squared = self.value(k) == "^2"
+                    exp_span = self.span(k)
+            elif k[0] == "filter":
                 filters.append(k)
-        span = _span(tree)
-        if getattr(expr, "data", None) == "relation":
+        span = self.span(node)
+        if _kind(expr) == "relation":
             return self.arithmetic(weight, expr, squared, filters, span, exp_span)
         if filters:
-            f = filters[0]
-            raise _Failure("PSL014", "filter on a logical rule", _span(f),
+            raise _Failure("PSL014", "filter on a logical rule", self.span(filters[0]),
                            help="filters `{X: ...}` restrict summation variables of arithmetic rules only")
         return self.logical(weight, expr, squared, span, exp_span)
 
-    def weight(self, tree) -> ast.Number:
-        sn = tree.children[0]
-        text = "".join(str(t) for t in sn.children)
-        return ast.Number(float(text), text, _span(sn))
+    def weight(self, node) -> ast.Number:
+        sn = node[3]
+        text = "".join(self.value(t) for t in sn[3:])
+        return _mk_number(float(text), text, self.span(sn))
 
     # -- logical ---------------------------------------------------------------
     def logical(self, weight, expr, squared, span, exp_span) -> ast.LogicalRule:
-        kind = getattr(expr, "data", None)
+        kind = _kind(expr)
         if kind == "implies":
-            body = self.conjunction(expr.children[0])
-            head = self.disjunction(expr.children[2])
-            arrow = str(expr.children[1])
+            body = self.conjunction(expr[3])
+            head = self.disjunction(expr[5])
+            arrow = self.value(expr[4])
         elif kind == "implied_by":
-            head = self.disjunction(expr.children[0])
-            body = self.conjunction(expr.children[2])
-            arrow = str(expr.children[1])
+            head = self.disjunction(expr[3])
+            body = self.conjunction(expr[5])
+            arrow = self.value(expr[4])
         else:
-            if kind == "and_" and not _contains(expr, ("or_",)):
-                raise _Failure("PSL003", "a rule without `>>` must be a disjunction", _span(expr),
+            if kind == "and_" and not _has_kind(expr, ("or_",)):
+                raise _Failure("PSL003", "a rule without `>>` must be a disjunction", self.span(expr),
                                help="write an implication `A(X) >> B(X)`, or a clause `~A(X) | B(X)`; "
                                     "a bare conjunction is not a PSL rule")
             body, head, arrow = (), self.disjunction(expr), ""
-        return ast.LogicalRule(weight, body, head, squared, span, arrow, exp_span)
+        return _mk_logical(weight, body, head, squared, span, arrow, exp_span)
 
     def conjunction(self, node) -> tuple[ast.Literal, ...]:
-        kind = getattr(node, "data", None)
+        out: list[ast.Literal] = []
+        self._conj(node, out)
+        return tuple(out)
+
+    def _conj(self, node, out: list) -> None:
+        kind = _kind(node)
         if kind == "and_":
-            return self.conjunction(node.children[0]) + self.conjunction(node.children[2])
-        if kind == "paren" and _is_compound(node.children[0]):
-            return self.conjunction(node.children[0])
+            self._conj(node[3], out)
+            self._conj(node[5], out)
+            return
+        if kind == "paren" and _is_compound(node[3]):
+            self._conj(node[3], out)
+            return
         if kind == "or_":
-            raise _Failure("PSL003", "`|` in a rule body", _span(node),
+            raise _Failure("PSL003", "`|` in a rule body", self.span(node),
                            label="the body must be a conjunction",
                            help="split the rule into one rule per alternative, or move the "
                                 "alternatives to the head as negated literals")
         if kind in ("implies", "implied_by"):
-            raise _Failure("PSL016", "nested implication", _span(node),
+            raise _Failure("PSL016", "nested implication", self.span(node),
                            help="a rule has one `>>` (or `<<`)")
-        return (self.literal(node),)
+        out.append(self.literal(node))
 
     def disjunction(self, node) -> tuple[ast.Literal, ...]:
-        kind = getattr(node, "data", None)
+        out: list[ast.Literal] = []
+        self._disj(node, out)
+        return tuple(out)
+
+    def _disj(self, node, out: list) -> None:
+        kind = _kind(node)
         if kind == "or_":
-            return self.disjunction(node.children[0]) + self.disjunction(node.children[2])
-        if kind == "paren" and _is_compound(node.children[0]):
-            return self.disjunction(node.children[0])
+            self._disj(node[3], out)
+            self._disj(node[5], out)
+            return
+        if kind == "paren" and _is_compound(node[3]):
+            self._disj(node[3], out)
+            return
         if kind == "and_":
-            raise _Failure("PSL003", "`&` in a rule head", _span(node),
+            raise _Failure("PSL003", "`&` in a rule head", self.span(node),
                            label="the head must be a disjunction",
                            help="use one rule per head atom: `A >> B & C` means `A >> B` and `A >> C`")
         if kind in ("implies", "implied_by"):
-            raise _Failure("PSL016", "nested implication", _span(node),
+            raise _Failure("PSL016", "nested implication", self.span(node),
                            help="a rule has one `>>` (or `<<`)")
-        return (self.literal(node),)
+        out.append(self.literal(node))
 
     def literal(self, node) -> ast.Literal:
+        if node[0] == ATOM_KIND:  # the common case: a plain atom
+            atom = self.atom(node, False)
+            return _mk_literal(atom, 0, atom.span)
         negations = 0
-        start = _span(node).start
+        start = self.S[self.ks[self.base + node[1]]]
         while True:
-            kind = getattr(node, "data", None)
+            kind = _kind(node)
             if kind == "negation":
                 negations += 1
-                node = node.children[1]
+                node = node[4]
             elif kind == "paren":
-                inner = node.children[0]
+                inner = node[3]
                 if negations and _is_compound(inner):
-                    raise _Failure("PSL010", "negation of a compound formula", _span(node),
+                    raise _Failure("PSL010", "negation of a compound formula", self.span(node),
                                    help="negate single atoms: `~(A & B)` is `~A | ~B`; "
                                         "write the rule with the negated atoms")
                 node = inner
             else:
                 break
         atom = self.atom_like(node, logical=True)
-        return ast.Literal(atom, negations, Span(start, atom.span.end if negations == 0 else
-                                                 max(atom.span.end, _span(node).end)))
+        end = atom.span.end if negations == 0 else max(atom.span.end, self.span(node).end)
+        return _mk_literal(atom, negations, _mk_span(start, end))
 
     def atom_like(self, node, logical: bool) -> ast.AnyAtom:
-        kind = getattr(node, "data", None)
-        if kind == "atom":
+        kind = _kind(node)
+        if kind == ATOM_KIND:
             return self.atom(node, allow_sum=not logical)
         if kind == "special_atom":
             return self.special(node)
@@ -378,47 +841,56 @@ class _Builder:
                 "cardinality": "`|X|`", "min_max": "`@Max`/`@Min`"}.get(kind, "this")
         if kind and kind.startswith("coef_"):
             what = "a coefficient"
-        raise _Failure("PSL011", f"{what} in a logical rule", _span(node),
+        raise _Failure("PSL011", f"{what} in a logical rule", self.span(node),
                        help="logical rules combine atoms with `&`, `|`, `~` and `>>`; "
                             "arithmetic needs a relation `=`, `<=` or `>=` at the top")
 
     def atom(self, node, allow_sum: bool) -> ast.Atom:
-        name_tok = node.children[0]
+        b = self.base
+        t0 = self.ks[b + node[1]]
+        t1 = self.ke[b + node[2]]
+        T, V, S, E = self.T, self.V, self.S, self.E
         args = []
-        for a in node.children[1:]:
-            kind = getattr(a, "data", None)
-            if kind == "summation_variable":
-                tok = a.children[-1]
+        t = t0 + 2
+        while t < t1:
+            typ = T[t]
+            if typ == "IDENT":
+                args.append(_mk_var(V[t], _mk_span(S[t], E[t])))
+            elif typ == "STRING":
+                args.append(_mk_const(_unquote(V[t]), _mk_span(S[t], E[t])))
+            else:  # PLUS IDENT
+                span = _mk_span(S[t], E[t + 1])
                 if not allow_sum:
-                    raise _Failure("PSL011", "summation variable in a logical rule", _span(a),
+                    raise _Failure("PSL011", "summation variable in a logical rule", span,
                                    help="`+X` sums over constants in arithmetic rules only")
-                args.append(ast.SumVariable(str(tok), _span(a)))
-            else:
-                args.append(self.term(a))
-        return ast.Atom(str(name_tok), tuple(args), _span(node),
-                        Span(name_tok.start_pos, name_tok.end_pos))
+                t += 1
+                args.append(_mk_sumvar(V[t], span))
+            t += 2  # the argument and the `,` (or `)`)
+        s0 = S[t0]
+        return _mk_atom(V[t0], tuple(args), _mk_span(s0, E[t1]), _mk_span(s0, E[t0]))
 
     def term(self, node) -> ast.Variable | ast.Constant:
-        tok = node.children[0]
-        if node.data == "variable":
-            return ast.Variable(str(tok), Span(tok.start_pos, tok.end_pos))
-        return ast.Constant(_unquote(str(tok)), Span(tok.start_pos, tok.end_pos))
+        t = self.tok(node[3])
+        span = _mk_span(self.S[t], self.E[t])
+        if node[0] == "variable":
+            return _mk_var(self.V[t], span)
+        return _mk_const(_unquote(self.V[t]), span)
 
     def special(self, node) -> ast.SpecialAtom:
-        left, op, right = node.children
-        canon = {"==": "==", "!=": "!=", "~=": "!=", "-": "!=", "%": "%", "^": "%"}[str(op)]
-        return ast.SpecialAtom(canon, self.term(left), self.term(right), _span(node))
+        left, op, right = node[3:]
+        canon = _SPECIAL_OPS[self.value(op)]
+        return _mk_special(canon, self.term(left), self.term(right), self.span(node))
 
     # -- arithmetic ------------------------------------------------------------
     def arithmetic(self, weight, expr, squared, filters, span, exp_span) -> ast.ArithmeticRule:
-        lhs_node, rel, rhs_node = expr.children
+        lhs_node, rel, rhs_node = expr[3:]
         lhs = self.linear(lhs_node)
         rhs = self.linear(rhs_node)
         if not any(s.atom is not None for s in lhs + rhs):
-            raise _Failure("PSL011", "arithmetic rule without an atom", _span(expr),
+            raise _Failure("PSL011", "arithmetic rule without an atom", self.span(expr),
                            help="an arithmetic rule compares sums of atoms, such as `A(X) + B(X) <= 1`")
         built = tuple(self.filter(f) for f in filters)
-        return ast.ArithmeticRule(weight, lhs, str(rel), rhs, squared, built, span, exp_span)
+        return ast.ArithmeticRule(weight, lhs, self.value(rel), rhs, squared, built, span, exp_span)
 
     def linear(self, node) -> tuple[ast.Summand, ...]:
         flat: list[tuple[int, object]] = []
@@ -449,54 +921,53 @@ class _Builder:
         return tuple(out)
 
     def _flatten_sum(self, node, sign: int, out: list) -> None:
-        kind = getattr(node, "data", None)
+        kind = _kind(node)
         if kind in ("plus", "minus"):
-            self._flatten_sum(node.children[0], sign, out)
-            self._flatten_sum(node.children[2], sign if kind == "plus" else -sign, out)
-        elif kind == "paren" and _has_atom(node.children[0]) and \
-                getattr(node.children[0], "data", None) in ("plus", "minus", "paren"):
-            self._flatten_sum(node.children[0], sign, out)
+            self._flatten_sum(node[3], sign, out)
+            self._flatten_sum(node[5], sign if kind == "plus" else -sign, out)
+        elif kind == "paren" and _has_atom(node[3]) and _kind(node[3]) in ("plus", "minus", "paren"):
+            self._flatten_sum(node[3], sign, out)
         else:
             out.append((sign, node))
 
     def product(self, node):
         """(coefficient, atom | None, coefficient written before the atom?, span)."""
-        kind = getattr(node, "data", None)
-        span = _span(node)
+        kind = _kind(node)
+        span = self.span(node)
         if kind in ("times", "divide"):
-            lc, la, lp, _ = self.product(node.children[0])
-            right = node.children[2]
+            lc, la, lp, _ = self.product(node[3])
+            right = node[5]
             if kind == "divide":
                 if _has_atom(right):
-                    raise _Failure("PSL011", "division by an atom", _span(right),
+                    raise _Failure("PSL011", "division by an atom", self.span(right),
                                    help="only coefficients can divide: `A(X) / 2`")
                 rc = self.coefficient(right)
                 return ast.BinaryCoefficient("/", lc, rc, span), la, lp, span
             if la is not None:
-                raise _Failure("PSL011", "coefficient after an atom", _span(right),
+                raise _Failure("PSL011", "coefficient after an atom", self.span(right),
                                help="write the coefficient first: `2 * A(X)` (or divide: `A(X) / 2`)")
             if _has_atom(right):
                 rc, ra, _, _ = self.product(right)
                 if ra is None:
-                    raise _Failure("PSL011", "invalid term", _span(right))
+                    raise _Failure("PSL011", "invalid term", self.span(right))
                 if isinstance(rc, ast.Number) and rc.value == 1.0 and rc.span.start == rc.span.end:
                     return lc, ra, True, span
                 return ast.BinaryCoefficient("*", lc, rc, span), ra, True, span
             return ast.BinaryCoefficient("*", lc, self.coefficient(right), span), None, False, span
         if kind and kind.startswith("coef_"):
-            kids = node.children
+            kids = node[3:]
             atom_node = kids[-1]
-            head_span = Span(span.start, _span(atom_node).start)
+            head_span = Span(span.start, self.span(atom_node).start)
             if kind == "coef_number":
-                coef = _number(kids[0])
+                coef = self.number(kids[0])
             elif kind == "coef_negative":
-                coef = _number(kids[1], negative=kids[0])
+                coef = self.number(kids[1], negative=kids[0])
             elif kind == "coef_cardinality":
-                coef = ast.Cardinality(str(kids[1]), Span(kids[0].start_pos, kids[2].end_pos))
+                coef = ast.Cardinality(self.value(kids[1]),
+                                       Span(self.span(kids[0]).start, self.span(kids[2]).end))
             elif kind == "coef_min_max":
-                fn = kids[0]
-                coef = ast.MinMax(str(fn), self.coefficient(kids[1]), self.coefficient(kids[2]),
-                                  head_span)
+                coef = ast.MinMax(self.value(kids[0]), self.coefficient(kids[1]),
+                                  self.coefficient(kids[2]), head_span)
             else:  # coef_paren
                 coef = self.coefficient(kids[0])
             atom = self.operand_atom(atom_node)
@@ -509,34 +980,43 @@ class _Builder:
         return self.coefficient(node), None, False, span
 
     def operand_atom(self, node) -> ast.AnyAtom:
-        while getattr(node, "data", None) == "paren":
-            node = node.children[0]
-        kind = getattr(node, "data", None)
-        if kind == "atom":
+        while _kind(node) == "paren":
+            node = node[3]
+        kind = _kind(node)
+        if kind == ATOM_KIND:
             return self.atom(node, allow_sum=True)
         if kind == "special_atom":
             return self.special(node)
-        raise _Failure("PSL011", "expected an atom", _span(node),
+        raise _Failure("PSL011", "expected an atom", self.span(node),
                        help="a term of a sum is `coefficient * Atom(...)` or a coefficient")
 
+    def number(self, pos: int, negative: int | None = None) -> ast.Number:
+        text = self.value(pos)
+        end = self.span(pos).end
+        start = self.span(negative).start if negative is not None else self.span(pos).start
+        value = float(text)
+        if negative is not None:
+            value, text = -value, "-" + text
+        return ast.Number(value, text, Span(start, end))
+
     def coefficient(self, node) -> ast.Coefficient:
-        kind = getattr(node, "data", None)
-        span = _span(node)
+        kind = _kind(node)
+        span = self.span(node)
         if kind in ("number", "negative_number"):
             if kind == "number":
-                return _number(node.children[0])
-            return _number(node.children[1], negative=node.children[0])
+                return self.number(node[3])
+            return self.number(node[4], negative=node[3])
         if kind == "cardinality":
-            return ast.Cardinality(str(node.children[1]), span)
+            return ast.Cardinality(self.value(node[4]), span)
         if kind == "min_max":
-            kids = node.children
-            return ast.MinMax(str(kids[0]), self.coefficient(kids[1]), self.coefficient(kids[2]), span)
+            kids = node[3:]
+            return ast.MinMax(self.value(kids[0]), self.coefficient(kids[1]),
+                              self.coefficient(kids[2]), span)
         if kind == "paren":
-            return self.coefficient(node.children[0])
+            return self.coefficient(node[3])
         if kind in ("plus", "minus", "times", "divide"):
             op = {"plus": "+", "minus": "-", "times": "*", "divide": "/"}[kind]
-            return ast.BinaryCoefficient(op, self.coefficient(node.children[0]),
-                                         self.coefficient(node.children[2]), span)
+            return ast.BinaryCoefficient(op, self.coefficient(node[3]), self.coefficient(node[5]), span)
         if kind in ("atom", "special_atom"):
             raise _Failure("PSL011", "atom where a coefficient is expected", span,
                            help="coefficients are numbers, `|X|`, `@Max[a, b]`, `@Min[a, b]`")
@@ -545,24 +1025,22 @@ class _Builder:
 
     # -- filters ----------------------------------------------------------------
     def filter(self, node) -> ast.Filter:
-        var_tok = node.children[0]
-        formula = self.filter_formula(node.children[1])
-        return ast.Filter(str(var_tok), Span(var_tok.start_pos, var_tok.end_pos), formula, _span(node))
+        var = node[3]
+        formula = self.filter_formula(node[4])
+        return ast.Filter(self.value(var), self.span(var), formula, self.span(node))
 
     def filter_formula(self, node) -> ast.FilterFormula:
-        kind = getattr(node, "data", None)
-        span = _span(node)
+        kind = _kind(node)
+        span = self.span(node)
         if kind == "and_":
-            return ast.FilterAnd((self.filter_formula(node.children[0]),
-                                  self.filter_formula(node.children[2])), span)
+            return ast.FilterAnd((self.filter_formula(node[3]), self.filter_formula(node[5])), span)
         if kind == "or_":
-            return ast.FilterOr((self.filter_formula(node.children[0]),
-                                 self.filter_formula(node.children[2])), span)
+            return ast.FilterOr((self.filter_formula(node[3]), self.filter_formula(node[5])), span)
         if kind == "negation":
-            return ast.FilterNot(self.filter_formula(node.children[1]), span)
+            return ast.FilterNot(self.filter_formula(node[4]), span)
         if kind == "paren":
-            return self.filter_formula(node.children[0])
-        if kind == "atom":
+            return self.filter_formula(node[3])
+        if kind == ATOM_KIND:
             return self.atom(node, allow_sum=False)
         if kind == "special_atom":
             return self.special(node)
@@ -570,28 +1048,7 @@ class _Builder:
                        help="a filter is a formula of atoms with `&`, `|` and `~`: `{X: Cat(X) & ~Old(X)}`")
 
 
-def _contains(tree, kinds) -> bool:
-    return any(getattr(t, "data", None) in kinds for t in tree.iter_subtrees())
-
-
-def _is_compound(node) -> bool:
-    return getattr(node, "data", None) in ("and_", "or_", "implies", "implied_by") or (
-        getattr(node, "data", None) == "paren" and _is_compound(node.children[0]))
-
-
-def _has_atom(node) -> bool:
-    if not hasattr(node, "iter_subtrees"):
-        return False
-    return any(t.data in ("atom", "special_atom") for t in node.iter_subtrees())
-
-
-def _number(tok, negative=None) -> ast.Number:
-    text = str(tok)
-    start = negative.start_pos if negative is not None else tok.start_pos
-    value = float(text)
-    if negative is not None:
-        value, text = -value, "-" + text
-    return ast.Number(value, text, Span(start, tok.end_pos))
+_SPECIAL_OPS = {"==": "==", "!=": "!=", "~=": "!=", "-": "!=", "%": "%", "^": "%"}
 
 
 def _negate(c: ast.Coefficient) -> ast.Coefficient:
@@ -625,18 +1082,116 @@ def _unquote(text: str) -> str:
 # -------------------------------------------------------------------- entry ----
 def parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
     """Parse a source file; returns the program (good rules only) and all diagnostics."""
+    # The AST is a large acyclic structure: the cyclic collector would only rescan it.
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _parse_source(source)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
     diags: list[Diagnostic] = []
     comments: list[ast.Comment] = []
     toks = _lex(source, diags, comments)
     lex_errors = [d.span.start for d in diags]
-    builder = _Builder(source)
+    builder = _Builder(source, toks)
     rules: list[ast.Rule] = []
+    shape, ks, ke = _fold_atoms(toks)
+    cuts = _chunk_bounds(shape, ks, toks)
+    cache = _CACHE
+    identity = builder.ks
+    for a, b in zip(cuts, cuts[1:]):
+        key = shape[a:b]
+        skel = cache.get(key)
+        if skel is None:
+            skel = _parse_shape(shape, a, b, ks, ke, toks)
+            if skel is None:
+                chunk = toks.lark(ks[a], ke[b - 1] + 1)
+                tree, err, at = _parse_chunk(source, chunk)
+                if err is not None:
+                    _recover(source, toks, builder, chunk, err, at, lex_errors, rules, diags)
+                else:  # pragma: no cover - the driver and lark agree (tested)
+                    _build_tree(source, toks, builder, tree, rules, diags)
+                continue
+            if len(cache) < _CACHE_LIMIT:
+                cache[key] = skel
+        builder.base, builder.ks, builder.ke = a, ks, ke
+        for node in skel:
+            try:
+                rules.append(builder.rule(node))
+            except _Failure as f:
+                diags.append(Diagnostic(f.code, f.message, source=source, span=f.span,
+                                        help=f.help, label=f.label))
+        builder.base, builder.ks, builder.ke = 0, identity, identity
+    if not rules and not diags:
+        stripped = source.text.strip()
+        what = "is empty" if not stripped else "holds only comments"
+        diags.append(Diagnostic("PSL009", f"file {what}: no rules", source=source,
+                                span=Span(0, min(len(source.text), 1)),
+                                help="a rule file needs at least one rule, such as "
+                                     "`1.0: A(X) >> B(X) ^2`"))
+    comments.sort(key=lambda c: c.span.start)
+    return ast.Program(tuple(rules), tuple(comments), source), diags
+
+
+def _parse_shape(shape: str, a: int, b: int, ks, ke, toks: _Tokens):
+    """Parse the tokens of shape positions ``a:b`` with the driver; the skeleton uses
+    shape positions relative to ``a``."""
+    T = toks.types
+    types: list[str] = []
+    positions: list[int] = []
+    for k in range(a, b):
+        lo, hi = ks[k], ke[k]
+        if lo == hi:
+            types.append(T[lo])
+            positions.append(k - a)
+        else:
+            types.extend(T[lo:hi + 1])
+            positions.extend([k - a] * (hi + 1 - lo))
+    return _driver().run(types, positions)
+
+
+def _build_tree(source, toks: _Tokens, builder: _Builder, tree, rules: list, diags: list) -> None:
+    """Build the rules of a lark tree in token space (no caching)."""
+    S, E = toks.starts, toks.ends
+    lo = _index_of_start(toks, tree.meta.start_pos) if not tree.meta.empty else 0
+    hi = _index_of_start(toks, tree.meta.end_pos, ends=True) if not tree.meta.empty else -1
+    at_start = {S[i]: i for i in range(lo, hi + 1)}
+    at_end = {E[i]: i for i in range(lo, hi + 1)}
+    for r in tree.children:
+        try:
+            node = _skeleton(r, at_start, at_end)
+        except _Inconsistent:  # pragma: no cover - lark positions always match the tokens
+            raise RuntimeError("internal error: parse tree does not match its tokens") from None
+        try:
+            rules.append(builder.rule(node))
+        except _Failure as f:
+            diags.append(Diagnostic(f.code, f.message, source=source, span=f.span,
+                                    help=f.help, label=f.label))
+
+
+def _index_of_start(toks: _Tokens, pos: int, ends: bool = False) -> int:
+    import bisect
+
+    if ends:
+        return bisect.bisect_left(toks.ends, pos)
+    return bisect.bisect_left(toks.starts, pos)
+
+
+def _recover(source, toks, builder, chunk, err, at, lex_errors, rules, diags) -> None:
+    """Report a chunk that does not parse, and parse what is around the error."""
     text = source.text
-    pending = list(_chunks(toks))
-    pending.reverse()
+    first = True
+    pending = [chunk]
     while pending:
         chunk = pending.pop()
-        tree, err, at = _parse_chunk(source, chunk)
+        if first:
+            tree, first = None, False
+        else:
+            tree, err, at = _parse_chunk(source, chunk)
         if err is not None:
             lo = chunk[0].start_pos
             nl = text.find("\n", chunk[-1].end_pos)
@@ -650,21 +1205,7 @@ def parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
             if before:
                 pending.append(before)
             continue
-        for rt in tree.children:
-            try:
-                rules.append(builder.rule(rt))
-            except _Failure as f:
-                diags.append(Diagnostic(f.code, f.message, source=source, span=f.span,
-                                        help=f.help, label=f.label))
-    if not rules and not diags:
-        stripped = source.text.strip()
-        what = "is empty" if not stripped else "holds only comments"
-        diags.append(Diagnostic("PSL009", f"file {what}: no rules", source=source,
-                                span=Span(0, min(len(source.text), 1)),
-                                help="a rule file needs at least one rule, such as "
-                                     "`1.0: A(X) >> B(X) ^2`"))
-    comments.sort(key=lambda c: c.span.start)
-    return ast.Program(tuple(rules), tuple(comments), source), diags
+        _build_tree(source, toks, builder, tree, rules, diags)
 
 
 def parse(text: str, path: str | None = None) -> ast.Program:

@@ -16,9 +16,12 @@ ERFNet training script described in ``data-vision.md`` §3.4:
   reference two-stage training; off by default (the paper trains one network).
 
 Training stops early, between two steps, when the wall-clock budget
-``config.max_seconds`` would be exceeded; the poly schedule is always computed
-from the planned epochs, so a run is a deterministic function of the seed and of
-how many steps fit (on CPU with a fixed thread count).
+``config.max_seconds`` would be exceeded (the next step is predicted from the
+recent step times). With ``poly_by="epoch"`` (default) the poly schedule follows
+the planned epochs, so a run is a deterministic function of the seed and of how
+many steps fit (on CPU with a fixed thread count); with ``poly_by="budget"`` the
+learning rate also decays with the time used, so that it reaches ~0 at the end of
+the budget.
 """
 
 from __future__ import annotations
@@ -31,7 +34,7 @@ from typing import Literal
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from torch import nn
 from torch.nn import functional as F
 
@@ -68,6 +71,12 @@ class TrainConfig(BaseModel):
         lr: Initial Adam learning rate.
         weight_decay: Adam weight decay (reference: 1e-4).
         lr_power: Exponent of the poly schedule.
+        poly_by: "epoch": the poly factor is ``(1 − epoch/epochs)^power``, stepped per
+            epoch (reference recipe, deterministic). "budget" (needs
+            ``max_seconds``): the progress is the larger of the epoch fraction and
+            the fraction of the time budget used, updated every step, so the
+            learning rate decays fully within the budget (not bit-reproducible:
+            it depends on the machine's speed).
         input_size: (height, width) the network is trained and run at; both must
             be multiples of 8.
         width: ERFNet channel multiplier (1.0 = the paper's network).
@@ -89,6 +98,7 @@ class TrainConfig(BaseModel):
     lr: float = Field(5e-4, gt=0)
     weight_decay: float = Field(1e-4, ge=0)
     lr_power: float = Field(0.9, ge=0)
+    poly_by: Literal["epoch", "budget"] = "epoch"
     input_size: tuple[int, int] = (256, 512)
     width: float = Field(1.0, gt=0)
     seed: int = 0
@@ -108,6 +118,12 @@ class TrainConfig(BaseModel):
             raise ValueError(f"input_size must be positive multiples of 8, got {h}x{w}")
         return value
 
+    @model_validator(mode="after")
+    def _budget_needs_seconds(self) -> TrainConfig:
+        if self.poly_by == "budget" and self.max_seconds is None:
+            raise ValueError("poly_by='budget' needs max_seconds")
+        return self
+
     @field_validator("device")
     @classmethod
     def _device_name(cls, value: str) -> str:
@@ -119,8 +135,11 @@ class TrainConfig(BaseModel):
     def quick(cls, **overrides: object) -> TrainConfig:
         """CPU-friendly settings for a whole experiment within ~15 minutes on 2 cores.
 
-        The paper's network (width 1) at 128×256, batch 8, 30 epochs, stopped after
-        at most 6 minutes. Keyword arguments override any field.
+        A half-width ERFNet (``width=0.5``, 520 k parameters for 13 classes) at
+        128×256, batch 8, 30 epochs, stopped after at most 6 minutes. On a busy
+        2-core machine the full-width network manages only about a quarter as many
+        steps in the same time and learns much less. Keyword arguments override
+        any field (e.g. ``width=1.0`` for the paper's network).
 
         Returns:
             The configuration.
@@ -129,7 +148,7 @@ class TrainConfig(BaseModel):
             "epochs": 30,
             "batch_size": 8,
             "input_size": (128, 256),
-            "width": 1.0,
+            "width": 0.5,
             "max_seconds": 360.0,
         }
         values.update(overrides)
@@ -374,9 +393,14 @@ def _run_stage(
     device: torch.device,
     gen: torch.Generator,
     budget: _Budget,
+    share: float | None,
     progress: ProgressCallback | None,
 ) -> tuple[list[float], int, int, bool]:
-    """Train one stage; returns (epoch losses, completed epochs, steps, stopped)."""
+    """Train one stage; returns (epoch losses, completed epochs, steps, stopped).
+
+    ``share`` is the stage's time share in seconds for ``poly_by="budget"`` (the
+    stage ends when it is used up, and the poly schedule follows it), else None.
+    """
     x_all, y_all = data
     n = x_all.shape[0]
     criterion = nn.CrossEntropyLoss(
@@ -389,10 +413,16 @@ def _run_stage(
         eps=1e-8,
         weight_decay=config.weight_decay,
     )
-    power = config.lr_power
-    scheduler = torch.optim.lr_scheduler.LambdaLR(
-        optimizer, lambda e: max(0.0, 1.0 - e / n_epochs) ** power
-    )
+    stage_start = budget.elapsed()
+
+    def share_used() -> float:
+        return (budget.elapsed() - stage_start) / share if share else 0.0
+
+    def allowed() -> bool:
+        if not budget.allows_step():
+            return False
+        return share is None or budget.elapsed() - stage_start + budget.step_seconds <= share
+
     steps_per_epoch = math.ceil(n / config.batch_size)
     losses: list[float] = []
     steps = completed = 0
@@ -401,9 +431,14 @@ def _run_stage(
         order = torch.randperm(n, generator=gen)
         total, count, stopped = 0.0, 0, False
         for b in range(steps_per_epoch):
-            if not budget.allows_step():
+            if not allowed():
                 stopped = True
                 break
+            progress_done = epoch / n_epochs
+            if share is not None:
+                progress_done = max(progress_done, share_used())
+            for group in optimizer.param_groups:
+                group["lr"] = config.lr * max(0.0, 1.0 - min(progress_done, 1.0)) ** config.lr_power
             t0 = time.perf_counter()
             idx = order[b * config.batch_size : (b + 1) * config.batch_size]
             x, y = _augment(x_all[idx], y_all[idx], gen, config.hflip, config.max_shift)
@@ -443,8 +478,14 @@ def _run_stage(
         if stopped:
             return losses, completed, steps, True
         completed += 1
-        scheduler.step()
     return losses, completed, steps, False
+
+
+def _share(config: TrainConfig, budget: _Budget, fraction: float) -> float | None:
+    """Seconds of the remaining budget given to a stage under ``poly_by="budget"``."""
+    if config.poly_by != "budget" or config.max_seconds is None:
+        return None
+    return max(0.0, config.max_seconds - budget.elapsed()) * fraction
 
 
 def train_segmenter(
@@ -496,37 +537,22 @@ def train_segmenter(
             input_size=size,
             class_weights=class_weights(freq, config.class_weight_c).tolist(),
         )
-        stopped = False
+        enc_stopped = False
         if config.encoder_epochs:
             enc_w = class_weights(freq, config.encoder_class_weight_c)
-            losses, _, steps, stopped = _run_stage(
-                "encoder",
-                model,
-                data,
-                enc_w,
-                config.encoder_epochs,
-                config,
-                device,
-                gen,
-                budget,
-                progress,
-            )
+            fraction = config.encoder_epochs / (config.encoder_epochs + config.epochs)
+            losses, _, steps, enc_stopped = _run_stage(
+                "encoder", model, data, enc_w, config.encoder_epochs, config, device, gen,
+                budget, _share(config, budget, fraction), progress,
+            )  # fmt: skip
             report.encoder_epoch_losses, report.steps = losses, steps
-        if not stopped:
-            losses, completed, steps, stopped = _run_stage(
-                "full",
-                model,
-                data,
-                np.asarray(report.class_weights),
-                config.epochs,
-                config,
-                device,
-                gen,
-                budget,
-                progress,
-            )
-            report.epoch_losses, report.epochs_completed = losses, completed
-            report.steps += steps
+        losses, completed, steps, stopped = _run_stage(
+            "full", model, data, np.asarray(report.class_weights), config.epochs, config,
+            device, gen, budget, _share(config, budget, 1.0), progress,
+        )  # fmt: skip
+        report.epoch_losses, report.epochs_completed = losses, completed
+        report.steps += steps
+        stopped = stopped or enc_stopped
     finally:
         if config.num_threads is not None:
             torch.set_num_threads(old_threads)

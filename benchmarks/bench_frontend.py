@@ -1,0 +1,137 @@
+"""Front-end benchmark (issue 2): parse, resolve and lint of a generated 10,000-rule
+file, and the wall time of ``pslc --version``.
+
+    python benchmarks/bench_frontend.py [--rules N] [--repeat R] [--json]
+
+Targets: parse + resolve + lint <= 1.0 s; ``pslc --version`` <= 0.3 s. Each phase is
+timed in a fresh state (the parser's shape cache is cleared first, so the
+figure includes parsing each rule shape once with lark) and the best of
+``--repeat`` runs is printed; the lark parser itself is built before timing
+(it is built once per process). ``pslc --version`` is the median of 5 runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from gen_rules import generate, schema_dict  # noqa: E402
+
+
+def _schema():
+    from pslc.model.schema import PredicateDecl, Schema
+
+    preds = {n.upper(): PredicateDecl(name=n, arity=a, open=o) for n, (a, o) in schema_dict().items()}
+    return Schema(predicates=preds, origin="<generated>")
+
+
+def _lint_fn():
+    try:
+        from pslc.api import lint_text  # another part of the project
+    except Exception:  # noqa: BLE001 - not there yet
+        return None
+    return lint_text
+
+
+def _clear_caches() -> None:
+    from pslc.syntax import parse as p
+
+    clear = getattr(p, "clear_cache", None)
+    if clear is not None:
+        clear()
+
+
+def bench_once(text: str, schema) -> dict:
+    from pslc.model.resolve import resolve
+    from pslc.source import SourceFile
+    from pslc.syntax.parse import parse_source
+
+    _clear_caches()
+    out = {}
+    t0 = time.perf_counter()
+    program, diags = parse_source(SourceFile("bench.psl", text))
+    t1 = time.perf_counter()
+    model, rdiags = resolve(program, schema)
+    t2 = time.perf_counter()
+    out["parse"] = t1 - t0
+    out["resolve"] = t2 - t1
+    out["rules"] = len(program.rules)
+    out["model_rules"] = len(model.rules)
+    out["errors"] = sum(d.severity.value == "error" for d in diags + rdiags)
+    lint_text = _lint_fn()
+    if lint_text is not None:
+        kwargs = {}
+        params = inspect.signature(lint_text).parameters
+        if "schema" in params:
+            kwargs["schema"] = schema
+        if "path" in params:
+            kwargs["path"] = "bench.psl"
+        _clear_caches()
+        t3 = time.perf_counter()
+        lint_text(text, **kwargs)
+        t4 = time.perf_counter()
+        # lint_text parses and resolves too: report its own share and the whole
+        out["lint_total"] = t4 - t3
+        out["lint"] = max(0.0, out["lint_total"] - out["parse"] - out["resolve"])
+    out["total"] = out["parse"] + out["resolve"] + out.get("lint", 0.0)
+    return out
+
+
+def version_time(runs: int = 5) -> float:
+    times = []
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "pslc", "--version"], check=True,
+                       stdout=subprocess.DEVNULL, env=env, cwd=str(ROOT))
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rules", type=int, default=10_000)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+
+    text = generate(args.rules)
+    schema = _schema()
+    from pslc.syntax.grammar import parser
+
+    parser()  # built once per process; not part of the per-file figure
+    runs = [bench_once(text, schema) for _ in range(args.repeat)]
+    best = {k: min(r[k] for r in runs) for k in runs[0] if isinstance(runs[0][k], float)}
+    best.update({k: runs[0][k] for k in ("rules", "model_rules", "errors")})
+    best["version"] = version_time()
+    best["bytes"] = len(text)
+    if args.json:
+        print(json.dumps(best, indent=2))
+        return 0
+    print(f"file: {args.rules} rules, {len(text):,} bytes; {best['rules']} parsed, "
+          f"{best['model_rules']} kept, {best['errors']} errors")
+    print(f"parse    {best['parse']:7.3f} s")
+    print(f"resolve  {best['resolve']:7.3f} s")
+    if "lint" in best:
+        print(f"lint     {best['lint']:7.3f} s   (lint_text end to end {best['lint_total']:.3f} s)")
+    else:
+        print("lint       n/a     (pslc.api.lint_text not importable)")
+    print(f"total    {best['total']:7.3f} s   (target <= 1.0 s)")
+    print(f"pslc --version {best['version']:5.3f} s   (median of 5, target <= 0.3 s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

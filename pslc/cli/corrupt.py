@@ -1,0 +1,27 @@
+"""``pslc corrupt``: one image corrupted with brightness, fog, frost or snow."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+@click.command("corrupt")
+@click.argument("image", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--corruption", type=click.Choice(["brightness", "fog", "frost", "snow"]),
+              required=True)
+@click.option("--severity", type=click.IntRange(1, 5), required=True, help="1 (weakest) to 5")
+@click.option("--seed", type=int, default=0, show_default=True, help="seed of the random draws")
+@click.option("--frost-dir", type=click.Path(exists=True, file_okay=False), default=None,
+              help="ice photos for frost (default: procedural textures)")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="output PNG")
+def command(image, corruption, severity, seed, frost_dir, output):
+    """Corrupt IMAGE as Michaelis et al. (imagecorruptions), deterministically for a seed."""
+    from pslc.scenes.corruptions import corrupt
+    from pslc.scenes.imageio import read_image, write_png
+
+    rgb = read_image(image)
+    write_png(output, corrupt(rgb, corruption, severity, seed=seed, frost_dir=frost_dir,
+                              path=str(image)))

@@ -1,0 +1,25 @@
+"""PSL205: a weight below ``weight-ratio`` (1 %) of the largest weight."""
+
+from __future__ import annotations
+
+from pslc.lint.context import LintContext
+from pslc.lint.registry import check
+
+
+@check("PSL205", whole_model=True)
+def negligible_weight(ctx: LintContext):
+    """Positive weights smaller than ``weight_ratio`` times the largest one."""
+    rules = [r for r in ctx.rules() if r.weight is not None]
+    top = max((r for r in rules if r.weight > 0), key=lambda r: r.weight, default=None)
+    if top is None:
+        return
+    ratio = ctx.config.weight_ratio
+    for r in rules:
+        if 0 < r.weight < ratio * top.weight:
+            w = r.node.weight
+            yield ctx.diag(
+                "PSL205", f"weight `{w.text}` is below {ratio * 100:g} % of the largest weight "
+                          f"`{top.node.weight.text}`", w.span,
+                label=f"{100 * r.weight / top.weight:.2g} % of the largest",
+                help="the rule has no effect in practice: remove it, or raise its weight if it matters",
+                notes=(f"the largest weight is on line {ctx.line(top.span)}",))

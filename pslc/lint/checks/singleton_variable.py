@@ -1,0 +1,21 @@
+"""PSL201: a variable that appears only once in a rule of two or more atoms."""
+
+from __future__ import annotations
+
+from pslc.lint.context import LintContext, ast_atoms, variable_spans
+from pslc.lint.registry import check
+
+
+@check("PSL201")
+def singleton_variable(ctx: LintContext):
+    """Variables used once in a rule with at least two atoms (priors are exempt)."""
+    for rule in ctx.rules():
+        if len(ast_atoms(rule.node)) < 2:
+            continue
+        for name, spans in variable_spans(rule.node).items():
+            if len(spans) == 1:
+                yield ctx.diag(
+                    "PSL201", f"variable `{name}` appears only once in its rule", spans[0],
+                    label="used only here",
+                    help=f"use `{name}` again to join two atoms, or replace it by a constant; "
+                         f"as written the rule is grounded once per value of `{name}`")

@@ -1,0 +1,161 @@
+"""What a check sees: the model, the configuration, the schema and shared analyses."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from typing import Iterator
+
+from pslc.config import LintConfig
+from pslc.diagnostics import Diagnostic, Label
+from pslc.model import ir
+from pslc.model.schema import Schema
+from pslc.source import Span
+from pslc.syntax import ast
+
+
+@dataclass
+class LintContext:
+    """The input of every check.
+
+    Attributes:
+        model: the resolved model (valid rules only, duplicates removed).
+        config: the lint settings.
+        schema: the declarations, or ``None`` when they were inferred from use.
+        has_errors: whether parsing or resolution reported errors (whole-model
+            checks are then skipped: the failed rules are missing from ``model``).
+    """
+
+    model: ir.Model
+    config: LintConfig = field(default_factory=LintConfig)
+    schema: Schema | None = None
+    has_errors: bool = False
+
+    # -- access ----------------------------------------------------------------
+    @property
+    def source(self):
+        return self.model.source
+
+    def predicate(self, pid: int) -> ir.Predicate:
+        return self.model.predicates[pid]
+
+    @functools.cached_property
+    def _by_name(self) -> dict[str, ir.Predicate]:
+        return {p.name: p for p in self.model.predicates}
+
+    def lookup(self, name: str) -> ir.Predicate | None:
+        """The predicate of a name as written (case-insensitive)."""
+        return self._by_name.get(name.upper())
+
+    def line(self, span: Span) -> int:
+        return self.source.line_col(span.start)[0]
+
+    def diag(self, code: str, message: str, span: Span, *, label: str = "",
+             labels: tuple[Label, ...] = (), help: str | None = None,
+             notes: tuple[str, ...] = ()) -> Diagnostic:
+        return Diagnostic(code, message, source=self.source, span=span, label=label,
+                          labels=labels, help=help, notes=notes)
+
+    def rules(self) -> Iterator[ir.Rule]:
+        """One IR rule per source rule (a split arithmetic rule is yielded once)."""
+        seen: set[int] = set()
+        for r in self.model.rules:
+            if id(r.node) not in seen:
+                seen.add(id(r.node))
+                yield r
+
+    # -- shared analyses ---------------------------------------------------------
+    @functools.cached_property
+    def slot_types(self) -> dict[tuple[int, int], int]:
+        """Argument positions ``(predicate id, index)`` grouped into types.
+
+        Two positions have the same type when one variable fills both in some
+        rule, or two variables filling them are compared with ``==``/``!=``/``%``.
+        """
+        parent: dict[object, object] = {}
+
+        def find(x):
+            parent.setdefault(x, x)
+            while parent[x] != x:
+                parent[x] = parent[parent[x]]
+                x = parent[x]
+            return x
+
+        def union(a, b):
+            parent[find(a)] = find(b)
+
+        for rule in self.rules():
+            for atom in rule_atoms(rule):
+                for i, arg in enumerate(atom.args):
+                    if arg.kind == ir.ArgKind.CONST:
+                        continue
+                    var = ("v", rule.index, arg.var)
+                    union(var, ("v", rule.index, arg.var) if atom.is_special
+                          else ("s", atom.predicate, i))
+            for atom in rule_atoms(rule):
+                if atom.is_special and all(a.kind != ir.ArgKind.CONST for a in atom.args):
+                    union(("v", rule.index, atom.args[0].var), ("v", rule.index, atom.args[1].var))
+        roots: dict[object, int] = {}
+        out = {}
+        for key in list(parent):
+            if key[0] == "s":
+                out[(key[1], key[2])] = roots.setdefault(find(key), len(roots))
+        return out
+
+    def variable_types(self, rule: ir.Rule) -> dict[int, int]:
+        """Each variable of a rule mapped to the type of the positions it fills."""
+        types = self.slot_types
+        out: dict[int, int] = {}
+        for atom in rule_atoms(rule):
+            if atom.is_special:
+                continue
+            for i, arg in enumerate(atom.args):
+                if arg.kind != ir.ArgKind.CONST and (atom.predicate, i) in types:
+                    out.setdefault(arg.var, types[(atom.predicate, i)])
+        return out
+
+
+def rule_atoms(rule: ir.Rule) -> list[ir.RAtom]:
+    """Every atom of a rule: literals, or terms and filter atoms."""
+    if isinstance(rule, ir.LogicalRule):
+        return list(rule.positive) + list(rule.negative)
+    atoms = [t.atom for t in rule.terms]
+    for _, lits in rule.filters:
+        atoms += [lit.atom for lit in lits]
+    return atoms
+
+
+def ast_atoms(node: ast.Rule) -> list[ast.AnyAtom]:
+    """Every atom of a source rule, in source order."""
+    if isinstance(node, ast.LogicalRule):
+        return [lit.atom for lit in node.body + node.head]
+    atoms = [s.atom for s in node.lhs + node.rhs if s.atom is not None]
+    for f in node.filters:
+        atoms += list(_filter_atoms(f.formula))
+    return atoms
+
+
+def _filter_atoms(f: ast.FilterFormula) -> Iterator[ast.AnyAtom]:
+    if isinstance(f, ast.FilterNot):
+        yield from _filter_atoms(f.operand)
+    elif isinstance(f, (ast.FilterAnd, ast.FilterOr)):
+        for o in f.operands:
+            yield from _filter_atoms(o)
+    else:
+        yield f
+
+
+def atom_terms(atom: ast.AnyAtom) -> tuple[ast.Term, ...]:
+    if isinstance(atom, ast.SpecialAtom):
+        return (atom.left, atom.right)
+    return atom.args
+
+
+def variable_spans(node: ast.Rule) -> dict[str, list[Span]]:
+    """Spans of each plain variable's occurrences in a source rule."""
+    out: dict[str, list[Span]] = {}
+    for atom in ast_atoms(node):
+        for t in atom_terms(atom):
+            if isinstance(t, ast.Variable):
+                out.setdefault(t.name, []).append(t.span)
+    return out

@@ -1,0 +1,209 @@
+"""The lint check registry, code selection and ``# noqa`` suppression.
+
+A check is a function ``(LintContext) -> Iterable[Diagnostic]`` registered with
+``@check("PSL2xx")``. Selection (``select``/``ignore``/``per-file-ignores``) and
+``# noqa`` apply to warnings and notes of every band; errors (the reference
+rejects the rule) are always reported.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import re
+from dataclasses import dataclass
+from pathlib import Path, PurePath
+from typing import TYPE_CHECKING, Callable, Iterable
+
+from pslc.diagnostics import Diagnostic, Severity
+from pslc.source import Span
+
+if TYPE_CHECKING:
+    from pslc.config import LintConfig, PslcConfig
+    from pslc.lint.context import LintContext
+    from pslc.syntax import ast
+
+CheckFn = Callable[["LintContext"], Iterable[Diagnostic]]
+
+
+@dataclass(frozen=True)
+class Check:
+    """A registered check: its code, function and what it needs to run."""
+
+    code: str
+    func: CheckFn
+    needs_schema: bool = False
+    whole_model: bool = False  # looks at all rules together: skipped when rules failed
+
+
+CHECKS: dict[str, Check] = {}
+
+
+def check(code: str, *, needs_schema: bool = False, whole_model: bool = False):
+    """Register a check function under a PSL2xx code.
+
+    Example:
+        >>> @check("PSL299")
+        ... def never(ctx):
+        ...     return ()
+        >>> CHECKS.pop("PSL299").code
+        'PSL299'
+    """
+    def deco(func: CheckFn) -> CheckFn:
+        if code in CHECKS and CHECKS[code].func is not func:
+            raise RuntimeError(f"check {code} registered twice")
+        CHECKS[code] = Check(code, func, needs_schema, whole_model)
+        return func
+    return deco
+
+
+def all_checks() -> list[Check]:
+    """Every check, in code order (importing the check modules on first use)."""
+    import pslc.lint.checks  # noqa: F401  (registers the checks)
+
+    return [CHECKS[c] for c in sorted(CHECKS)]
+
+
+# ------------------------------------------------------------ selection ----
+def _matches(code: str, pattern: str) -> bool:
+    from pslc.codes import lookup
+
+    if pattern.upper() == "ALL":
+        return True
+    found = lookup(pattern)
+    if found is not None:
+        return found.code == code
+    return code.startswith(pattern.upper())
+
+
+def _specificity(pattern: str) -> int:
+    from pslc.codes import lookup
+
+    if pattern.upper() == "ALL":
+        return 0
+    return 10 if lookup(pattern) is not None else len(pattern)
+
+
+@dataclass(frozen=True)
+class Selection:
+    """Which codes are reported: the most specific matching pattern wins (select beats ignore on ties)."""
+
+    select: tuple[str, ...] = ("ALL",)
+    ignore: tuple[str, ...] = ()
+
+    def enabled(self, code: str) -> bool:
+        best_sel = max((_specificity(p) for p in self.select if _matches(code, p)), default=-1)
+        best_ign = max((_specificity(p) for p in self.ignore if _matches(code, p)), default=-1)
+        return best_sel >= 0 and best_sel >= best_ign
+
+    @classmethod
+    def for_file(cls, config: "PslcConfig", path: str | None) -> "Selection":
+        lint: LintConfig = config.lint
+        ignore = list(lint.ignore)
+        if path and lint.per_file_ignores:
+            ignore += _per_file(lint.per_file_ignores, path, config.root)
+        return cls(tuple(lint.select), tuple(ignore))
+
+
+def _per_file(table: dict[str, list[str]], path: str, root: Path | None) -> list[str]:
+    p = Path(path)
+    names = {p.as_posix(), p.name}
+    if root is not None:
+        try:
+            names.add(p.resolve().relative_to(root.resolve()).as_posix())
+        except (ValueError, OSError):
+            pass
+    out: list[str] = []
+    for pattern, codes in table.items():
+        if any(fnmatch.fnmatch(n, pattern) or PurePath(n).match(pattern) for n in names):
+            out += codes
+    return out
+
+
+# ----------------------------------------------------------------- noqa ----
+_NOQA = re.compile(r"(?:#|//)\s*noqa(?::\s*(?P<codes>[\w-]+(?:[\s,]+[\w-]+)*))?", re.I)
+
+
+@dataclass(frozen=True)
+class Noqa:
+    """A ``# noqa`` comment: the lines it covers, the codes it names (``None`` = all), its span.
+
+    A ``noqa`` comment on a line of a rule (trailing it, or inside a multi-line
+    rule) covers every line of that rule; otherwise it covers its own line.
+    """
+
+    first: int
+    last: int
+    codes: frozenset[str] | None
+    span: Span
+    unknown: tuple[str, ...] = ()
+
+
+def _rule_lines(program: "ast.Program") -> list[tuple[int, int]]:
+    src = program.source
+    return [(src.line_col(r.span.start)[0], src.line_col(max(r.span.start, r.span.end - 1))[0])
+            for r in program.rules]
+
+
+def parse_noqa(program: "ast.Program") -> list[Noqa]:
+    """Find ``# noqa`` / ``// noqa`` / ``# noqa: PSL201, singleton-variable`` comments."""
+    from pslc.codes import lookup
+
+    out = []
+    src = program.source
+    ranges = None
+    for c in program.comments:
+        m = _NOQA.search(c.text)
+        if m is None:
+            continue
+        if ranges is None:
+            ranges = _rule_lines(program)
+        line = src.line_col(c.span.start)[0]
+        first, last = next(((a, b) for a, b in ranges if a <= line <= b), (line, line))
+        if not m.group("codes"):
+            out.append(Noqa(first, last, None, c.span))
+            continue
+        known, unknown = set(), []
+        for tok in re.split(r"[\s,]+", m.group("codes").strip()):
+            code = lookup(tok)
+            if code is None:
+                unknown.append(tok)
+            else:
+                known.add(code.code)
+        out.append(Noqa(first, last, frozenset(known), c.span, tuple(unknown)))
+    return out
+
+
+def noqa_diagnostics(program: "ast.Program", noqas: list[Noqa]) -> list[Diagnostic]:
+    """PSL291 for every unknown code named in a ``# noqa:`` comment."""
+    out = []
+    for n in noqas:
+        for tok in n.unknown:
+            out.append(Diagnostic("PSL291", f"unknown code `{tok}` in `noqa` comment",
+                                  source=program.source, span=n.span,
+                                  help="name codes such as `PSL201` or names such as "
+                                       "`singleton-variable`; `pslc rule --all` lists them"))
+    return out
+
+
+def suppressed(d: Diagnostic, noqas: list[Noqa]) -> bool:
+    """Whether a ``# noqa`` on one of the diagnostic's lines covers its code (never for errors)."""
+    if d.severity is Severity.ERROR or not noqas or d.source is None or d.span is None:
+        return False
+    line0, _, line1, _ = d.location()
+    for n in noqas:
+        if line0 <= n.last and n.first <= line1 and (n.codes is None or d.code in n.codes):
+            return True
+    return False
+
+
+def filter_diagnostics(diags: Iterable[Diagnostic], selection: Selection,
+                       noqas: list[Noqa]) -> list[Diagnostic]:
+    """Drop the warnings and notes that the selection or a ``# noqa`` turns off."""
+    out = []
+    for d in diags:
+        if d.severity is not Severity.ERROR and not selection.enabled(d.code):
+            continue
+        if suppressed(d, noqas):
+            continue
+        out.append(d)
+    return out
