@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import time
 from pathlib import Path
 
@@ -341,7 +340,7 @@ def test_wrong_column_count(tmp_path):
     d1, d2 = [d for d in err.diagnostics if d.code == "PSL406"]
     assert (d1.path, d1.line, d1.column) == (str(f), 3, 10)  # just past the end of the line
     assert d1.message == "2 columns, expected 3 (KNOWS/2: arguments and a value, as on line 1)"
-    assert (d2.line, d2.column) == (4, 5) and d2.message.startswith("4 columns, expected 3")
+    assert (d2.line, d2.column) == (4, 7) and d2.message.startswith("4 columns, expected 3")  # the extra column
     assert d1.help and "help:" in render_full(d1)
 
 
@@ -589,7 +588,7 @@ def test_config_structure_errors(tmp_path, cfg, code, line, msg):
     f = write(tmp_path / "c.json", cfg)
     d = only(load_error(f), code)
     assert (d.path, d.line, d.message) == (str(f), line, msg)
-    assert d.help or code in ("PSL421",) or d.help is None
+    assert d.help
 
 
 def test_inline_row_of_the_wrong_length(tmp_path):
@@ -617,6 +616,52 @@ def test_errors_of_all_files_are_collected(tmp_path):
     assert str(err).startswith(str(tmp_path))  # the exception's text is the first diagnostic
 
 
+def test_errors_are_ordered_by_file_and_line(tmp_path):
+    write(tmp_path / "k.tsv", "alice\tbob\t0.9\nbob carol 0.4\nx\ty\t7\nalice\tbob\t0.2\n")
+    write(tmp_path / "t.tsv", "alice\tbob\n")
+    cfg = write(tmp_path / "c.json", '{\n "predicates": {\n  "Knows/2": {"observations": ["k.tsv"], '
+                                     '"targets": ["t.tsv"],},\n  "Lived/2": {"observatons": []}\n }\n}\n')
+    err = load_error(cfg)
+    got = [(Path(d.path).name, d.line, d.code) for d in err.diagnostics]
+    assert got == [("c.json", 4, "PSL402"), ("k.tsv", 2, "PSL407"), ("k.tsv", 3, "PSL409"),
+                   ("k.tsv", 4, "PSL410"), ("t.tsv", 1, "PSL412")]
+    assert all(d.help for d in err.diagnostics)
+
+
+def test_python_rows_errors():
+    err = load_error({"P/2": {"observations": [("a", "b", 0.5), ("c", "d", "high"), ("e",), ("f", "", 1)]}})
+    assert [(d.code, d.line) for d in err.diagnostics] == [("PSL408", 2), ("PSL406", 3), ("PSL417", 4)]
+    assert err.diagnostics[0].message == "value `high` of row 2 is not a number"
+    assert err.diagnostics[1].message == "row 3 has 1 element, expected 3, as in row 1 (arguments and a value)"
+
+
+def test_conflicting_target_initial_values(tmp_path):
+    f = write(tmp_path / "q_targets.tsv", "a\t0.2\nb\na\t0.7\n")
+    err = load_error(tmp_path, model=model_of("1: P(X) >> Q(X) ^2"))
+    assert err  # line 2 lacks the initial value that line 1 has
+    write(f, "a\t0.2\nb\t0.1\na\t0.7\n")
+    d = only(load_error(tmp_path, model=model_of("1: P(X) >> Q(X) ^2")), "PSL410")
+    assert d.line == 3 and "initial values" in d.message
+
+
+def test_legacy_yaml_data_file_with_types(tmp_path):
+    write(tmp_path / "k.txt", "a\tb\n")
+    f = write(tmp_path / "legacy.yaml", "predicates:\n  Knows/2: [open, {types: [UniqueStringID, UniqueStringID]}]\n"
+                                        "  Lived:\n    - closed\n    - types: [UniqueStringID, UniqueStringID]\n"
+                                        "observations:\n  Lived/2: k.txt\ntargets:\n  Knows: [k.txt]\n")
+    ds = load_database(f)
+    assert ds.kind == "data"
+    assert snapshot(ds.infer)["LIVED"]["observed"] == [(("a", "b"), 1.0)]
+    assert ds.declarations.get("KNOWS").open and not ds.declarations.get("LIVED").open
+
+
+def test_directory_without_model_notes_inferred_arities():
+    ds = load_database(FIXTURE / "data")
+    notes = {Path(d.path).name: d for d in ds.diagnostics if d.code == "PSL418"}
+    assert set(notes) == {"knows_targets.tsv", "lived_obs.tsv"}
+    assert notes["lived_obs.tsv"].message == "arity of LIVED taken from the first row: 2 arguments"
+
+
 def test_many_errors_are_capped_per_file(tmp_path):
     rows = "".join(f"a{i}\tb\t{1 + i}\n" for i in range(35))
     f = write(tmp_path / "knows_obs.tsv", "x\ty\t1\n" + rows)
@@ -625,6 +670,7 @@ def test_many_errors_are_capped_per_file(tmp_path):
     assert len(shown) == 20 and [d.line for d in shown] == list(range(3, 23))
     (more,) = [d for d in err.diagnostics if d.code == "PSL422"]
     assert more.path == str(f) and more.message == "and 14 more errors in this file (the first 20 are shown)"
+    assert err.diagnostics.index(more) == err.diagnostics.index(shown[-1]) + 1  # listed after them
 
 
 # -- missing targets: the grounder's diagnostic ------------------------------------------------------
@@ -636,6 +682,11 @@ def test_missing_target_diagnostic():
     assert (d.path, d.line) == ("paper.psl", 7)
     assert d.message == "open atom ISTYPE('o2', 'ped', 'img0') is needed by the rule on line 7 but is not a target"
     assert "data/istype_targets.tsv" in d.help and any("2 more open atoms" in n for n in d.notes)
+    # with the rule's source, it points at the atom
+    model = model_of("1: Knows(A, B) >> Friends(A, B) ^2")
+    atom = model.rules[0].negative[0]
+    d = missing_target_diagnostic("friends", ["a", "b"], 1, None, source=model.source, span=atom.span)
+    assert d.location()[:2] == (1, 22) and "^" in render_full(d)
 
 
 def test_check_targets_cover(tmp_path):

@@ -128,7 +128,7 @@ _LENIENT_TOKEN = re.compile(
     r"|//[^\n]*|\#[^\n]*"  # line comments (Java, YAML)
     r"|/\*.*?(?:\*/|\Z)"  # block comment
     r"|[^\"'/#]+"  # anything else
-    r"|.", re.S)
+    r"|.", re.DOTALL)
 _STRICT_STRING = r'"(?:[^"\\]|\\.)*"'
 _TRAILING_COMMA = re.compile(_STRICT_STRING + r"|,(\s*[}\]])")
 _NUMBER_FIX = re.compile(_STRICT_STRING + r"|(?<![\w.])\+(?=[\d.])|(?<![\w.])(-?)0+(?=\d)")
@@ -162,7 +162,7 @@ def to_strict_json(text: str) -> str:
             out.append(tok)
         elif c == "'" and len(tok) > 1 and tok.endswith("'"):
             out.append(_single_to_double(tok))
-        elif tok.startswith("//") or tok.startswith("#") or tok.startswith("/*"):
+        elif tok.startswith(("//", "#", "/*")):
             out.append("\n" * tok.count("\n") if tok.startswith("/*") else "")
         else:
             out.append(tok)
@@ -360,7 +360,8 @@ def read_runtime_config(path: Path, raw: Any = None, loc: Locator | None = None)
             continue
         line = loc.line_of(split)
         if not isinstance(block, dict):
-            spec.error("PSL401", f"`{split}` must be a mapping with `rules` and/or `options`", line=line)
+            spec.error("PSL401", f"`{split}` must be a mapping with `rules` and/or `options`", line=line,
+                       help=f'"{split}": {{"rules": "model.psl", "options": {{...}}}}')
             continue
         for k in block:
             if k not in CONFIG_SPLIT_KEYS:
@@ -409,7 +410,8 @@ def read_runtime_config(path: Path, raw: Any = None, loc: Locator | None = None)
         if a is not None:
             if isinstance(a, bool) or not isinstance(a, int) or a <= 0:
                 spec.error("PSL415", f"predicate `{key}`: `arity` must be a positive integer, found {a!r}",
-                           line=loc.line_of("predicates", key, "arity") or line)
+                           line=loc.line_of("predicates", key, "arity") or line,
+                           help=f'"arity": 2, or write the key as `{name}/2`')
             elif ps.arity is not None and ps.arity != a:
                 spec.error("PSL415", f"predicate `{key}`: arity {a} disagrees with `/{ps.arity}` in its name",
                            line=loc.line_of("predicates", key, "arity") or line, help="give the arity once")
@@ -435,7 +437,8 @@ def read_runtime_config(path: Path, raw: Any = None, loc: Locator | None = None)
                 fo = fo.lower() == "true"
             if not isinstance(fo, bool):
                 spec.error("PSL401", f"predicate `{key}`: `force-open` must be true or false",
-                           line=loc.line_of("predicates", key, "force-open") or line)
+                           line=loc.line_of("predicates", key, "force-open") or line,
+                           help='"force-open": true makes the predicate open without targets')
             else:
                 ps.force_open = fo
         for k in ("function", "model"):
@@ -492,7 +495,7 @@ def read_runtime_config(path: Path, raw: Any = None, loc: Locator | None = None)
 
 def _merge_inline(ps: PredicateSpec) -> None:
     """Consecutive inline rows of one section become one item (one table)."""
-    for part, groups in ps.sections.items():
+    for groups in ps.sections.values():
         for split, items in groups.items():
             merged: list[Item] = []
             for it in items:
@@ -543,7 +546,8 @@ def read_data_file(path: Path, raw: Any = None, loc: Locator | None = None) -> D
                     if pk_s == "types":
                         types = pv if isinstance(pv, list) else None
                         if types is None:
-                            spec.error("PSL401", f"predicate `{key}`: `types` must be a list", line=line)
+                            spec.error("PSL401", f"predicate `{key}`: `types` must be a list", line=line,
+                                       help=f"{key}: [open, {{types: [UniqueStringID, ...]}}]")
                             ok = False
                     elif pk_s == "implementation":
                         spec.error("PSL421", f"predicate `{key}`: external functions (`implementation`) "
@@ -565,7 +569,8 @@ def read_data_file(path: Path, raw: Any = None, loc: Locator | None = None) -> D
                     ok = False
         if types is not None:
             if arity is not None and len(types) != arity:
-                spec.error("PSL415", f"predicate `{key}`: {len(types)} types for arity {arity}", line=line)
+                spec.error("PSL415", f"predicate `{key}`: {len(types)} types for arity {arity}", line=line,
+                       help="give one type per argument")
                 ok = False
             arity = arity or len(types)
         if arity is None:
@@ -573,7 +578,8 @@ def read_data_file(path: Path, raw: Any = None, loc: Locator | None = None) -> D
                        help=f"write it as `{name}/2: open` (the number of arguments)")
             ok = False
         if ok and "open" in flags and "closed" in flags:
-            spec.error("PSL401", f"predicate `{key}` is declared both open and closed", line=line)
+            spec.error("PSL401", f"predicate `{key}` is declared both open and closed", line=line,
+                       help="keep one: `open` (it has targets) or `closed` (observed only)")
             ok = False
         elif ok and not flags & {"open", "closed"}:
             spec.error("PSL401", f"predicate `{key}` must be declared `open` or `closed`", line=line,
@@ -581,7 +587,8 @@ def read_data_file(path: Path, raw: Any = None, loc: Locator | None = None) -> D
             ok = False
         upper = name.upper()
         if upper in spec.predicates:
-            spec.error("PSL401", f"predicate {upper} is declared twice", line=line)
+            spec.error("PSL401", f"predicate {upper} is declared twice", line=line,
+                       help="PSL names are case-insensitive; keep one declaration")
             continue
         spec.predicates[upper] = PredicateSpec(str(key), upper, arity, declared_open="open" in flags,
                                                line=line, types=types)
@@ -641,7 +648,8 @@ def scan_directory(path: Path) -> DataSpec:
     try:
         names = sorted(os.listdir(path))
     except OSError as e:
-        spec.error("PSL404", f"cannot list data folder `{path}`: {e.strerror or e}", path=str(path))
+        spec.error("PSL404", f"cannot list data folder `{path}`: {e.strerror or e}", path=str(path),
+                   help="check the folder's permissions")
         raise SpecError(spec.diagnostics)
     for fname in names:
         fp = path / fname
@@ -690,7 +698,8 @@ def from_python(obj: dict) -> DataSpec:
         upper = name.upper()
         ps = PredicateSpec(str(key), upper, arity)
         if upper in spec.predicates:
-            spec.error("PSL401", f"predicate {upper} is given twice", path=label)
+            spec.error("PSL401", f"predicate {upper} is given twice", path=label,
+                       help="PSL names are case-insensitive; merge the two entries")
             continue
         spec.predicates[upper] = ps
         if not isinstance(body, dict):
@@ -704,7 +713,8 @@ def from_python(obj: dict) -> DataSpec:
         a = body.get("arity")
         if a is not None:
             if ps.arity is not None and a != ps.arity:
-                spec.error("PSL415", f"predicate `{key}`: arity {a} disagrees with `/{ps.arity}`", path=label)
+                spec.error("PSL415", f"predicate `{key}`: arity {a} disagrees with `/{ps.arity}`", path=label,
+                           help="give the arity once")
             else:
                 ps.arity = int(a)
         if body.get("types") is not None and ps.arity is None:
@@ -723,7 +733,8 @@ def from_python(obj: dict) -> DataSpec:
                         if not p.is_file():
                             spec.error("PSL403" if not p.exists() else "PSL404",
                                        f"{part} of {key}: `{p}` " + ("does not exist" if not p.exists() else "is not a file"),
-                                       path=str(p))
+                                       path=str(p), help="relative paths are relative to the working folder "
+                                                         f"({Path.cwd()})")
                             continue
                         ps.add(part, split, Item(path=p, origin=plabel))
                     else:

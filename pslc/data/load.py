@@ -20,9 +20,10 @@ the grounder reports it with :func:`missing_target_diagnostic` (PSL416).
 from __future__ import annotations
 
 import difflib
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -36,6 +37,7 @@ from pslc.model.schema import PredicateDecl, Schema
 
 if TYPE_CHECKING:
     from pslc.model import ir
+    from pslc.source import SourceFile, Span
 
 # the database partition of each data section
 DB_PARTITION = {"observations": "observed", "targets": "targets", "truth": "truth"}
@@ -99,7 +101,8 @@ def format_atom(pred_name: str, args: Sequence[str]) -> str:
 
 def missing_target_diagnostic(pred_name: str, args: Sequence[str], rule_line: int | None,
                               path: str | None, *, rule_text: str | None = None,
-                              targets_path: str | None = None, count: int = 1) -> Diagnostic:
+                              targets_path: str | None = None, count: int = 1,
+                              source: "SourceFile | None" = None, span: "Span | None" = None) -> Diagnostic:
     """The PSL416 diagnostic for an open atom that a ground rule needs but that is
     neither a target nor observed.
 
@@ -109,6 +112,8 @@ def missing_target_diagnostic(pred_name: str, args: Sequence[str], rule_line: in
         rule_text: the rule, for a note.
         targets_path: the predicate's targets file, if one, for the help line.
         count: how many such atoms the grounder found (the others are summarised).
+        source, span: the rule file and the atom's span in it, when the grounder has them
+            (then the diagnostic shows the rule with carets under the atom).
     """
     atom = format_atom(pred_name, args)
     where = f"the rule on line {rule_line}" if rule_line is not None else "a rule"
@@ -122,7 +127,8 @@ def missing_target_diagnostic(pred_name: str, args: Sequence[str], rule_line: in
     tgt = f"`{targets_path}`" if targets_path else f"the targets of {pred_name.upper()}"
     return Diagnostic(
         "PSL416", f"open atom {atom} is needed by {where} but is not a target", path=path,
-        line=rule_line, notes=tuple(notes),
+        line=rule_line, notes=tuple(notes), source=source, span=span,
+        label="not a target" if span is not None else "",
         help=f"add `{chr(9).join(args)}` to {tgt} (every open atom a rule reaches must be a target "
              f"or observed), or make {pred_name.upper()} closed (no targets) so that missing atoms are 0")
 
@@ -138,7 +144,7 @@ def _rule_predicates(rule) -> set[int]:
     return out
 
 
-def check_targets_cover(model: "ir.Model", db: ObjectDatabase) -> list[Diagnostic]:
+def check_targets_cover(model: ir.Model, db: ObjectDatabase) -> list[Diagnostic]:
     """Warnings (PSL416) for open predicates that a rule uses but that have no targets
     at all, so that any ground rule reaching one of their atoms must fail.
 
@@ -277,7 +283,7 @@ def _dedupe(pd_name: str, part_name: str, part: _Part, base: int, db: ObjectData
         what = "initial values" if part_name == "targets" else "values"
         return Diagnostic("PSL410", f"{atom} is {word} twice with different {what}: "
                           f"{part.values[r]:g} here, {part.values[f]:g} at {part.loc(f)}",
-                          path=p, line=line, notes=(f"first given at {part.loc(f)}",),
+                          path=p, line=line,
                           help="keep one row per atom; which value the reference uses depends on load order")
 
     if len(conflicts):
@@ -316,7 +322,7 @@ def _build_part(db: ObjectDatabase, tables: list[Table], arity: int, part: str) 
                  cat(fidx), paths, words)
 
 
-def load_database(source: Any, *, model: "ir.Model | None" = None, partition: str = "infer",
+def load_database(source: Any, *, model: ir.Model | None = None, partition: str = "infer",
                   max_errors: int = MAX_ERRORS) -> DataSet:
     """Load and check data for PSL.
 
@@ -368,10 +374,18 @@ def _wrap_database(db: ObjectDatabase, model) -> DataSet:
 
 
 def _ordered(diags: Iterable[Diagnostic]) -> list[Diagnostic]:
+    """Errors first, then the rest; within each, by file (in order of first mention)
+    and line."""
     diags = list(diags)
-    errors = [d for d in diags if d.severity is Severity.ERROR]
-    others = [d for d in diags if d.severity is not Severity.ERROR]
-    return errors + others
+    files: dict[str | None, int] = {}
+    for d in diags:
+        files.setdefault(d.path, len(files))
+
+    def key(d: Diagnostic) -> tuple:
+        last = d.code == "PSL422"  # "and N more" closes its file's list
+        return (d.severity is not Severity.ERROR and not last, files[d.path], last, d.line or 0, d.column or 0)
+
+    return sorted(diags, key=key)
 
 
 def _arity_from_data(ps: PredicateSpec, reader: _Reader) -> int | None:
@@ -546,12 +560,18 @@ def _check_observed_targets(name: str, obs: _Part, tgt: _Part, base: int, db: Ob
         p, line = tgt.where(t)
         in_split = f" (in the {split} split)" if split else ""
         return Diagnostic("PSL412", f"{atom} is both observed ({obs.loc(o)}) and a target{in_split}",
-                          path=p, line=line, notes=(f"observed at {obs.loc(o)}",),
+                          path=p, line=line,
                           help="an atom is either evidence or something to infer: remove it from the "
                                "observations or from the targets")
 
     _report(diags, list(range(len(both))), make, limit, lambda k: tgt.where(int(both[k]))[0])
 
 
-__all__ = ("DataSet", "load_database", "missing_target_diagnostic", "check_targets_cover", "format_atom",
-           "read_text_bytes")
+__all__ = (
+    "DataSet",
+    "check_targets_cover",
+    "format_atom",
+    "load_database",
+    "missing_target_diagnostic",
+    "read_text_bytes",
+)

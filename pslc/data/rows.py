@@ -9,7 +9,8 @@ a data frame is recognised by its ``to_numpy``/``columns`` attributes.
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -89,9 +90,7 @@ def table_from_rows(rows: Any, arity: int | None, partition: str, *, label: str,
         last = first[-1]
         if partition == "targets" or c0 <= 1:
             arity = c0
-        elif partition == "truth":
-            arity = c0 - 1
-        elif isinstance(last, (float, np.floating)) or _is_unit_number(scalar_str(last).encode()):
+        elif partition == "truth" or isinstance(last, (float, np.floating)) or _is_unit_number(scalar_str(last).encode()):
             arity = c0 - 1
         else:
             arity = c0
@@ -202,4 +201,4 @@ def sniff_arity(rows: Any, partition: str) -> int | None:
     return t.arity or None
 
 
-__all__: Sequence[str] = ("table_from_rows", "sniff_arity")
+__all__: Sequence[str] = ("sniff_arity", "table_from_rows")

@@ -16,9 +16,8 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -58,7 +57,7 @@ class Table:
 
     @classmethod
     def empty(cls, path: str, arity: int, diagnostics: list[Diagnostic] | None = None,
-              row_word: str = "line") -> "Table":
+              row_word: str = "line") -> Table:
         return cls(path, arity, [np.zeros(0, dtype="S1") for _ in range(arity)], None,
                    np.zeros(0, dtype=np.int32), list(diagnostics or []), row_word)
 
@@ -254,8 +253,8 @@ def _classify_bad_line(text: str, ncols: int, allowed: Sequence[int]) -> tuple[s
     spaced = text.split()
     if "\t" not in text and " " in text and len(spaced) in allowed:
         return ("PSL407", "columns must be separated by tabs: this line uses spaces",
-                "replace the spaces between columns with tabs (constants may contain spaces, "
-                "so pslc does not split on them)")
+                ("replace the spaces between columns with tabs (constants may contain spaces, "
+                 "so pslc does not split on them)"))
     if "\t" in text and " " in text and len(re.split(r"[ \t]+", text)) in allowed:
         return ("PSL407", "columns must be separated by tabs: this line mixes tabs and spaces",
                 "separate every column with one tab")
@@ -272,7 +271,8 @@ def parse_table(data: bytes, path: str, arity: int | None, partition: str, *, pr
     if b"\r" in data:
         data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
     arr = np.frombuffer(data, dtype=np.uint8)
-    starts, ends, numbers, clean = _line_bounds(arr, data)
+    starts, ends, numbers, _ = _line_bounds(arr, data)
+    words = _WordReader(data)
     n = len(starts)
     if n == 0:
         errs.add(Diagnostic("PSL405", f"data file `{path}` holds no rows" + (" (it is empty)" if not data else
@@ -373,7 +373,7 @@ def parse_table(data: bytes, path: str, arity: int | None, partition: str, *, pr
     columns = []
     for j in range(arity):
         s, e = bounds(j)
-        columns.append(_extract(arr, s, e))
+        columns.append(words.column(s, e))
         empty = np.flatnonzero(e == s)
         if len(empty):
             report(empty, lambda r, text, j=j: errs.error(
@@ -383,7 +383,7 @@ def parse_table(data: bytes, path: str, arity: int | None, partition: str, *, pr
     values = None
     if has_value:
         s, e = bounds(arity)
-        raw = _extract(arr, s, e)
+        raw = words.column(s, e)
         values, bad_rows = _parse_values(raw)
         first_line = int(numbers[0])
 
@@ -411,22 +411,40 @@ def parse_table(data: bytes, path: str, arity: int | None, partition: str, *, pr
     return Table(path, arity, columns, values, lines.astype(np.int32, copy=False), errs.finish())
 
 
-def _extract(arr: np.ndarray, s: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """Fixed-width byte strings ``arr[s[i]:e[i]]`` for every row, as an ``S`` array."""
-    n = len(s)
-    lens = e - s
-    w = int(lens.max()) if n else 1
-    w = max(w, 1)
-    out = np.zeros((n, w), dtype=np.uint8)
-    if n:
-        if int(lens.min()) == w:
-            for k in range(w):
-                out[:, k] = arr[s + k]
-        else:
-            for k in range(w):
-                mk = lens > k
-                out[mk, k] = arr[s[mk] + k]
-    return out.view(f"S{w}").reshape(n)
+_MASKS = np.array([(1 << (8 * i)) - 1 for i in range(8)] + [0xFFFFFFFFFFFFFFFF], dtype=np.uint64)
+
+
+class _WordReader:
+    """Reads fields of a byte buffer as little-endian uint64 words: one gather per
+    8 bytes of field width (not one per byte), through an unaligned, byte-strided
+    uint64 view of the (padded) buffer."""
+
+    def __init__(self, data: bytes):
+        self.padded = data + bytes(16)
+        self.view = np.ndarray(shape=(len(self.padded) - 7,), dtype="<u8", buffer=self.padded,
+                               offset=0, strides=(1,))
+
+    def words(self, s: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """uint64 ``[n, k]``: the bytes ``[s, e)`` of each row, zero-padded to ``8 k``."""
+        n = len(s)
+        lens = (e - s).astype(np.int64)
+        w = int(lens.max()) if n else 1
+        k = max(1, (w + 7) // 8)
+        out = np.empty((n, k), dtype="<u8")
+        full = n and int(lens.min()) == w
+        for j in range(k):
+            col = self.view[s + 8 * j] if j else self.view[s]
+            if full and 8 * (j + 1) <= w:
+                out[:, j] = col
+            else:
+                nb = np.clip(lens - 8 * j, 0, 8)
+                out[:, j] = col & _MASKS[nb]
+        return out
+
+    def column(self, s: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """The fields ``[s, e)`` as a fixed-width ``S`` array (width a multiple of 8)."""
+        w = self.words(s, e)
+        return w.view(f"S{8 * w.shape[1]}").reshape(len(s))
 
 
 def _parse_values(raw: np.ndarray) -> tuple[np.ndarray, list[int]]:
@@ -500,18 +518,32 @@ def _unique_bytes(col: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pad[:, :w] = np.ascontiguousarray(col).view(np.uint8).reshape(n, w)
         words = pad.view(np.uint64).reshape(n, k)
     if k == 1:
-        _, first, inv = np.unique(words[:, 0], return_index=True, return_inverse=True)
-        return col[first], inv.reshape(n)
+        first, inv = _unique_u64(words[:, 0])
+        return col[first], inv
     h = words[:, 0].copy()
     for j in range(1, k):
         h *= _MIX
         h ^= words[:, j]
-    _, first, inv = np.unique(h, return_index=True, return_inverse=True)
-    inv = inv.reshape(n)
+    first, inv = _unique_u64(h)
     if np.array_equal(words[first][inv], words):
         return col[first], inv
     uniq, inv = np.unique(col, return_inverse=True)
     return uniq, inv.reshape(n)
+
+
+def _unique_u64(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(an index of each distinct value, the inverse) of a uint64 array, by one
+    unstable sort."""
+    n = len(h)
+    order = np.argsort(h)
+    hs = h[order]
+    flag = np.empty(n, dtype=bool)
+    flag[0] = True
+    np.not_equal(hs[1:], hs[:-1], out=flag[1:])
+    gid = np.cumsum(flag) - 1
+    inv = np.empty(n, dtype=np.intp)
+    inv[order] = gid
+    return order[flag], inv
 
 
 def intern_table(db, table: Table) -> np.ndarray:

@@ -282,7 +282,8 @@ def _ground_logical(ctx: _Context, rule: ir.LogicalRule):
             entries.append((atom, sign, kind, var, args, closed))
     free_any = np.zeros(n, dtype=bool)
     for atom, sign, kind, var, args, closed in entries:
-        free_any |= kind == AtomIndex.FREE
+        # an open atom that is not listed would be a random variable too
+        free_any |= (kind == AtomIndex.FREE) | ((kind == AtomIndex.MISSING) & (not closed))
     keep &= free_any
     n_lit = len(p_std) + len(n_std)
     # open atoms that are not targets: the reference's PersistedAtomManagementException
@@ -363,7 +364,9 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
             card[sv] = np.bincount(b_idx, minlength=n)
         term_parts.append((t, b_idx, kind, var, value, None))
     coef_cache = _CoefficientEvaluator(rule, card, n)
+    n_terms = np.zeros(n, dtype=np.int64)  # atoms per ground rule, observed ones included
     for t, b_idx, kind, var, value, args in term_parts:
+        n_terms += np.bincount(b_idx, minlength=n)
         coef = coef_cache.term(t)[b_idx]
         free = kind == AtomIndex.FREE
         obs = kind == AtomIndex.OBSERVED
@@ -388,8 +391,9 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
     mat.eliminate_zeros()
     nnz = np.diff(mat.indptr)
     keep = (nnz > 0) & ~unlisted
-    # single-atom rules that no value in [0, 1] can violate
-    single = keep & (nnz == 1)
+    # single-atom rules that no value in [0, 1] can violate (the reference counts
+    # observed atoms too: a ground rule with more atoms is kept)
+    single = keep & (nnz == 1) & (n_terms == 1)
     if single.any():
         a = np.zeros(n)
         a[single] = mat.data[mat.indptr[:-1][single]]

@@ -130,7 +130,7 @@ class GroundProgram:
     def binding_constants(self, rule: int, row: int) -> dict[str, str]:
         names = self.model.rules[rule].variables
         ids = self.bindings[rule][row]
-        return {n: self.database.constants[int(i)] for n, i in zip(names, ids)}
+        return {n: self.database.constants[int(i)] for n, i in zip(names, ids) if i >= 0}
 
     def blocks(self) -> tuple[int, np.ndarray]:
         """Connected components of free atoms linked by potentials or constraints."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import re
 from dataclasses import dataclass
 
@@ -10,9 +11,16 @@ from pslc.model import ir
 from pslc.model.schema import Schema
 from pslc.source import Span
 from pslc.syntax import ast
+from pslc.syntax._fast import maker as _maker
 
 _VAR_NAME = re.compile(r"^[a-zA-Z]\w*$")
 _PRED_NAME = re.compile(r"^\w+$")
+
+_mk_ratom = _maker(ir.RAtom)
+_mk_arg = _maker(ir.Arg)
+_mk_logical = _maker(ir.LogicalRule)
+_VAR, _CONST, _SUM = ir.ArgKind.VAR, ir.ArgKind.CONST, ir.ArgKind.SUM
+_Variable, _SumVariable, _SpecialAtom = ast.Variable, ast.SumVariable, ast.SpecialAtom
 
 
 class _RuleError(Exception):
@@ -27,10 +35,18 @@ class _PredTable:
     preds: dict
     first_use: dict
     diags: list
+    valid: set = None  # predicate spellings already checked
+
+    def __post_init__(self):
+        self.valid = set()
+        self.by_id: dict[int, ir.Predicate] = {}
 
     def lookup(self, atom: ast.Atom) -> int:
         name = atom.predicate
         upper = name.upper()
+        pred = self.preds.get(upper)
+        if pred is not None and len(atom.args) == pred.arity and name in self.valid:
+            return pred.id
         if not _PRED_NAME.match(name):
             raise _RuleError(Diagnostic(
                 "PSL106", f"invalid predicate name `{name}`", source=self.source, span=atom.name_span,
@@ -53,7 +69,9 @@ class _PredTable:
                                     None, (None,) * n, False, None)
                 self.first_use[upper] = atom
             self.preds[upper] = pred
+            self.by_id[pred.id] = pred
         pred = self.preds[upper]
+        self.valid.add(name)
         if len(atom.args) != pred.arity:
             where = (f"declared as `{pred.signature()}` in {pred.declared_in}" if pred.declared
                      else "it is used with {} argument{} earlier".format(pred.arity, "" if pred.arity == 1 else "s"))
@@ -75,42 +93,86 @@ class _Resolver:
         self.source = program.source
         self.table = _PredTable(schema, self.source, {}, {}, [])
         self.diags: list[Diagnostic] = []
+        self.valid_vars: set[str] = set()
+        self.args: dict = {}
+        self.var_args: list[ir.Arg] = []
+        self.var_keys: dict[str, tuple] = {}
+        self.const_args: dict[str, ir.Arg] = {}
 
     def err(self, code, message, span, help=None, label=""):
         return _RuleError(Diagnostic(code, message, source=self.source, span=span, help=help, label=label))
 
     # -- terms -----------------------------------------------------------
     def var_index(self, name: str, span: Span, names: dict) -> int:
-        if not _VAR_NAME.match(name):
-            raise self.err("PSL105", f"invalid variable name `{name}`", span,
-                           help="variables start with a letter and use letters, digits and `_`")
-        if name not in names:
-            names[name] = len(names)
-        return names[name]
+        index = names.get(name)
+        if index is not None:
+            return index
+        if name not in self.valid_vars:
+            if not _VAR_NAME.match(name):
+                raise self.err("PSL105", f"invalid variable name `{name}`", span,
+                               help="variables start with a letter and use letters, digits and `_`")
+            self.valid_vars.add(name)
+        index = names[name] = len(names)
+        return index
+
+    def arg(self, kind, var: int = -1, value: str = "") -> ir.Arg:
+        key = (kind, var, value)
+        a = self.args.get(key)
+        if a is None:
+            a = self.args[key] = _mk_arg(kind, var, value)
+        return a
 
     def ratom(self, atom: ast.AnyAtom, names: dict, allow_sum: bool = False) -> ir.RAtom:
+        return self.ratom_key(atom, names)[0]
+
+    def ratom_key(self, atom: ast.AnyAtom, names: dict) -> tuple[ir.RAtom, tuple]:
+        """The resolved atom and its part of :func:`rule_key` (variables by name)."""
         args = []
-        terms = (atom.left, atom.right) if isinstance(atom, ast.SpecialAtom) else atom.args
+        parts = []
+        special = type(atom) is _SpecialAtom
+        terms = (atom.left, atom.right) if special else atom.args
+        var_args = self.var_args
+        var_keys = self.var_keys
         for t in terms:
-            if isinstance(t, ast.Variable):
-                args.append(ir.Arg(ir.ArgKind.VAR, self.var_index(t.name, t.span, names)))
-            elif isinstance(t, ast.SumVariable):
-                args.append(ir.Arg(ir.ArgKind.SUM, self.var_index(t.name, t.span, names)))
+            tt = type(t)
+            if tt is _Variable:
+                name = t.name
+                i = names.get(name)
+                if i is None:
+                    i = self.var_index(name, t.span, names)
+                while i >= len(var_args):
+                    var_args.append(_mk_arg(_VAR, len(var_args), ""))
+                args.append(var_args[i])
+                k = var_keys.get(name)
+                if k is None:
+                    k = var_keys[name] = (_VAR, name)
+                parts.append(k)
+            elif tt is _SumVariable:
+                args.append(self.arg(_SUM, self.var_index(t.name, t.span, names)))
+                parts.append((_SUM, t.name))
             else:
-                args.append(ir.Arg(ir.ArgKind.CONST, value=t.value))
-        if isinstance(atom, ast.SpecialAtom):
-            return ir.RAtom(-1, tuple(args), atom.span, atom.op)
-        return ir.RAtom(self.table.lookup(atom), tuple(args), atom.span)
+                a = self.const_args.get(t.value)
+                if a is None:
+                    a = self.const_args[t.value] = _mk_arg(_CONST, -1, t.value)
+                args.append(a)
+                parts.append((_CONST, t.value))
+        if special:
+            return _mk_ratom(-1, tuple(args), atom.span, atom.op), (-1, atom.op, tuple(parts))
+        pid = self.table.lookup(atom)
+        return _mk_ratom(pid, tuple(args), atom.span, ""), (pid, "", tuple(parts))
 
     # -- logical -----------------------------------------------------------
     def logical(self, index: int, rule: ast.LogicalRule) -> ir.LogicalRule:
         names: dict[str, int] = {}
         pos, neg = [], []
-        for side, lits in (("body", rule.body), ("head", rule.head)):
-            seen = {}
+        pos_keys, neg_keys = [], []
+        ratom_key = self.ratom_key
+        for in_body, lits in ((True, rule.body), (False, rule.head)):
+            seen = set()
             for lit in lits:
-                ra = self.ratom(lit.atom, names)
-                key = (ra.predicate, ra.special, ra.args, lit.negated)
+                ra, akey = ratom_key(lit.atom, names)
+                negated = lit.negations % 2 == 1
+                key = (ra.predicate, ra.special, ra.args, negated)
                 if key in seen:
                     if len(lits) == 2 or len({(self.ratom(x.atom, names).args, x.negated, x.atom.span)
                                               for x in lits}) <= 1:
@@ -120,16 +182,21 @@ class _Resolver:
                                  "literal where it needs two; remove the repetition",
                             label="repeats an earlier literal")
                     continue
-                seen[key] = True
-                in_p = (side == "body") != lit.negated
-                (pos if in_p else neg).append(ra)
+                seen.add(key)
+                if in_body != negated:
+                    pos.append(ra)
+                    pos_keys.append(akey)
+                else:
+                    neg.append(ra)
+                    neg_keys.append(akey)
         variables = tuple(names)
         if not variables:
             raise self.err("PSL104", "rule has no variables", rule.span,
                            help="a rule of constants only contributes a constant; use variables, "
                                 "or observe the atoms directly")
-        bound = {a.var for r in pos if not r.is_special for a in r.args if a.kind == ir.ArgKind.VAR}
-        unbound = sorted(v for i, v in enumerate(variables) if i not in bound)
+        bound = {a.var for r in pos if r.predicate >= 0 for a in r.args if a.kind is _VAR}
+        unbound = sorted(v for i, v in enumerate(variables) if i not in bound) \
+            if len(bound) != len(variables) else ()
         if unbound:
             spans = [t.span for lit in rule.body + rule.head for t in _terms(lit.atom)
                      if isinstance(t, ast.Variable) and t.name in unbound]
@@ -143,8 +210,9 @@ class _Resolver:
                      "an observed prior predicate or `w: P(A) = 0.3`",
                 label="only here"))
         weight = rule.weight.value if rule.weight is not None else None
-        return ir.LogicalRule(index, weight, rule.squared, variables, tuple(pos), tuple(neg),
-                              rule.span, rule)
+        self.last_key = ("L", weight is None, rule.squared, frozenset(pos_keys), frozenset(neg_keys))
+        return _mk_logical(index, weight, rule.squared, variables, tuple(pos), tuple(neg),
+                           rule.span, rule)
 
     # -- arithmetic ------------------------------------------------------------
     def arithmetic(self, index: int, rule: ast.ArithmeticRule) -> list[ir.ArithmeticRule]:
@@ -247,21 +315,26 @@ class _Resolver:
         keys: dict = {}
         for node in self.program.rules:
             try:
-                if isinstance(node, ast.LogicalRule):
+                if type(node) is ast.LogicalRule:
                     built = [self.logical(len(rules), node)]
+                    key = self.last_key  # == rule_key(built[0]), built on the way
                 else:
                     built = self.arithmetic(len(rules), node)
+                    key = rule_key(built[0]) if len(built) == 1 else tuple(rule_key(b) for b in built)
             except _RuleError as e:
                 self.diags.append(e.diag)
                 continue
-            key = rule_key(built[0]) if len(built) == 1 else tuple(rule_key(b) for b in built)
             if key in keys:
                 dups.append(ir.Duplicate(keys[key], node, built[0].weight))
                 continue
             keys[key] = len(rules)
             base = len(rules)
+            if len(built) == 1:
+                b = built[0]
+                rules.append(b if b.index == base else _reindex(b, base))
+                continue
             for b in built:
-                rules.append(_reindex(b, base + built.index(b)) if len(built) > 1 else _reindex(b, base))
+                rules.append(_reindex(b, base + built.index(b)))
         preds = tuple(sorted(self.table.preds.values(), key=lambda p: p.id))
         model = ir.Model(preds, tuple(rules), self.program, tuple(dups),
                          self.table.schema.origin if self.table.schema else None)
@@ -275,10 +348,7 @@ def _reindex(rule, index):
 
 
 def _preds_by_id(self, pid: int) -> ir.Predicate:
-    for p in self.preds.values():
-        if p.id == pid:
-            return p
-    raise KeyError(pid)
+    return self.by_id[pid]
 
 
 _PredTable.preds_by_id = _preds_by_id
@@ -346,7 +416,7 @@ def _dnf(f) -> list[list[tuple[ast.AnyAtom, bool]]]:
 
 def _atom_key(a: ir.RAtom, names: tuple[str, ...]):
     return (a.predicate, a.special,
-            tuple((x.kind, names[x.var] if x.kind != ir.ArgKind.CONST else x.value) for x in a.args))
+            tuple((x.kind, names[x.var] if x.kind is not _CONST else x.value) for x in a.args))
 
 
 def rule_key(rule: ir.Rule):
@@ -373,4 +443,10 @@ def resolve(program: ast.Program, schema: Schema | None = None) -> tuple[ir.Mode
         >>> [p.name for p in model.predicates], diags
         (['KNOWS'], [])
     """
-    return _Resolver(program, schema).run()
+    enabled = gc.isenabled()
+    gc.disable()  # the model is a large acyclic structure
+    try:
+        return _Resolver(program, schema).run()
+    finally:
+        if enabled:
+            gc.enable()

@@ -23,7 +23,8 @@ class ObjectConfig(_Strict):
 
     closing_frac: float = Field(
         0.004, ge=0, le=0.05,
-        description="Side of the square closing kernel as a fraction of the image height "
+        description="Side of the square closing kernel as a fraction of the image height, "
+                    "rounded up to odd "
                     "(5 px at 1208 rows, 1 px at 256): bridges the 1-4 px gaps that a pole, "
                     "a lamp post or a thin occluder cuts through an object, without joining "
                     "two signs that hang a hand's width apart.")
@@ -81,6 +82,12 @@ class FeatureConfig(_Strict):
         description="Height of the band below the object, as a fraction of its height: "
                     "0.15 of a 1.7 m pedestrian is 25 cm of ground in front of the feet.")
     under_band_min_px: int = Field(3, ge=1, description="Smallest band height (pixels).")
+    under_foot_frac: float = Field(
+        0.12, ge=0, le=1,
+        description="The band lies under the foot columns: those whose lowest object pixel "
+                    "is within this fraction of the object's height from its bottom (a "
+                    "person's legs, not the hands beside them, whose band would read the "
+                    "background).")
     under_band_max_px: int | None = Field(
         None, ge=1, description="Largest band height (pixels); None: no cap.")
     ring_frac: float = Field(

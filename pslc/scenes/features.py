@@ -1,7 +1,7 @@
 """Observed atoms of the paper's rules, as soft truth values in [0, 1].
 
 * ``INTERSECTIONUNDER(o, r|pw|gr, img)``: fraction of road / sidewalk / ground in a
-  band under the object's lowest pixel of every column. A pedestrian whose legs
+  band under the object's foot columns (those whose lowest pixel is near its bottom). A pedestrian whose legs
   are hidden by a car has the car under it: all three are low (the feature does
   not invent ground it cannot see).
 * ``INTERSECTIONBEHIND(o, bckgr, img)``: fraction of building + nature in a ring
@@ -38,11 +38,17 @@ class FrameFeatures:
     white_level: float = 255.0
 
 
-def _lowest_rows(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Columns that hold object pixels, and the lowest object row in each."""
+def _lowest_rows(mask: np.ndarray, foot_frac: float) -> tuple[np.ndarray, np.ndarray]:
+    """The object's foot columns and their lowest object row.
+
+    Foot columns are those whose lowest pixel lies in the bottom ``foot_frac`` of
+    the object: a pedestrian's legs, not the hands beside them (under a hand
+    is the background, not the ground it stands on).
+    """
     has = mask.any(axis=0)
     low = mask.shape[0] - 1 - np.argmax(mask[::-1, :], axis=0)
-    cols = np.flatnonzero(has)
+    tol = max(1, int(round(foot_frac * mask.shape[0])))
+    cols = np.flatnonzero(has & (low >= mask.shape[0] - 1 - tol))
     return cols, low[cols]
 
 
@@ -53,7 +59,7 @@ def under_band(obj: SceneObject, shape: tuple[int, int], cfg: FeatureConfig
     b = max(cfg.under_band_min_px, int(round(cfg.under_band_frac * obj.height)))
     if cfg.under_band_max_px is not None:
         b = min(b, cfg.under_band_max_px)
-    cols, low = _lowest_rows(obj.mask)
+    cols, low = _lowest_rows(obj.mask, cfg.under_foot_frac)
     rows = (obj.y0 + low + 1)[:, None] + np.arange(b)[None, :]
     cc = np.broadcast_to((obj.x0 + cols)[:, None], rows.shape)
     ok = rows < h_img

@@ -87,7 +87,7 @@ def id_width(n: int) -> int:
 
 def _kernel_side(cfg: ObjectConfig, height: int) -> int:
     k = max(cfg.closing_min_px, int(round(cfg.closing_frac * height)))
-    return k
+    return k if k % 2 else k + 1          # odd: a centred kernel keeps closing extensive
 
 
 def _class_components(mask: np.ndarray, kernel, connectivity: int, min_area: int,

@@ -169,16 +169,20 @@ class _LexSpec:
         self.classify_re = re.compile(
             "|".join(f"(?P<{t.name}>{t.pattern.to_regexp()})" for t in terms if t.name not in self.skip),
             _parser().lexer_conf.g_regex_flags)
-        self.memo: dict[str, str] = {}
-        self.comment_codes = "".join(chars[n] for n in self.ignore if n not in self.skip)
+        self.name_of = {c: n for n, c in chars.items()}
+        self.code_memo: dict[str, str] = {}
+        comment_codes = "".join(chars[n] for n in self.ignore if n not in self.skip)
+        self.comment_re = re.compile("[" + re.escape(comment_codes) + "]") if comment_codes else None
 
-    def type_of(self, value: str) -> str:
-        t = self.memo.get(value)
-        if t is None:
-            t = self.classify_re.match(value).lastgroup
-            if len(self.memo) < 200_000:
-                self.memo[value] = t
-        return t
+    def code_of(self, value: str) -> str:
+        """The type code of a token's text (memoised: token texts repeat)."""
+        c = self.code_memo.get(value)
+        if c is None:
+            c = self.code[self.classify_re.match(value).lastgroup]
+            if len(self.code_memo) > 500_000:
+                self.code_memo.clear()
+            self.code_memo[value] = c
+        return c
 
 
 def _space_chars(terms, skip) -> str | None:
@@ -199,13 +203,21 @@ def _spec() -> _LexSpec:
 class _Tokens:
     """The tokens of a text as parallel lists, and their type codes as one string."""
 
-    __slots__ = ("types", "values", "starts", "ends", "code")
+    __slots__ = ("values", "starts", "ends", "code", "_types")
 
-    def __init__(self, types, values, starts, ends, code):
-        self.types, self.values, self.starts, self.ends, self.code = types, values, starts, ends, code
+    def __init__(self, values, starts, ends, code):
+        self.values, self.starts, self.ends, self.code = values, starts, ends, code
+        self._types = None
 
     def __len__(self) -> int:
-        return len(self.types)
+        return len(self.values)
+
+    @property
+    def types(self) -> list[str]:
+        if self._types is None:
+            names = _spec().name_of
+            self._types = [names[c] for c in self.code]
+        return self._types
 
     def lark(self, lo: int, hi: int) -> list:
         from lark import Token
@@ -234,31 +246,38 @@ def _lex_fast(spec: _LexSpec, text: str, comments: list) -> _Tokens | None:
     starts = offs[0::2]
     del starts[-1]
     ends = offs[1::2]
-    memo = spec.memo
-    get = memo.get
-    type_of = spec.type_of
-    types = [get(v) or type_of(v) for v in values]
-    chars = spec.code
-    code = "".join(map(chars.__getitem__, types))
-    if spec.comment_codes and any(c in code for c in spec.comment_codes):
-        ign = spec.ignore
-        keep = []
-        for i, t in enumerate(types):
-            if t in ign:
-                comments.append(_mk_comment(values[i], _mk_span(starts[i], ends[i])))
-            else:
-                keep.append(i)
-        types = [types[i] for i in keep]
-        values = [values[i] for i in keep]
-        starts = [starts[i] for i in keep]
-        ends = [ends[i] for i in keep]
-        code = "".join(map(chars.__getitem__, types))
-    slash = chars.get("SLASH")
+    memo = spec.code_memo
+    try:
+        code = "".join(map(memo.get, values))
+    except TypeError:  # values not seen before
+        code_of = spec.code_of
+        for v in values:
+            if v not in memo:
+                code_of(v)
+        code = "".join(map(memo.get, values))
+    if spec.comment_re is not None and spec.comment_re.search(code):
+        idx = [m.start() for m in spec.comment_re.finditer(code)]
+        for i in idx:
+            comments.append(_mk_comment(values[i], _mk_span(starts[i], ends[i])))
+        values, starts, ends = (_drop(x, idx) for x in (values, starts, ends))
+        code = spec.comment_re.sub("", code)
+    slash = spec.code.get("SLASH")
     if slash is not None and slash in code and "/*" in text:
         for i in (m.start() for m in re.finditer(re.escape(slash), code)):
             if text.startswith("/*", starts[i]):
                 return None  # an unterminated block comment: the slow path reports it
-    return _Tokens(types, values, starts, ends, code)
+    return _Tokens(values, starts, ends, code)
+
+
+def _drop(items: list, idx: list[int]) -> list:
+    """``items`` without the (sorted) indices ``idx``."""
+    out: list = []
+    prev = 0
+    for i in idx:
+        out.extend(items[prev:i])
+        prev = i + 1
+    out.extend(items[prev:])
+    return out
 
 
 def _lex_slow(spec: _LexSpec, source: SourceFile, diags: list[Diagnostic],
@@ -310,7 +329,7 @@ def _lex_slow(spec: _LexSpec, source: SourceFile, diags: list[Diagnostic],
             ends.append(end)
         pos = end
     chars = spec.code
-    return _Tokens(types, values, starts, ends, "".join(map(chars.__getitem__, types)))
+    return _Tokens(values, starts, ends, "".join(map(chars.__getitem__, types)))
 
 
 # ----------------------------------------------------------------- chunking ----
@@ -552,6 +571,8 @@ class _Driver:
 
         inner = _parser().parser.parser.parser
         table = inner.parse_table
+        chars = _spec().code
+        self.end_code = "\x00"
         self.start = table.start_states["start"]
         self.end = table.end_states["start"]
         infos: dict = {}
@@ -560,6 +581,10 @@ class _Driver:
             row = {}
             for term, (action, arg) in acts.items():
                 term = str(term)  # lark's names are Tokens: slow to compare
+                if term == "$END":
+                    term = self.end_code
+                elif term in chars:
+                    term = chars[term]  # terminals by their one-character code
                 if action is Shift:
                     row[term] = (True, arg)
                 else:
@@ -569,6 +594,9 @@ class _Driver:
                     row[term] = (False, info)
             rows[state] = row
         self.rows = rows
+        codes = set(chars.values()) | {self.end_code}
+        if any(str(r.origin.name) in codes for r in _parser().rules):  # pragma: no cover
+            raise RuntimeError("a grammar rule is named like a token code")
 
     @staticmethod
     def _rule_info(rule):
@@ -581,16 +609,18 @@ class _Driver:
         expand1 = bool(opts.expand1 and not rule.alias)
         return (str(rule.origin.name), len(rule.expansion), include, expand1, name, name == ATOM_KIND)
 
-    def run(self, types: list[str], positions: list[int]):
-        """The rule skeletons of a token sequence, or ``None`` if it does not parse."""
+    def run(self, types: str, positions: list[int]):
+        """The rule skeletons of a token sequence (a string of type codes), or ``None``
+        if it does not parse."""
         rows = self.rows
         states = [self.start]
         values: list = []
         end = self.end
+        end_code = self.end_code
         n = len(types)
         i = 0
         while True:
-            typ = types[i] if i < n else "$END"
+            typ = types[i] if i < n else end_code
             act = rows[states[-1]].get(typ)
             if act is None:
                 return None
@@ -681,7 +711,8 @@ class _Builder:
 
     def __init__(self, source: SourceFile, toks: _Tokens):
         self.source = source
-        self.T, self.V, self.S, self.E = toks.types, toks.values, toks.starts, toks.ends
+        self.C, self.V, self.S, self.E = toks.code, toks.values, toks.starts, toks.ends
+        self.name_of = _spec().name_of
         self.base = 0
         self.ks: list[int] | range = range(len(toks))
         self.ke: list[int] | range = self.ks
@@ -702,7 +733,7 @@ class _Builder:
 
     def type(self, node) -> str | None:
         if type(node) is int:
-            return self.T[self.ks[self.base + node]]
+            return self.name_of[self.C[self.ks[self.base + node]]]
         return None
 
     # -- rules ---------------------------------------------------------------
@@ -849,14 +880,14 @@ class _Builder:
         b = self.base
         t0 = self.ks[b + node[1]]
         t1 = self.ke[b + node[2]]
-        T, V, S, E = self.T, self.V, self.S, self.E
+        C, V, S, E = self.C, self.V, self.S, self.E
         args = []
         t = t0 + 2
         while t < t1:
-            typ = T[t]
-            if typ == "IDENT":
+            typ = C[t]
+            if typ == "i":
                 args.append(_mk_var(V[t], _mk_span(S[t], E[t])))
-            elif typ == "STRING":
+            elif typ == "s":
                 args.append(_mk_const(_unquote(V[t]), _mk_span(S[t], E[t])))
             else:  # PLUS IDENT
                 span = _mk_span(S[t], E[t + 1])
@@ -1140,18 +1171,14 @@ def _parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
 def _parse_shape(shape: str, a: int, b: int, ks, ke, toks: _Tokens):
     """Parse the tokens of shape positions ``a:b`` with the driver; the skeleton uses
     shape positions relative to ``a``."""
-    T = toks.types
-    types: list[str] = []
     positions: list[int] = []
     for k in range(a, b):
         lo, hi = ks[k], ke[k]
         if lo == hi:
-            types.append(T[lo])
             positions.append(k - a)
         else:
-            types.extend(T[lo:hi + 1])
             positions.extend([k - a] * (hi + 1 - lo))
-    return _driver().run(types, positions)
+    return _driver().run(toks.code[ks[a]:ke[b - 1] + 1], positions)
 
 
 def _build_tree(source, toks: _Tokens, builder: _Builder, tree, rules: list, diags: list) -> None:

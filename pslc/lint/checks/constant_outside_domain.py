@@ -28,8 +28,8 @@ def constant_outside_domain(ctx: LintContext):
                 close = difflib.get_close_matches(term.value, sorted(domain), n=1)
                 listed = ", ".join(constant_text(v) for v in sorted(domain))
                 yield ctx.diag(
-                    "PSL209", f"{constant_text(term.value)} is not in the domain of `{pred.name}` "
+                    "PSL209", f"`{constant_text(term.value)}` is not in the domain of `{pred.name}` "
                               f"argument `{arg}`", term.span,
-                    label=f"did you mean {constant_text(close[0])}?" if close else "unknown constant",
+                    label=f"did you mean `{constant_text(close[0])}`?" if close else "unknown constant",
                     help=f"`{arg}` is one of {listed} ({pred.declared_in or 'schema'}); fix the "
                          f"constant or add it to the domain")

@@ -44,8 +44,8 @@ def possibly_same_object(ctx: LintContext):
             if types[a] != types[b] or pair in apart or pair in together:
                 continue
             va, vb = rule.variables[a], rule.variables[b]
-            if va not in spans or vb not in spans:
-                continue
+            if len(spans.get(va, ())) < 2 or len(spans.get(vb, ())) < 2:
+                continue  # missing, or a singleton (PSL201 reports it)
             yield ctx.diag(
                 "PSL204", f"`{va}` and `{vb}` can be the same constant", spans[vb][0],
                 label=f"`{vb}` may equal `{va}`", labels=(Label(spans[va][0], f"`{va}` is bound here"),),

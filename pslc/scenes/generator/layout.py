@@ -74,12 +74,26 @@ class Street:
     crosswalk: tuple[float, float] | None
     colours: dict[str, tuple[int, int, int]] = field(default_factory=dict)
 
+    def walk_side(self, side: int) -> int:
+        """``side`` if it has a sidewalk, else the other side if that has one."""
+        i = 0 if side < 0 else 1
+        if self.sidewalk[i] > 0 or self.sidewalk[1 - i] == 0:
+            return side
+        return -side
+
     def walk_x(self, side: int, frac: float) -> float:
         """X at fraction ``frac`` across the sidewalk of ``side`` (-1 left, +1 right)."""
         i = 0 if side < 0 else 1
         w = self.sidewalk[i] if self.sidewalk[i] > 0 else self.verge[i]
         edge = self.road[i]
-        return edge + side * (0.3 + frac * max(w - 0.5, 0.3))
+        return edge + side * (0.45 + frac * max(w - 0.8, 0.2))
+
+    def clamp_walk(self, side: int, x: float) -> float:
+        """Keep ``x`` on the sidewalk of ``side``."""
+        i = 0 if side < 0 else 1
+        lo, hi = sorted((self.road[i] + side * 0.4,
+                         self.road[i] + side * max(self.sidewalk[i] - 0.3, 0.45)))
+        return float(np.clip(x, lo, hi))
 
     def verge_x(self, side: int, frac: float) -> float:
         i = 0 if side < 0 else 1
@@ -135,8 +149,11 @@ def sample_street(rng: np.random.Generator, cfg: GeneratorConfig) -> Street:
     lw = _u(rng, cfg.lane_width_m)
     right = lw * 0.5 + float(rng.uniform(0, 0.4))          # camera in the right lane
     road = (right - lanes * lw, right)
-    sw = tuple(_u(rng, cfg.sidewalk_m) if rng.random() < cfg.sidewalk_prob else 0.0
-               for _ in range(2))
+    sw = [_u(rng, cfg.sidewalk_m) if rng.random() < cfg.sidewalk_prob else 0.0
+          for _ in range(2)]
+    if max(sw) == 0:                                       # people need somewhere to walk
+        sw[1] = _u(rng, cfg.sidewalk_m)
+    sw = tuple(sw)
     verge = tuple(_u(rng, cfg.verge_m) for _ in range(2))
     kinds = tuple("gravel" if rng.random() < cfg.gravel_prob else "grass" for _ in range(2))
     facade, blocks = [], []

@@ -85,14 +85,17 @@ def _people(rng, st: Street, cfg: GeneratorConfig, parked: list[Thing]) -> list[
             x = float(rng.uniform(st.road[0] + 0.4, st.road[1] - 0.4))
         elif where == "behind_car" and parked:
             car = parked[int(rng.integers(len(parked)))]
-            s = 1 if car.x > 0 else -1
+            s = st.walk_side(1 if car.x > 0 else -1)
             x = st.walk_x(s, float(rng.uniform(0.0, 0.4)))
             z = car.z + float(rng.uniform(0.5, car.params["length"] - 0.3))
         else:
             where = "sidewalk"
+            side = st.walk_side(side)
             x = st.walk_x(side, float(rng.random()))
-        if anchor is not None and where == "sidewalk" and rng.random() < 0.35:
-            x, z = anchor.x + float(rng.normal(0, 0.6)), anchor.z + float(rng.normal(0, 1.0))
+            if anchor is not None and anchor.params["where"] == "sidewalk" and rng.random() < 0.35:
+                side = 1 if anchor.x > 0 else -1
+                x = st.clamp_walk(side, anchor.x + float(rng.normal(0, 0.4)))
+                z = anchor.z + float(rng.normal(0, 1.0))
         t = _ped(rng, x, max(z, cfg.min_z_m), where)
         out.append(t)
         anchor = t
@@ -130,7 +133,7 @@ def place_things(rng: np.random.Generator, st: Street, cfg: GeneratorConfig) -> 
         if rng.random() < 0.5:
             things.append(_signal(rng, st.road[1] + 0.5, z - 0.2, mast=True))
         for _ in range(int(rng.integers(0, 3))):       # people waiting at the crossing
-            x = st.walk_x(1 if rng.random() < 0.6 else -1, float(rng.uniform(0, 0.5)))
+            x = st.walk_x(st.walk_side(1 if rng.random() < 0.6 else -1), float(rng.uniform(0, 0.5)))
             things.append(_ped(rng, x, z + float(rng.normal(0, 0.8)), "sidewalk"))
     for _ in range(_count(rng, cfg.extra_signals)):
         side = 1 if rng.random() < 0.6 else -1

@@ -1,0 +1,153 @@
+"""Lowering and solving: exact optima, exports agree, blocks, weights, failures."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pslc.pipeline as pipeline
+from pslc.backend.clarabel_backend import SolverConfig
+from pslc.backend.solution import Status
+from pslc.data.load import load_database
+from pslc.data.synthetic import generate_paper_data
+from pslc.errors import SolverError
+from pslc.model.load import model_from_text
+from pslc.pipeline import compile
+from helpers_ground import db_from, model
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = (ROOT / "rules" / "street" / "paper.psl")
+
+
+def paper_model():
+    return model_from_text(PAPER.read_text(encoding="utf-8"), str(PAPER))
+
+
+@pytest.fixture(scope="module")
+def paper_small(tmp_path_factory):
+    d = generate_paper_data(tmp_path_factory.mktemp("paper") / "6x8", 6, 8, seed=2)
+    m = paper_model()
+    return m, load_database(d, model=m).infer
+
+
+def test_closed_form_squared_and_linear():
+    # argmin 2 (0.9 - x)^2 + 0.5 x^2 = 0.9 * 2 / 2.5
+    m = model("2: Friend(A, B) >> Knows(A, B) ^2\n0.5: ~Knows(A, B) ^2")
+    db = db_from({"Friend": {"obs": [("a", "b", 0.9)]}, "Knows": {"targets": [("a", "b")]}})
+    sol = compile(m, db).solve()
+    assert sol.status is Status.OPTIMAL
+    assert sol.value_of("Knows", "a", "b") == pytest.approx(0.72, abs=1e-7)
+    assert sol.objective == pytest.approx(2 * 0.18 ** 2 + 0.5 * 0.72 ** 2, rel=1e-8)
+    # linear: 2 max(0, 0.9 - x) + 0.5 x  -> x = 0.9, objective 0.45
+    m = model("2: Friend(A, B) >> Knows(A, B)\n0.5: ~Knows(A, B)")
+    sol = compile(m, db).solve()
+    assert sol.value_of("Knows", "a", "b") == pytest.approx(0.9, abs=1e-6)
+    assert sol.objective == pytest.approx(0.45, abs=1e-7)
+
+
+def test_paper_model_sum_to_one_and_cvxpy_agree(paper_small):
+    cvxpy = pytest.importorskip("cvxpy")
+    m, db = paper_small
+    c = compile(m, db)
+    sol = c.solve()
+    assert sol.status is Status.OPTIMAL
+    assert sol.max_constraint_violation <= 1e-7
+    from pslc.backend.export import to_cvxpy
+
+    problem, x = to_cvxpy(c.program)
+    problem.solve(solver=cvxpy.CLARABEL)
+    assert problem.value == pytest.approx(sol.objective, rel=1e-6)
+    # and our objective evaluated at cvxpy's point is no better than ours
+    assert c.program.objective(np.clip(x.value, 0, 1)) >= sol.objective - 1e-6
+
+
+@pytest.mark.parametrize("name", ["social", "topics"])
+def test_example_models_cvxpy_agree(name):
+    pytest.importorskip("cvxpy")
+    m = pslc_load(ROOT / "rules" / "examples" / f"{name}.psl")
+    db = load_database(ROOT / "tests" / "fixtures" / "models" / name, model=m).infer
+    c = compile(m, db)
+    sol = c.solve()
+    from pslc.backend.export import to_cvxpy
+
+    problem, _ = to_cvxpy(c.program)
+    problem.solve()
+    assert problem.value == pytest.approx(sol.objective, rel=1e-5)
+
+
+def pslc_load(path):
+    from pslc.api import load
+
+    return load(path)
+
+
+def test_split_blocks_equal_whole(paper_small):
+    m, db = paper_small
+    whole = compile(m, db, solver=SolverConfig(blocks="whole")).solve()
+    split = compile(m, db, solver=SolverConfig(blocks="split", block_size=50)).solve()
+    assert split.blocks > 1
+    assert split.objective == pytest.approx(whole.objective, rel=1e-7)
+    assert split.max_constraint_violation <= 1e-7
+
+
+def test_with_weights_does_not_reground(paper_small, monkeypatch):
+    m, db = paper_small
+    calls = {"n": 0}
+    real = pipeline.ground
+
+    def counting(*a, **k):
+        calls["n"] += 1
+        return real(*a, **k)
+
+    monkeypatch.setattr(pipeline, "ground", counting)
+    c = compile(m, db)
+    w = np.nan_to_num(c.weights) * 2.0 + 0.1
+    w = np.where(np.isnan(c.weights), np.nan, w)
+    again = c.with_weights(w).solve()
+    assert calls["n"] == 1
+    fresh = compile(m, db, weights=w).solve()
+    assert calls["n"] == 2
+    assert again.objective == pytest.approx(fresh.objective, rel=1e-7)
+
+
+def test_infeasible_hard_rules_name_the_rules():
+    text = "A(X) >> B(X) .\nA(X) >> ~B(X) .\n1: ~B(X)"
+    m = model(text)
+    db = db_from({"A": {"obs": [("x", 1.0)]}, "B": {"targets": [("x",)]}})
+    with pytest.raises(SolverError) as err:
+        compile(m, db).solve()
+    d = err.value.diagnostics[0]
+    assert d.code == "PSL502" and "line 1, 2" in d.message
+
+
+def test_negative_weight_is_rejected():
+    m = model("-1: A(X) >> B(X)")
+    db = db_from({"A": {"obs": [("x", 1.0)]}, "B": {"targets": [("x",)]}})
+    with pytest.raises(SolverError) as err:
+        compile(m, db)
+    assert err.value.diagnostics[0].code == "PSL501"
+
+
+def test_exports_round_trip(paper_small, tmp_path):
+    m, db = paper_small
+    c = compile(m, db)
+    sol = c.solve()
+    from pslc.backend import export
+
+    export.write_npz(tmp_path / "p.npz", c.program, c.conic, c.inverse)
+    d = np.load(tmp_path / "p.npz", allow_pickle=False)
+    assert int(d["n_atoms"]) == c.program.n_atoms
+    assert d["A_shape"].tolist() == list(c.conic.A.shape)
+    # the conic objective at the solution equals the reported objective
+    z = np.zeros(c.conic.n_vars)
+    z[:c.program.n_atoms] = sol.values
+    slack = c.inverse.slack_of_potential
+    has = slack >= 0
+    z[slack[has]] = sol.distances[has]
+    conic_obj = 0.5 * z @ (c.conic.P @ z + c.conic.P.T @ z - c.conic.P.diagonal() * z) + c.conic.q @ z
+    assert conic_obj + c.conic.objective_offset == pytest.approx(sol.objective, rel=1e-7)
+    export.write_json(tmp_path / "p.json", c.program, c.conic, c.inverse)
+    import json
+
+    doc = json.loads((tmp_path / "p.json").read_text())
+    assert doc["n_atoms"] == c.program.n_atoms and len(doc["atoms"]) == c.program.n_atoms
