@@ -87,6 +87,11 @@ def failure_diagnostics(compiled: Compiled, sol: Solution) -> list[Diagnostic]:
                            span=model.rules[0].span if model.rules else None,
                            help="raise `max_iter`/`time_limit` in the solver settings, or check the "
                                 "model's scale (very large or tiny weights)")]
+    from pslc.audit.feasibility import infeasibility_diagnostics
+
+    explained = infeasibility_diagnostics(prog)  # the audit's minimal conflicting subsets (PSL308)
+    if explained:
+        return explained
     duals = np.abs(sol.constraint_duals)
     scale = duals.max() if duals.size else 0.0
     rows = np.flatnonzero(duals > 1e-6 * max(scale, 1e-12)) if scale > 0 else np.arange(prog.n_constraints)

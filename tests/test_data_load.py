@@ -686,7 +686,7 @@ def test_missing_target_diagnostic():
     model = model_of("1: Knows(A, B) >> Friends(A, B) ^2")
     atom = model.rules[0].negative[0]
     d = missing_target_diagnostic("friends", ["a", "b"], 1, None, source=model.source, span=atom.span)
-    assert d.location()[:2] == (1, 22) and "^" in render_full(d)
+    assert d.location()[:2] == (1, 19) and "^" in render_full(d)
 
 
 def test_check_targets_cover(tmp_path):

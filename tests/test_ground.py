@@ -110,7 +110,7 @@ def test_unlisted_target_is_an_error_naming_the_atom():
     with pytest.raises(DataError) as err:
         ground(m, db)
     d = err.value.diagnostics[0]
-    assert d.code == "PSL451" and "KNOWS('a', 'c')" in d.message
+    assert d.code == "PSL416" and "KNOWS('a', 'c')" in d.message
     prog = ground(m, db, GroundConfig(missing_targets="drop"))
     assert prog.ground_counts().tolist() == [1]
 

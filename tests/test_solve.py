@@ -117,7 +117,7 @@ def test_infeasible_hard_rules_name_the_rules():
     with pytest.raises(SolverError) as err:
         compile(m, db).solve()
     d = err.value.diagnostics[0]
-    assert d.code == "PSL502" and "line 1, 2" in d.message
+    assert d.severity.value == "error" and "lines 1 and 2" in d.message and "X='x'" in d.message
 
 
 def test_negative_weight_is_rejected():

@@ -5,6 +5,7 @@ Clarabel is imported only when a program is solved.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 
@@ -28,9 +29,13 @@ class SolverConfig(BaseModel):
     blocks: str = Field("auto", pattern="^(auto|whole|split)$",
                         description="solve independent blocks separately (split), all at once (whole), "
                                     "or choose by size (auto)")
-    threads: int = Field(1, ge=1, description="worker processes for independent blocks")
-    block_size: int = Field(4000, ge=1, description="merge independent blocks into solves of about "
+    threads: int = Field(default_factory=lambda: min(2, os.cpu_count() or 1), ge=1,
+                         description="worker processes for independent blocks")
+    block_size: int = Field(500, ge=1, description="merge independent blocks into solves of about "
                                                     "this many variables")
+    iterative_refinement: bool = Field(
+        False, description="Clarabel's iterative refinement of each KKT solve; off is about a third "
+                           "faster on PSL programs and still meets the tolerances (checked in tests)")
     verbose: bool = False
 
 
@@ -71,6 +76,7 @@ def solve_conic(cp: ConicProgram, config: SolverConfig | None = None) -> RawResu
     settings.tol_gap_rel = config.tol_gap_rel
     settings.tol_feas = config.tol_feas
     settings.max_iter = config.max_iter
+    settings.iterative_refinement_enable = config.iterative_refinement
     if np.isfinite(config.time_limit):
         settings.time_limit = config.time_limit
     cones = []

@@ -79,9 +79,12 @@ def _subproblems(cp: ConicProgram, target: int):
     return out, n_comp
 
 
-def _solve_one(args):
-    sub, config = args
-    return solve_conic(sub, config)
+_SHARED: dict = {}
+
+
+def _solve_range(bounds: tuple[int, int]) -> list[RawResult]:
+    parts, config = _SHARED["parts"], _SHARED["config"]
+    return [solve_conic(parts[k][2], config) for k in range(*bounds)]
 
 
 def _solve_split(cp: ConicProgram, config: SolverConfig) -> tuple[RawResult, int]:
@@ -89,14 +92,21 @@ def _solve_split(cp: ConicProgram, config: SolverConfig) -> tuple[RawResult, int
     parts, n_comp = _subproblems(cp, config.block_size)
     x = np.zeros(cp.n_vars)
     z = np.zeros(cp.A.shape[0])
-    jobs = [(sub, config) for _, _, sub in parts]
-    if config.threads > 1 and len(jobs) > 1:
+    workers = min(config.threads, len(parts))
+    if workers > 1:
         import multiprocessing as mp
 
-        with mp.get_context("fork").Pool(config.threads) as pool:
-            results = pool.map(_solve_one, jobs, chunksize=max(1, len(jobs) // (4 * config.threads)))
+        # the forked workers inherit the sub-problems; only index ranges and results travel
+        _SHARED.update(parts=parts, config=config)
+        edges = np.linspace(0, len(parts), 4 * workers + 1).astype(int)
+        ranges = [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+        try:
+            with mp.get_context("fork").Pool(workers) as pool:
+                results = [r for chunk in pool.map(_solve_range, ranges) for r in chunk]
+        finally:
+            _SHARED.clear()
     else:
-        results = [_solve_one(j) for j in jobs]
+        results = [solve_conic(sub, config) for _, _, sub in parts]
     iters, worst = 0, Status.OPTIMAL
     for (cols, rows, _), res in zip(parts, results):
         x[cols] = res.x
@@ -116,7 +126,10 @@ def solve_lowered(prog: GroundProgram, cp: ConicProgram, inv: InverseData, weigh
                                                      "empty"), 0)
     mode = config.blocks
     if mode == "auto":
-        mode = "whole"
+        # one interior-point run over many independent blocks iterates until the
+        # slowest block converges and factors one large system; small separate
+        # solves are faster past a few thousand variables
+        mode = "split" if cp.n_vars > config.block_size * 4 else "whole"
     if mode == "split":
         res, n_blocks = _solve_split(cp, config)
     else:

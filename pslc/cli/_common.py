@@ -39,7 +39,8 @@ def exit_code(diags: Sequence[Diagnostic], strict: bool = False) -> int:
 
 def run_cli(group: click.Group, argv: list[str] | None) -> int:
     try:
-        group.main(args=argv, prog_name="pslc", standalone_mode=False)
+        # with standalone_mode=False click *returns* the code of a raised `Exit`
+        rv = group.main(args=argv, prog_name="pslc", standalone_mode=False)
     except click.exceptions.Exit as e:
         return int(e.exit_code or 0)
     except click.ClickException as e:  # usage errors: bad options, missing files
@@ -62,4 +63,4 @@ def run_cli(group: click.Group, argv: list[str] | None) -> int:
         if "--debug" in (argv or sys.argv):
             raise
         return EXIT_TOOL
-    return EXIT_OK
+    return rv if isinstance(rv, int) else EXIT_OK

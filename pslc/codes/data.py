@@ -169,4 +169,11 @@ CODES = (
     Code("PSL422", "too-many-data-errors", I, "more errors in a file than are shown",
          what="After 20 errors in one file, the rest are counted in this one diagnostic.",
          why="The first few errors of a file usually share one cause."),
+    Code("PSL450", "too-many-groundings", E, "a rule would ground to more rules than the limit",
+         what="Before and while grounding, each rule's ground count is estimated from the data "
+              "(a join-size estimate); above `max_ground_rules` the rule is refused, naming it and "
+              "the estimate.",
+         why="The reference grounds silently until it runs out of memory (its issue #253).",
+         example="1: P(A) & Q(B) & R(C) >> T(A, B)   (a cross product of three predicates)",
+         instead="1: P(A) & Q(B) & Link(A, B) >> T(A, B)"),
 )

@@ -30,7 +30,7 @@ import numpy as np
 from pslc.data.config import PARTS, SPLITS, DataSpec, Item, PredicateSpec, SpecError, load_spec
 from pslc.data.database import AtomRows, ObjectDatabase
 from pslc.data.rows import table_from_rows
-from pslc.data.tsv import MAX_ERRORS, Table, intern_table, read_table, read_text_bytes
+from pslc.data.tsv import MAX_ERRORS, Table, intern_table, read_table
 from pslc.diagnostics import Diagnostic, Severity
 from pslc.errors import DataError
 from pslc.model.schema import PredicateDecl, Schema
@@ -102,7 +102,7 @@ def format_atom(pred_name: str, args: Sequence[str]) -> str:
 def missing_target_diagnostic(pred_name: str, args: Sequence[str], rule_line: int | None,
                               path: str | None, *, rule_text: str | None = None,
                               targets_path: str | None = None, count: int = 1,
-                              source: "SourceFile | None" = None, span: "Span | None" = None) -> Diagnostic:
+                              source: SourceFile | None = None, span: Span | None = None) -> Diagnostic:
     """The PSL416 diagnostic for an open atom that a ground rule needs but that is
     neither a target nor observed.
 
@@ -257,6 +257,9 @@ def _dedupe(pd_name: str, part_name: str, part: _Part, base: int, db: ObjectData
     if n < 2:
         return keep
     key = _row_keys(part.args, base)
+    ks = np.sort(key)
+    if not (ks[1:] == ks[:-1]).any():  # the common case: no atom twice
+        return keep
     order = np.argsort(key, kind="stable")
     ks = key[order]
     same = ks[1:] == ks[:-1]
@@ -573,5 +576,4 @@ __all__ = (
     "format_atom",
     "load_database",
     "missing_target_diagnostic",
-    "read_text_bytes",
 )

@@ -72,7 +72,7 @@ class _Context:
             else:
                 if pd.arity != p.arity:
                     raise DataError(Diagnostic(
-                        "PSL452", f"data for `{p.name}` has {pd.arity} arguments, the rules use {p.arity}",
+                        "PSL415", f"data for `{p.name}` has {pd.arity} arguments, the rules use {p.arity}",
                         path=pd.observed.path or pd.targets.path,
                         help="fix the data files' columns or the rule's atoms"))
                 obs_a, obs_v = pd.observed.args, pd.observed.values
@@ -217,15 +217,17 @@ class _Context:
         return rel, rest
 
     def missing_target(self, rule: ir.Rule, atom: ir.RAtom, args_row: np.ndarray) -> None:
+        from pslc.data.load import missing_target_diagnostic
+
         if len(self.missing) >= 10:
             return
         pred = self.model.predicates[atom.predicate]
-        consts = ", ".join(repr(self.db.constants[int(i)]) for i in args_row)
-        self.missing.append(Diagnostic(
-            "PSL451", f"ground rule needs `{pred.name}({consts})`, which is not a listed target",
-            source=self.model.source, span=atom.span, label="this atom",
-            help=f"add the atom to `{pred.name.lower()}_targets`, observe it, or ground with "
-                 "missing_targets='drop' (the reference's pam.throw=false)"))
+        pd = self.db.predicates.get(pred.name)
+        self.missing.append(missing_target_diagnostic(
+            pred.name, [self.db.constants[int(i)] for i in args_row], self.model.rule_line(rule),
+            self.model.source.name, rule_text=self.model.rule_text(rule),
+            targets_path=pd.targets.path if pd is not None else None,
+            source=self.model.source, span=atom.span))
 
 
 def estimate(rels: list[Relation]) -> float:

@@ -10,6 +10,8 @@ Example:
 
 from __future__ import annotations
 
+import sys
+import types
 from typing import Iterable
 
 from pslc.config import LintConfig, PslcConfig
@@ -62,3 +64,19 @@ def lint_model(model: ir.Model, diagnostics: Iterable[Diagnostic] = (),
     noqas = parse_noqa(model.program)
     found.extend(noqa_diagnostics(model.program, noqas))
     return sorted(filter_diagnostics(found, selection, noqas), key=sort_key)
+
+
+class _CallableModule(types.ModuleType):
+    """``pslc.lint`` is both this package and the facade function ``pslc.api.lint``.
+
+    Importing the package makes Python set the attribute ``pslc.lint`` to the
+    module, which would hide the facade; calling the module forwards to it.
+    """
+
+    def __call__(self, *args, **kwargs):
+        from pslc.api import lint
+
+        return lint(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

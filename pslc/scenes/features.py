@@ -87,8 +87,8 @@ def ring(obj: SceneObject, shape: tuple[int, int], cfg: FeatureConfig
 
 
 def white_level(rgb: np.ndarray) -> float:
-    """The frame's white level: 99th percentile of V = max(R, G, B) on a 1/4 grid."""
-    v = rgb[::4, ::4].max(axis=2)
+    """The frame's white level: 99th percentile of V = max(R, G, B) on a 1/8 grid."""
+    v = rgb[::8, ::8].max(axis=2)
     return float(max(np.percentile(v, 99), 1.0))
 
 

@@ -701,6 +701,98 @@ def _has_atom(node) -> bool:
     return _has_kind(node, _ATOMIC)
 
 
+# ----------------------------------------------------------- logical plans ----
+# A logical rule's skeleton, walked once per shape into a flat plan: the rule is then
+# built by a loop instead of a recursive walk. A plan exists only where the walk
+# cannot fail (the shape is a well-formed logical rule); a failure that depends on
+# the tokens (`+X` in a logical atom) is raised by the same atom, in the same order.
+class _NoPlan(Exception):
+    pass
+
+
+def _logical_plan(node, shape: str):
+    """``(weight, body, head, head_first, arrow, exponent, first, last)`` or ``None``."""
+    try:
+        return _plan_rule(node, shape)
+    except _NoPlan:
+        return None
+
+
+def _plan_rule(node, shape: str):
+    kind = node[0]
+    kids = node[3:]
+    if kind == "weighted_rule":
+        sn = kids[0][3]
+        weight = (sn[1], sn[2], tuple(sn[3:]))
+        expr, rest = kids[1], kids[2:]
+    elif kind == "hard_rule":
+        weight, expr, rest = None, kids[0], kids[2:]
+    else:
+        raise _NoPlan()
+    exponent = None
+    for k in rest:
+        if type(k) is not int:
+            raise _NoPlan()  # a filter: the generic builder reports it
+        if shape[k] == _CODE_CHARS["EXPONENT"]:
+            exponent = k
+    ek = _kind(expr)
+    head_first = False
+    arrow = None
+    if ek == "implies":
+        body, head, arrow = _plan_conj(expr[3]), _plan_disj(expr[5]), expr[4]
+    elif ek == "implied_by":
+        head, body, arrow = _plan_disj(expr[3]), _plan_conj(expr[5]), expr[4]
+        head_first = True
+    elif ek == "relation" or (ek == "and_" and not _has_kind(expr, ("or_",))):
+        raise _NoPlan()
+    else:
+        body, head = (), _plan_disj(expr)
+    return (weight, body, head, head_first, arrow, exponent, node[1], node[2])
+
+
+def _plan_conj(node) -> tuple:
+    kind = _kind(node)
+    if kind == "and_":
+        return _plan_conj(node[3]) + _plan_conj(node[5])
+    if kind == "paren" and _is_compound(node[3]):
+        return _plan_conj(node[3])
+    if kind in ("or_", "implies", "implied_by"):
+        raise _NoPlan()
+    return (_plan_literal(node),)
+
+
+def _plan_disj(node) -> tuple:
+    kind = _kind(node)
+    if kind == "or_":
+        return _plan_disj(node[3]) + _plan_disj(node[5])
+    if kind == "paren" and _is_compound(node[3]):
+        return _plan_disj(node[3])
+    if kind in ("and_", "implies", "implied_by"):
+        raise _NoPlan()
+    return (_plan_literal(node),)
+
+
+def _plan_literal(node) -> tuple:
+    lo = node[1]
+    negations = 0
+    while True:
+        kind = _kind(node)
+        if kind == "negation":
+            negations += 1
+            node = node[4]
+        elif kind == "paren":
+            if negations and _is_compound(node[3]):
+                raise _NoPlan()
+            node = node[3]
+        else:
+            break
+    if kind == ATOM_KIND:
+        return (True, node[1], negations, lo)
+    if kind == "special_atom":
+        return (False, node, negations, lo)
+    raise _NoPlan()
+
+
 # ------------------------------------------------------------- AST building ----
 class _Builder:
     """Turns rule skeletons into AST rules, raising :class:`_Failure`.
@@ -737,6 +829,41 @@ class _Builder:
         return None
 
     # -- rules ---------------------------------------------------------------
+    def planned(self, plan) -> ast.LogicalRule:
+        """Build a logical rule from its plan (see :func:`_logical_plan`)."""
+        weight, body, head, head_first, arrow, exponent, first, last = plan
+        b, ks, V, S, E = self.base, self.ks, self.V, self.S, self.E
+        w = None
+        if weight is not None:
+            lo, hi, parts = weight
+            text = V[ks[b + parts[0]]] if len(parts) == 1 else "".join(V[ks[b + p]] for p in parts)
+            w = _mk_number(float(text), text, _mk_span(S[ks[b + lo]], E[self.ke[b + hi]]))
+        if head_first:
+            h = self._planned_literals(head)
+            bd = self._planned_literals(body)
+        else:
+            bd = self._planned_literals(body)
+            h = self._planned_literals(head)
+        squared = False
+        exp_span = None
+        if exponent is not None:
+            t = ks[b + exponent]
+            squared = V[t] == "^2"
+            exp_span = _mk_span(S[t], E[t])
+        return _mk_logical(w, bd, h, squared, _mk_span(S[ks[b + first]], E[self.ke[b + last]]),
+                           V[ks[b + arrow]] if arrow is not None else "", exp_span)
+
+    def _planned_literals(self, plans) -> tuple[ast.Literal, ...]:
+        out = []
+        for is_atom, x, negations, lo in plans:
+            atom = self.atom((ATOM_KIND, x, x), False) if is_atom else self.special(x)
+            if negations == 0 and is_atom and lo == x:
+                out.append(_mk_literal(atom, 0, atom.span))
+            else:
+                start = self.S[self.ks[self.base + lo]]
+                out.append(_mk_literal(atom, negations, _mk_span(start, atom.span.end)))
+        return tuple(out)
+
     def rule(self, node) -> ast.Rule:
         kind = node[0]
         kids = node[3:]
@@ -1147,12 +1274,13 @@ def _parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
                 else:  # pragma: no cover - the driver and lark agree (tested)
                     _build_tree(source, toks, builder, tree, rules, diags)
                 continue
+            skel = (skel, tuple(_logical_plan(r, key) for r in skel))
             if len(cache) < _CACHE_LIMIT:
                 cache[key] = skel
         builder.base, builder.ks, builder.ke = a, ks, ke
-        for node in skel:
+        for node, plan in zip(*skel):
             try:
-                rules.append(builder.rule(node))
+                rules.append(builder.planned(plan) if plan is not None else builder.rule(node))
             except _Failure as f:
                 diags.append(Diagnostic(f.code, f.message, source=source, span=f.span,
                                         help=f.help, label=f.label))

@@ -4,16 +4,24 @@ from __future__ import annotations
 
 from pslc.lint.context import LintContext, ast_atoms, variable_spans
 from pslc.lint.registry import check
+from pslc.syntax import ast
+
+
+def _atom_count(node: ast.Rule) -> int:
+    if isinstance(node, ast.ArithmeticRule):  # filters restrict a sum; they are not terms
+        return sum(s.atom is not None for s in node.lhs + node.rhs)
+    return len(ast_atoms(node))
 
 
 @check("PSL201")
 def singleton_variable(ctx: LintContext):
     """Variables used once in a rule with at least two atoms (priors are exempt)."""
     for rule in ctx.rules():
-        if len(ast_atoms(rule.node)) < 2:
+        if _atom_count(rule.node) < 2:
             continue
+        keys = {f.variable for f in getattr(rule.node, "filters", ())}
         for name, spans in variable_spans(rule.node).items():
-            if len(spans) == 1:
+            if len(spans) == 1 and name not in keys:
                 yield ctx.diag(
                     "PSL201", f"variable `{name}` appears only once in its rule", spans[0],
                     label="used only here",

@@ -1,0 +1,422 @@
+"""A warm-started MAP solver for weight learning (and the active sets its gradients need).
+
+Learning solves the same ground program for a sequence of nearby weight vectors. The
+exact interior-point solve (Clarabel, :mod:`pslc.backend`) starts from scratch each time
+and works in the lifted space of one slack per hinge; this solver works on the atoms
+only and starts from the previous MAP state, so a learning step usually costs one or
+two sparse factorisations.
+
+It applies when the program has the shape the reference's constraint blocker requires
+(``ConstraintBlockerTermGenerator``), which covers the paper's model:
+
+* every potential is squared (a squared hinge or a squared linear term) or linear
+  without a kink inside the box (a plain linear term, or a hinge that is always or
+  never active on ``[0, 1]^n``);
+* every hard constraint is a bound on one atom, or a sum ``Σ_{j∈S} x_j (= | ≤) r``
+  with equal coefficients over a set ``S``, and no atom is in two sums.
+
+The feasible set is then a product of boxes and capped simplices, whose Euclidean
+projection is cheap (one shift per block, found by bisection and made exact). The
+method is a projected Newton method (Bertsekas 1982, with the block structure):
+
+1. ``y = P(x - s∇f)`` identifies the face: atoms on a bound that the projected
+   gradient keeps on it are fixed; a sum that stays tight stays an equality.
+2. The Newton direction on the face solves the KKT system of the piecewise quadratic
+   model (the active hinges' curvature), ``[H_FF + δI, E_Fᵀ; E_F, 0]``, with
+   ``scipy.sparse``; ``δ`` is a tiny proximal term for the flat directions.
+3. An Armijo search along the projection arc ``P(x + αd)``; if it fails, a projected
+   gradient step with Armijo backtracking (which always descends).
+
+It stops when the projected-gradient residual ``‖x - P(x - ∇f)‖∞`` is below ``tol``.
+Anything else (linear hinges with a kink, general hard rules) is solved exactly by
+Clarabel through :meth:`pslc.pipeline.Compiled.with_weights`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from pslc.ground.program import EQ, GroundProgram
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    """A dot product without BLAS (OpenBLAS threads stall badly on a busy machine)."""
+    return float(np.sum(a * b))
+
+
+@dataclass
+class MapResult:
+    x: np.ndarray
+    objective: float
+    iterations: int
+    residual: float
+    converged: bool
+    seconds: float
+    method: str = "newton"
+
+
+@dataclass
+class Structure:
+    """The blocks of a program: per-atom bounds and disjoint sum constraints."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    block: np.ndarray  # int64 [n]: block id or -1
+    rhs: np.ndarray  # [n_blocks]
+    eq: np.ndarray  # bool [n_blocks]: equality (else <=)
+    reason: str = ""
+
+    @property
+    def n_blocks(self) -> int:
+        return int(self.rhs.shape[0])
+
+
+def block_structure(prog: GroundProgram) -> Structure | None:
+    """Bounds and disjoint unit-coefficient sums, or ``None`` with the reason in
+    :data:`LAST_REASON` when the hard constraints have another shape."""
+    n = prog.n_atoms
+    lo = np.zeros(n)
+    hi = np.ones(n)
+    block = np.full(n, -1, dtype=np.int64)
+    rhs_list, eq_list = [], []
+    C = prog.con_matrix.tocsr()
+    C.sum_duplicates()
+    C.eliminate_zeros()
+    owner = {}
+    for row in range(prog.n_constraints):
+        s, e = C.indptr[row], C.indptr[row + 1]
+        cols = C.indices[s:e]
+        vals = C.data[s:e]
+        rhs = float(prog.con_rhs[row])
+        sense = int(prog.con_sense[row])
+        if len(cols) == 0:
+            if (sense == EQ and abs(rhs) > 1e-12) or (sense != EQ and rhs < -1e-12):
+                return _unsupported("a hard constraint with no free atom cannot hold")
+            continue
+        if len(cols) == 1:
+            j, a = int(cols[0]), float(vals[0])
+            bound = rhs / a
+            if sense == EQ:
+                lo[j] = max(lo[j], bound)
+                hi[j] = min(hi[j], bound)
+            elif a > 0:
+                hi[j] = min(hi[j], bound)
+            else:
+                lo[j] = max(lo[j], bound)
+            continue
+        a0 = vals[0]
+        if not np.allclose(vals, a0, rtol=1e-12, atol=0):
+            return _unsupported("a hard constraint with unequal coefficients")
+        if sense != EQ and a0 < 0:
+            return _unsupported("a hard `>=` sum constraint")
+        key = tuple(sorted(cols.tolist()))
+        if key in owner:  # the same set twice (e.g. a repeated constraint): keep the tighter
+            b = owner[key]
+            r = rhs / a0
+            if eq_list[b] and sense == EQ and abs(rhs_list[b] - r) > 1e-9:
+                return _unsupported("two sum constraints over the same atoms disagree")
+            if sense == EQ:
+                rhs_list[b], eq_list[b] = r, True
+            elif not eq_list[b]:
+                rhs_list[b] = min(rhs_list[b], r)
+            continue
+        if (block[cols] >= 0).any():
+            return _unsupported("an atom in two sum constraints")
+        b = len(rhs_list)
+        owner[key] = b
+        block[cols] = b
+        rhs_list.append(rhs / a0)
+        eq_list.append(sense == EQ)
+    if (lo > hi + 1e-9).any():
+        return _unsupported("contradictory bounds on an atom")
+    hi = np.maximum(hi, lo)
+    st = Structure(lo, hi, block, np.asarray(rhs_list, dtype=np.float64), np.asarray(eq_list, dtype=bool))
+    if st.n_blocks:
+        slo = np.bincount(block[block >= 0], weights=lo[block >= 0], minlength=st.n_blocks)
+        shi = np.bincount(block[block >= 0], weights=hi[block >= 0], minlength=st.n_blocks)
+        if (slo > st.rhs + 1e-9).any() or (st.eq & (shi < st.rhs - 1e-9)).any():
+            return _unsupported("a sum constraint that its atoms' bounds cannot meet")
+    return st
+
+
+LAST_REASON = [""]
+
+
+def _unsupported(reason: str) -> None:
+    LAST_REASON[0] = reason
+    return None
+
+
+class Projector:
+    """Euclidean projection onto ``{lo ≤ x ≤ hi, Σ_{j∈S_b} x_j (= | ≤) r_b}``."""
+
+    def __init__(self, st: Structure):
+        self.st = st
+        self.inb = np.flatnonzero(st.block >= 0)
+        self.bid = st.block[self.inb]
+        self.nb = st.n_blocks
+        self.lo_b = st.lo[self.inb]
+        self.hi_b = st.hi[self.inb]
+
+    def __call__(self, y: np.ndarray) -> np.ndarray:
+        st = self.st
+        x = np.clip(y, st.lo, st.hi)
+        if not self.nb:
+            return x
+        inb, bid, nb = self.inb, self.bid, self.nb
+        yb = y[inb]
+        lo, hi = self.lo_b, self.hi_b
+        s = np.bincount(bid, weights=x[inb], minlength=nb)
+        need = st.eq | (s > st.rhs + 1e-15)
+        if not need.any():
+            return x
+        # bisection on the shift tau_b: sum clip(y - tau, lo, hi) = r
+        t_lo = np.full(nb, np.inf)
+        t_hi = np.full(nb, -np.inf)
+        np.minimum.at(t_lo, bid, yb - hi)
+        np.maximum.at(t_hi, bid, yb - lo)
+        t_lo -= 1.0
+        t_hi += 1.0
+        r = st.rhs
+        for _ in range(60):
+            mid = 0.5 * (t_lo + t_hi)
+            v = np.bincount(bid, weights=np.clip(yb - mid[bid], lo, hi), minlength=nb)
+            big = v > r
+            t_lo = np.where(big, mid, t_lo)
+            t_hi = np.where(big, t_hi, mid)
+            if np.max(t_hi - t_lo) < 1e-13:
+                break
+        tau = 0.5 * (t_lo + t_hi)
+        # exact shift on the free atoms of the final bracket
+        z = yb - tau[bid]
+        at_lo = z <= lo
+        at_hi = z >= hi
+        free = ~(at_lo | at_hi)
+        fixed_sum = np.bincount(bid, weights=np.where(at_lo, lo, 0.0) + np.where(at_hi, hi, 0.0), minlength=nb)
+        nfree = np.bincount(bid, weights=free.astype(np.float64), minlength=nb)
+        ysum = np.bincount(bid, weights=np.where(free, yb, 0.0), minlength=nb)
+        ok = nfree > 0
+        tau_exact = np.where(ok, (ysum - (r - fixed_sum)) / np.maximum(nfree, 1), tau)
+        xb = np.clip(yb - tau_exact[bid], lo, hi)
+        sel = need[bid]
+        out = x.copy()
+        out[inb[sel]] = xb[sel]
+        return out
+
+
+class FastMap:
+    """Warm-started projected Newton MAP solver for a program with block structure.
+
+    Use :meth:`build` (``None`` when the program has another shape; the reason is in
+    ``FastMap.reason``)."""
+
+    reason = ""
+
+    def __init__(self, prog: GroundProgram, st: Structure):
+        self.prog = prog
+        self.st = st
+        self.proj = Projector(st)
+        n = prog.n_atoms
+        A = prog.pot_matrix.tocsr()
+        c = prog.pot_constant
+        pos = np.asarray(A.maximum(0).sum(axis=1)).ravel()
+        neg = np.asarray(A.minimum(0).sum(axis=1)).ravel()
+        hi = c + pos
+        lo = c + neg
+        hinge = prog.pot_hinge
+        never = hinge & (hi <= 0)
+        always = hinge & (lo >= 0)
+        sq = prog.pot_power == 2
+        kinked_linear = hinge & ~never & ~always & ~sq
+        self.ok = not kinked_linear.any()
+        keep = ~never
+        # squared rows (hinged or not) and linear rows
+        self.q_rows = np.flatnonzero(keep & sq)
+        self.l_rows = np.flatnonzero(keep & ~sq)
+        self.Aq = A[self.q_rows]
+        self.AqT = self.Aq.T.tocsr()
+        self.cq = c[self.q_rows]
+        self.hq = (hinge & ~always)[self.q_rows]
+        self.rule_q = prog.pot_rule[self.q_rows]
+        self.Al = A[self.l_rows]
+        self.cl = c[self.l_rows]
+        self.rule_l = prog.pot_rule[self.l_rows]
+        self.n = n
+        # constraint matrix of the blocks (one row per block)
+        inb = np.flatnonzero(st.block >= 0)
+        self.E = sp.csr_matrix((np.ones(len(inb)), (st.block[inb], inb)), shape=(st.n_blocks, n))
+        self._w = None
+
+    @classmethod
+    def build(cls, prog: GroundProgram) -> "FastMap | None":
+        st = block_structure(prog)
+        if st is None:
+            cls.reason = LAST_REASON[0]
+            return None
+        fm = cls(prog, st)
+        if not fm.ok:
+            cls.reason = "a linear (not squared) hinge that can be active or not"
+            return None
+        return fm
+
+    # -- components ------------------------------------------------------------------
+    def _components(self) -> None:
+        """Connected components of the atoms: the objective is a sum over them, so each
+        takes its own step length."""
+        n_comp, comp = self.prog.blocks()
+        self.n_comp = int(n_comp)
+        self.comp = comp.astype(np.int64)
+        Aq = self.Aq
+        first = np.where(np.diff(Aq.indptr) > 0, Aq.indices[np.minimum(Aq.indptr[:-1], max(Aq.nnz - 1, 0))], -1)
+        self.comp_q = np.where(first >= 0, self.comp[np.maximum(first, 0)], 0) if self.n else np.zeros(0, np.int64)
+
+    def _per_comp(self, x: np.ndarray, zp: np.ndarray) -> np.ndarray:
+        fc = np.bincount(self.comp_q, weights=self.wq * zp * zp, minlength=self.n_comp)
+        if len(self.l_rows):
+            fc += np.bincount(self.comp, weights=self.g_lin * x, minlength=self.n_comp)
+        return fc
+
+    # -- objective --------------------------------------------------------------------
+    def set_weights(self, w: np.ndarray) -> None:
+        w = np.nan_to_num(np.asarray(w, dtype=np.float64))
+        self._w = w
+        self.wq = w[self.rule_q]
+        self.wl = w[self.rule_l]
+        self.g_lin = self.Al.T @ self.wl if len(self.l_rows) else np.zeros(self.n)
+        self.f_lin0 = _dot(self.wl, self.cl) if len(self.l_rows) else 0.0
+
+    def _zp(self, x: np.ndarray) -> np.ndarray:
+        z = self.Aq @ x + self.cq
+        return np.where(self.hq, np.maximum(z, 0.0), z)
+
+    def value_grad(self, x: np.ndarray):
+        zp = self._zp(x)
+        f = _dot(self.wq, zp * zp) + _dot(self.g_lin, x) + self.f_lin0
+        g = self.AqT @ (2.0 * self.wq * zp) + self.g_lin
+        return f, g, zp
+
+    def value(self, x: np.ndarray) -> float:
+        zp = self._zp(x)
+        return _dot(self.wq, zp * zp) + _dot(self.g_lin, x) + self.f_lin0
+
+    def hessian(self, zp: np.ndarray) -> sp.csr_matrix:
+        act = (zp > 0) | ~self.hq
+        rows = np.flatnonzero(act & (self.wq > 0))
+        Aa = self.Aq[rows]
+        return (Aa.T @ sp.diags(2.0 * self.wq[rows]) @ Aa).tocsr()
+
+    def residual(self, x: np.ndarray, g: np.ndarray) -> float:
+        """``‖x - P(x - ∇f)‖∞``: zero exactly at a minimiser."""
+        return float(np.max(np.abs(x - self.proj(x - g)))) if self.n else 0.0
+
+    # -- solve -----------------------------------------------------------------------
+    def solve(self, weights: np.ndarray, x0: np.ndarray | None = None, *, tol: float = 1e-9,
+              max_iter: int = 100) -> MapResult:
+        """Minimise the energy for ``weights``, starting from ``x0`` (the targets'
+        initial values, else 0.5, when ``None``)."""
+        t0 = time.perf_counter()
+        self.set_weights(weights)
+        if not hasattr(self, "comp"):
+            self._components()
+        st = self.st
+        P = self.proj
+        comp, nc = self.comp, self.n_comp
+        if x0 is None:
+            init = self.prog.atoms.initial
+            x0 = np.where(np.isfinite(init), init, 0.5) if init is not None and len(init) == self.n \
+                else np.full(self.n, 0.5)
+        x = P(np.asarray(x0, dtype=np.float64))
+        f, g, zp = self.value_grad(x)
+        res = np.inf
+        it = 0
+        method = "newton"
+        for it in range(1, max_iter + 1):
+            res = self.residual(x, g)
+            if res <= tol:
+                it -= 1
+                break
+            H = self.hessian(zp)
+            diagH = H.diagonal()
+            scale = float(np.max(diagH)) if diagH.size and np.max(diagH) > 0 else 1.0
+            s = 1.0 / scale
+            # the face: atoms on a bound that a short projected-gradient step keeps there
+            y = P(x - s * g)
+            eps = min(1e-6, res)
+            at_lo = (x - st.lo <= eps) & (y - st.lo <= eps)
+            at_hi = (st.hi - x <= eps) & (st.hi - y <= eps)
+            fixed = at_lo | at_hi | (st.hi - st.lo <= 1e-12)
+            free = np.flatnonzero(~fixed)
+            d = np.zeros(self.n)
+            if len(free):
+                d[free] = self._newton_direction(H, g, free, x, y, scale)
+            fc = self._per_comp(x, zp)
+            xn, ok = self._search(x, g, fc, d, 1.0, 30)
+            if not ok.all():  # projected gradient steps where Newton did not descend
+                method = "newton+gradient"
+                dg = np.where(ok[comp], 0.0, -g)
+                xg, _ = self._search(x, g, fc, dg, s, 60)
+                xn = np.where(ok[comp], xn, xg)
+            x = xn
+            f, g, zp = self.value_grad(x)
+        return MapResult(x, f, it, res, res <= tol, time.perf_counter() - t0, method)
+
+    def _search(self, x, g, fc, d, alpha0, tries):
+        """Per-component Armijo search along ``P(x + α d)``: each component gets the
+        largest ``α = alpha0 / 2^k`` that decreases its energy enough."""
+        comp, nc = self.comp, self.n_comp
+        alpha = np.full(nc, alpha0)
+        done = np.zeros(nc, dtype=bool)
+        moving = np.bincount(comp, weights=np.abs(d), minlength=nc) > 0
+        done |= ~moving
+        xn = x.copy()
+        for _ in range(tries):
+            a = np.where(done, 0.0, alpha)
+            xt = self.proj(x + a[comp] * d)
+            zp = self._zp(xt)
+            ft = self._per_comp(xt, zp)
+            gd = np.bincount(comp, weights=g * (xt - x), minlength=nc)
+            good = ~done & (ft <= fc + 1e-4 * gd + 1e-14 * np.abs(fc)) & (gd < 0)
+            sel = good[comp]
+            xn[sel] = xt[sel]
+            done |= good
+            if done.all():
+                break
+            alpha = np.where(done, alpha, alpha * 0.5)
+        return xn, done & moving
+
+    def _newton_direction(self, H, g, free, x, y, scale):
+        st = self.st
+        Hff = H[free][:, free]
+        nf = len(free)
+        delta = 1e-10 * scale
+        blocks = st.block[free]
+        # which blocks keep a tight sum: equality blocks, and <= blocks tight at x and y
+        if st.n_blocks:
+            bsum_x = self.E @ x
+            bsum_y = self.E @ y
+            tight = st.eq | ((bsum_x >= st.rhs - 1e-9) & (bsum_y >= st.rhs - 1e-9))
+            inb = (blocks >= 0)
+            inb &= tight[np.maximum(blocks, 0)]
+        else:
+            inb = np.zeros(nf, dtype=bool)
+        K11 = Hff + sp.identity(nf, format="csr") * delta
+        if inb.any():
+            used, rows = np.unique(blocks[inb], return_inverse=True)
+            Ef = sp.csr_matrix((np.ones(int(inb.sum())), (rows, np.flatnonzero(inb))), shape=(len(used), nf))
+            K = sp.bmat([[K11, Ef.T], [Ef, None]], format="csc")
+            rhs = np.concatenate([-g[free], np.zeros(len(used))])
+        else:
+            K = K11.tocsc()
+            rhs = -g[free]
+        try:
+            sol = spla.spsolve(K, rhs)
+        except Exception:  # singular: fall back to the gradient
+            return -g[free] / scale
+        if not np.all(np.isfinite(sol)):
+            return -g[free] / scale
+        return sol[:nf]
