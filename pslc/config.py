@@ -92,14 +92,23 @@ class PslcConfig(BaseModel):
 _LINT_KEYS = {f for name in LintConfig.model_fields for f in (name, _kebab(name))}
 
 
+def _display(path: Path) -> str:
+    """``path`` relative to the working directory when it lies below it."""
+    try:
+        return Path(path).resolve().relative_to(Path.cwd().resolve()).as_posix()
+    except (ValueError, OSError):
+        return str(path)
+
+
 def _error(path: Path, text: str, message: str, key: str | None = None) -> ConfigError:
     line = None
     if key:
         m = re.search(rf"^\s*{re.escape(key)}\s*=", text, re.M)
         if m:
             line = text.count("\n", 0, m.start()) + 1
-    return ConfigError(Diagnostic("PSL290", message, path=str(path), line=line, column=1 if line else None,
-                                  help="see `pslc rule invalid-config` and docs/guide.md, \"Configuration\""))
+    return ConfigError(Diagnostic("PSL290", message, path=_display(path), line=line,
+                                  column=1 if line else None,
+                                  help="see `pslc rule invalid-settings` and docs/guide.md, \"Configuration\""))
 
 
 def _section(path: Path, raw: dict) -> dict | None:
@@ -126,7 +135,7 @@ def config_from_file(path: Path | str) -> PslcConfig:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         m = re.search(r"line (\d+)", str(e))
-        raise ConfigError(Diagnostic("PSL290", f"invalid TOML: {e}", path=str(path),
+        raise ConfigError(Diagnostic("PSL290", f"invalid TOML: {e}", path=_display(path),
                                      line=int(m.group(1)) if m else None))
     table = _section(path, raw)
     if table is None:

@@ -27,6 +27,7 @@ COMMANDS: dict[str, str] = {
     "corrupt": "pslc.cli.corrupt:command",
     "generate": "pslc.cli.generate:command",
     "experiment": "pslc.cli.experiment:command",
+    "example": "pslc.cli.example:command",
 }
 
 

@@ -63,4 +63,4 @@ def run_cli(group: click.Group, argv: list[str] | None) -> int:
         if "--debug" in (argv or sys.argv):
             raise
         return EXIT_TOOL
-    return rv if isinstance(rv, int) else EXIT_OK
+    return rv if isinstance(rv, int) and not isinstance(rv, bool) else EXIT_OK

@@ -100,7 +100,7 @@ CODES = (
               "first byte that is not UTF-8 is located.",
          example="a rule file saved as Latin-1 with `'Müller'` in it",
          instead="the same file saved as UTF-8"),
-    Code("PSL290", "invalid-config", E, "an invalid `[tool.pslc]` or `pslc.toml` setting",
+    Code("PSL290", "invalid-settings", E, "an invalid `[tool.pslc]` or `pslc.toml` setting",
          what="A configuration value has the wrong type, an unknown key, or names an unknown code.",
          example="[tool.pslc.lint]\nselect = \"PSL201\"", instead="[tool.pslc.lint]\nselect = [\"PSL201\"]"),
     Code("PSL291", "unknown-noqa-code", W, "a `# noqa:` comment that names an unknown code",

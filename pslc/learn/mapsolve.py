@@ -153,7 +153,11 @@ def _unsupported(reason: str) -> None:
 
 
 class Projector:
-    """Euclidean projection onto ``{lo ≤ x ≤ hi, Σ_{j∈S_b} x_j (= | ≤) r_b}``."""
+    """Euclidean projection onto ``{lo ≤ x ≤ hi, Σ_{j∈S_b} x_j (= | ≤) r_b}``.
+
+    Per block, ``x_j = clip(y_j - τ_b, lo_j, hi_j)`` with the shift ``τ_b`` at which the
+    sum meets ``r_b``; the sum is piecewise linear in ``τ``, so sorting its breakpoints
+    (all blocks at once) gives ``τ_b`` exactly."""
 
     def __init__(self, st: Structure):
         self.st = st
@@ -162,6 +166,9 @@ class Projector:
         self.nb = st.n_blocks
         self.lo_b = st.lo[self.inb]
         self.hi_b = st.hi[self.inb]
+        self.sum_hi = np.bincount(self.bid, weights=self.hi_b, minlength=self.nb)
+        gb = np.concatenate([self.bid, self.bid])
+        self._gb_sorted_cache = gb
 
     def __call__(self, y: np.ndarray) -> np.ndarray:
         st = self.st
@@ -175,38 +182,38 @@ class Projector:
         need = st.eq | (s > st.rhs + 1e-15)
         if not need.any():
             return x
-        # bisection on the shift tau_b: sum clip(y - tau, lo, hi) = r
-        t_lo = np.full(nb, np.inf)
-        t_hi = np.full(nb, -np.inf)
-        np.minimum.at(t_lo, bid, yb - hi)
-        np.maximum.at(t_hi, bid, yb - lo)
-        t_lo -= 1.0
-        t_hi += 1.0
+        k = len(yb)
+        t = np.concatenate([yb - hi, yb - lo])
+        dA = np.concatenate([yb - hi, lo - yb])
+        dm = np.concatenate([np.ones(k), -np.ones(k)])
+        gb = self._gb_sorted_cache
+        order = np.lexsort((t, gb))
+        t, dA, dm, gs = t[order], dA[order], dm[order], gb[order]
+        counts = np.bincount(gs, minlength=nb)
+        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        cA = np.cumsum(dA)
+        cm = np.cumsum(dm)
+        base_A = np.where(start > 0, cA[np.maximum(start - 1, 0)], 0.0)
+        base_m = np.where(start > 0, cm[np.maximum(start - 1, 0)], 0.0)
+        A = self.sum_hi[gs] + cA - base_A[gs]
+        m = cm - base_m[gs]
+        S = A - m * t
         r = st.rhs
-        for _ in range(60):
-            mid = 0.5 * (t_lo + t_hi)
-            v = np.bincount(bid, weights=np.clip(yb - mid[bid], lo, hi), minlength=nb)
-            big = v > r
-            t_lo = np.where(big, mid, t_lo)
-            t_hi = np.where(big, t_hi, mid)
-            if np.max(t_hi - t_lo) < 1e-13:
-                break
-        tau = 0.5 * (t_lo + t_hi)
-        # exact shift on the free atoms of the final bracket
-        z = yb - tau[bid]
-        at_lo = z <= lo
-        at_hi = z >= hi
-        free = ~(at_lo | at_hi)
-        fixed_sum = np.bincount(bid, weights=np.where(at_lo, lo, 0.0) + np.where(at_hi, hi, 0.0), minlength=nb)
-        nfree = np.bincount(bid, weights=free.astype(np.float64), minlength=nb)
-        ysum = np.bincount(bid, weights=np.where(free, yb, 0.0), minlength=nb)
-        ok = nfree > 0
-        tau_exact = np.where(ok, (ysum - (r - fixed_sum)) / np.maximum(nfree, 1), tau)
-        xb = np.clip(yb - tau_exact[bid], lo, hi)
+        nfalse = np.bincount(gs, weights=(S > r[gs]).astype(np.float64), minlength=nb).astype(np.int64)
+        kk = start + nfalse  # first event with S <= r
+        prev = kk - 1
+        has_prev = nfalse > 0
+        inside = kk < start + counts
+        pi = np.clip(prev, 0, len(t) - 1)
+        ki = np.clip(kk, 0, len(t) - 1)
+        A_prev, m_prev = A[pi], m[pi]
+        tau = np.where(m_prev > 0.5, (A_prev - r) / np.maximum(m_prev, 1.0), t[ki])
+        tau = np.where(has_prev, tau, t[np.clip(start, 0, len(t) - 1)])
+        tau = np.where(inside | ~has_prev, tau, t[np.clip(start + counts - 1, 0, len(t) - 1)])
+        xb = np.clip(yb - tau[bid], lo, hi)
         sel = need[bid]
-        out = x.copy()
-        out[inb[sel]] = xb[sel]
-        return out
+        x[inb[sel]] = xb[sel]
+        return x
 
 
 class FastMap:
@@ -350,44 +357,48 @@ class FastMap:
             at_lo = (x - st.lo <= eps) & (y - st.lo <= eps)
             at_hi = (st.hi - x <= eps) & (st.hi - y <= eps)
             fixed = at_lo | at_hi | (st.hi - st.lo <= 1e-12)
-            free = np.flatnonzero(~fixed)
+            fc = self._per_comp(x, zp)
+            rc = np.zeros(nc)
+            np.maximum.at(rc, comp, np.abs(x - y) * scale)
+            conv = rc <= tol
+            free = np.flatnonzero(~fixed & ~conv[comp])  # converged components stay put
             d = np.zeros(self.n)
             if len(free):
                 d[free] = self._newton_direction(H, g, free, x, y, scale)
-            fc = self._per_comp(x, zp)
-            xn, ok = self._search(x, g, fc, d, 1.0, 30)
+            xn, ok = self._search(x, g, fc, d, 1.0, 12, conv)
             if not ok.all():  # projected gradient steps where Newton did not descend
                 method = "newton+gradient"
                 dg = np.where(ok[comp], 0.0, -g)
-                xg, _ = self._search(x, g, fc, dg, s, 60)
+                xg, _ = self._search(x, g, fc, dg, s, 30, ok)
                 xn = np.where(ok[comp], xn, xg)
             x = xn
             f, g, zp = self.value_grad(x)
         return MapResult(x, f, it, res, res <= tol, time.perf_counter() - t0, method)
 
-    def _search(self, x, g, fc, d, alpha0, tries):
+    def _search(self, x, g, fc, d, alpha0, tries, skip):
         """Per-component Armijo search along ``P(x + α d)``: each component gets the
-        largest ``α = alpha0 / 2^k`` that decreases its energy enough."""
+        largest ``α = alpha0 / 2^k`` that decreases its energy enough. Returns the new
+        point and which components took a step (``skip`` ones count as done)."""
         comp, nc = self.comp, self.n_comp
         alpha = np.full(nc, alpha0)
-        done = np.zeros(nc, dtype=bool)
         moving = np.bincount(comp, weights=np.abs(d), minlength=nc) > 0
-        done |= ~moving
+        done = skip | ~moving
+        ok = skip.copy()
         xn = x.copy()
         for _ in range(tries):
+            if done.all():
+                break
             a = np.where(done, 0.0, alpha)
             xt = self.proj(x + a[comp] * d)
-            zp = self._zp(xt)
-            ft = self._per_comp(xt, zp)
+            ft = self._per_comp(xt, self._zp(xt))
             gd = np.bincount(comp, weights=g * (xt - x), minlength=nc)
-            good = ~done & (ft <= fc + 1e-4 * gd + 1e-14 * np.abs(fc)) & (gd < 0)
+            good = ~done & (ft <= fc + 1e-4 * gd) & (gd < 0)
             sel = good[comp]
             xn[sel] = xt[sel]
             done |= good
-            if done.all():
-                break
-            alpha = np.where(done, alpha, alpha * 0.5)
-        return xn, done & moving
+            ok |= good
+            alpha = alpha * 0.5
+        return xn, ok
 
     def _newton_direction(self, H, g, free, x, y, scale):
         st = self.st

@@ -18,8 +18,17 @@ from typing import Protocol
 
 import numpy as np
 
-from pslc.scenes.classes import (GROUND, NATURE, OBJECT_CLASSES, OTHER_OBJECT, POLE, ROAD,
-                                 SIDEWALK, TRAFFIC_SIGN, TRAFFIC_SIGNAL)
+from pslc.scenes.classes import (
+    GROUND,
+    NATURE,
+    OBJECT_CLASSES,
+    OTHER_OBJECT,
+    POLE,
+    ROAD,
+    SIDEWALK,
+    TRAFFIC_SIGN,
+    TRAFFIC_SIGNAL,
+)
 from pslc.scenes.config import DepthConfig
 from pslc.scenes.frame import Frame, Intrinsics
 from pslc.scenes.objects import SceneObject

@@ -169,5 +169,15 @@ def extract_features(rgb: np.ndarray, objects: list[SceneObject], seg: Segmentat
     return out
 
 
-__all__ = ["FrameFeatures", "extract_features", "under_band", "ring", "has_colour",
-           "colour_fractions", "closeness", "distances", "white_level", "VOID"]
+__all__ = [
+    "VOID",
+    "FrameFeatures",
+    "closeness",
+    "colour_fractions",
+    "distances",
+    "extract_features",
+    "has_colour",
+    "ring",
+    "under_band",
+    "white_level",
+]

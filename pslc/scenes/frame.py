@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any, Iterator, Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -62,7 +63,7 @@ class Intrinsics:
         _, fy, _, cy = self.pinhole
         return cy - fy * float(np.tan(self.pitch))
 
-    def scaled(self, height: int, width: int) -> "Intrinsics":
+    def scaled(self, height: int, width: int) -> Intrinsics:
         """The same camera for the image resized to ``height`` x ``width``."""
         kx, ky = width / self.width, height / self.height
         rect = None
@@ -79,7 +80,7 @@ class Intrinsics:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "Intrinsics":
+    def from_dict(cls, d: dict[str, Any]) -> Intrinsics:
         keys = {"fx", "fy", "cx", "cy", "width", "height", "camera_height", "pitch",
                 "distortion", "rectified"}
         unknown = set(d) - keys

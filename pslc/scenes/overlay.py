@@ -15,7 +15,7 @@ if TYPE_CHECKING:
 CLASS_COLOURS = {"ped": (255, 40, 200), "tr_sign": (0, 230, 255), "tr_signal": (255, 160, 0)}
 
 
-def render_overlay(rgb: np.ndarray, result: "FrameResult", labels13: np.ndarray | None = None,
+def render_overlay(rgb: np.ndarray, result: FrameResult, labels13: np.ndarray | None = None,
                    tint: float = 0.0, details: bool = True) -> np.ndarray:
     """An RGB image with the frame's objects drawn on it.
 
@@ -34,7 +34,7 @@ def render_overlay(rgb: np.ndarray, result: "FrameResult", labels13: np.ndarray 
     img = rgb.copy()
     if labels13 is not None and tint > 0:
         img = cv2.addWeighted(img, 1 - tint, palette()[labels13], tint, 0)
-    scale = max(0.3, rgb.shape[0] / 2600)
+    scale = max(0.4, rgb.shape[0] / 2600)
     thick = max(1, int(round(rgb.shape[0] / 700)))
     for obj in result.objects:
         col = CLASS_COLOURS[obj.cls]
@@ -65,7 +65,7 @@ def render_overlay(rgb: np.ndarray, result: "FrameResult", labels13: np.ndarray 
     return img
 
 
-def write_overlay(path: str | Path, rgb: np.ndarray, result: "FrameResult",
+def write_overlay(path: str | Path, rgb: np.ndarray, result: FrameResult,
                   labels13: np.ndarray | None = None) -> None:
     """Render and write an overlay PNG."""
     write_png(path, render_overlay(rgb, result, labels13))

@@ -7,9 +7,9 @@ progress, ``keep_going`` error collection, overlays and the writer.
 from __future__ import annotations
 
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 

@@ -18,8 +18,9 @@ reproducible.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from pathlib import Path
-from typing import TYPE_CHECKING, Iterable
+from typing import TYPE_CHECKING
 
 from pslc.diagnostics import Diagnostic
 from pslc.errors import DataError
@@ -49,7 +50,7 @@ def check_outdir(outdir: str | Path, force: bool = False) -> None:
                                         "overwrite its PSL files"))
 
 
-def rows_of(results: Iterable["FrameResult"], cfg: FeatureConfig | None = None
+def rows_of(results: Iterable[FrameResult], cfg: FeatureConfig | None = None
             ) -> dict[str, list[tuple[str, ...]]]:
     """The rows of every file, as tuples of strings."""
     cfg = cfg or FeatureConfig()
@@ -77,7 +78,7 @@ def rows_of(results: Iterable["FrameResult"], cfg: FeatureConfig | None = None
     return rows
 
 
-def write_psl_data(results: Iterable["FrameResult"], outdir: str | Path,
+def write_psl_data(results: Iterable[FrameResult], outdir: str | Path,
                    config: FeatureConfig | None = None, meta: dict | None = None,
                    force: bool = False) -> dict[str, int]:
     """Write the PSL data directory for the given frame results.
@@ -99,8 +100,7 @@ def write_psl_data(results: Iterable["FrameResult"], outdir: str | Path,
     rows = rows_of(results, config)
     for name, data in rows.items():
         with open(out / f"{name}.tsv", "w", encoding="utf-8", newline="\n") as fh:
-            for r in data:
-                fh.write("\t".join(r) + "\n")
+            fh.writelines("\t".join(r) + "\n" for r in data)
     objects = []
     for res in results:
         for obj in res.objects:

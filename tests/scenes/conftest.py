@@ -6,7 +6,7 @@ import pytest
 
 pytest.importorskip("cv2", reason="scene adapters need opencv (the [vision] extra)")
 
-from scene_helpers import GIVE_WAY_FRAME, OCCLUDED_FRAME, real  # noqa: E402
+from scene_helpers import GIVE_WAY_FRAME, OCCLUDED_FRAME, real
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-
 from scene_helpers import real
 
 from pslc.errors import DataError

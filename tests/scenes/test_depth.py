@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from scene_helpers import real
 
 from pslc.scenes.adapters.a2d2 import A2D2_CAMERA_HEIGHT_M, A2D2Source
 from pslc.scenes.classes import POLE, ROAD, SIDEWALK, TRAFFIC_SIGN
 from pslc.scenes.config import DepthConfig
-from pslc.scenes.depth import (DepthMapDepth, FlatGroundDepth, find_foot, ground_depth_of_rows,
-                               ground_position)
+from pslc.scenes.depth import (
+    DepthMapDepth,
+    FlatGroundDepth,
+    find_foot,
+    ground_depth_of_rows,
+    ground_position,
+)
 from pslc.scenes.frame import Frame, Intrinsics
 from pslc.scenes.lidar import load_a2d2_lidar
 from pslc.scenes.objects import find_objects

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pslc.scenes.classes import (BUILDING, CAR, NATURE, PEDESTRIAN, ROAD, SIDEWALK, SKY,
-                                 TRAFFIC_SIGN)
+from pslc.scenes.classes import BUILDING, CAR, NATURE, PEDESTRIAN, ROAD, SIDEWALK, SKY, TRAFFIC_SIGN
 from pslc.scenes.config import FeatureConfig
 from pslc.scenes.features import closeness, distances, extract_features
 from pslc.scenes.objects import find_objects

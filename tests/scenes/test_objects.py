@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import numpy as np
+from scene_helpers import blank_labels
 
 from pslc.scenes.classes import CAR, PEDESTRIAN, POLE, TRAFFIC_SIGN, TRAFFIC_SIGNAL
 from pslc.scenes.config import ObjectConfig
 from pslc.scenes.objects import component_partition, find_objects, id_width
-
-from scene_helpers import blank_labels
 
 
 def test_closing_joins_an_object_cut_by_a_pole():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-
 from scene_helpers import GIVE_WAY_FRAME, OCCLUDED_FRAME
 
 from pslc.scenes.config import ObjectConfig

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from pslc.cli import main
-from pslc.scenes.generator.render import generate_scenes
 from pslc.scenes.generator.store import write_scenes
 from pslc.scenes.imageio import read_image, write_png
 from pslc.scenes.pipeline import process_frame

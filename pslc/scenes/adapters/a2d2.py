@@ -26,11 +26,21 @@ from typing import Literal
 
 import numpy as np
 
-from pslc.scenes.adapters.register import (alignment_score, gradient_magnitude, lens_remap,
-                                           shift_gain)
+from pslc.scenes.adapters.register import (
+    alignment_score,
+    gradient_magnitude,
+    lens_remap,
+    shift_gain,
+)
 from pslc.scenes.classes import a2d2_colour_map, a2d2_name_map, colour_key, hex_to_rgb
 from pslc.scenes.frame import Frame, Intrinsics
-from pslc.scenes.imageio import check_size, data_error, decode_colours, read_colour_label, read_image
+from pslc.scenes.imageio import (
+    check_size,
+    data_error,
+    decode_colours,
+    read_colour_label,
+    read_image,
+)
 
 Geometry = Literal["auto", "raw", "undistorted", "undistorted-image"]
 

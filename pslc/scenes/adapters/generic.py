@@ -23,8 +23,14 @@ import numpy as np
 
 from pslc.scenes.classes import apply_lut, colour_key, group13_id, hex_to_rgb
 from pslc.scenes.frame import Frame, Intrinsics
-from pslc.scenes.imageio import (check_size, data_error, decode_colours, read_colour_label,
-                                 read_image, read_index)
+from pslc.scenes.imageio import (
+    check_size,
+    data_error,
+    decode_colours,
+    read_colour_label,
+    read_image,
+    read_index,
+)
 
 IMAGE_DIRS = ("images", "rgb", "camera", "img")
 LABEL_DIRS = ("labels", "label", "annot", "gt")

@@ -61,7 +61,7 @@ class GeneratorConfig(BaseModel):
     overcast_prob: float = Field(0.4, ge=0, le=1, description="Chance of a grey sky.")
 
     @model_validator(mode="after")
-    def _ranges(self) -> "GeneratorConfig":
+    def _ranges(self) -> GeneratorConfig:
         for name, value in self:
             if isinstance(value, tuple) and len(value) == 2 and value[0] > value[1]:
                 raise ValueError(f"{name}: low {value[0]} > high {value[1]}")

@@ -17,8 +17,15 @@ from pslc.scenes.generator.background import render_background
 from pslc.scenes.generator.config import GeneratorConfig
 from pslc.scenes.generator.layout import sample_camera, sample_street
 from pslc.scenes.generator.placement import place_things
-from pslc.scenes.generator.sprites import (Canvas, draw_car, draw_lamp, draw_ped, draw_sign,
-                                           draw_signal, draw_tree)
+from pslc.scenes.generator.sprites import (
+    Canvas,
+    draw_car,
+    draw_lamp,
+    draw_ped,
+    draw_sign,
+    draw_signal,
+    draw_tree,
+)
 
 _GROUP = {"ped": PEDESTRIAN, "sign": TRAFFIC_SIGN, "signal": TRAFFIC_SIGNAL}
 

@@ -15,8 +15,8 @@ Depth uses KITTI's 16-bit convention (1/256 m steps, up to 255.99 m).
 from __future__ import annotations
 
 import json
+from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Callable, Iterable
 
 import numpy as np
 
