@@ -68,8 +68,8 @@ def main() -> None:
     rows = []
     for f in frames:
         res, _ = process_frame(f)
-        med, best = timed(lambda: process_frame(f), args.repeat)
-        cpu, _ = timed(lambda: process_frame(f), args.repeat, cpu=True)
+        med, best = timed(lambda f=f: process_frame(f), args.repeat)
+        cpu, _ = timed(lambda f=f: process_frame(f), args.repeat, cpu=True)
         rows.append({"frame": f.id, "source": kind, "objects": len(res.objects),
                      "median_ms": round(med, 1), "min_ms": round(best, 1),
                      "cpu_ms": round(cpu, 1)})
@@ -80,7 +80,8 @@ def main() -> None:
     for name in CORRUPTIONS:
         for sev in (1, 3, 5):
             for label, x in (("1208x1920", img), ("256x512", small)):
-                med, best = timed(lambda: corrupt(x, name, sev, seed=1), max(2, args.repeat // 2))
+                med, best = timed(lambda x=x, name=name, sev=sev: corrupt(x, name, sev, seed=1),
+                                  max(2, args.repeat // 2))
                 corr.append({"corruption": name, "severity": sev, "size": label,
                              "median_ms": round(med, 1), "min_ms": round(best, 1)})
     out["corruptions"] = corr

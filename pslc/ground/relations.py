@@ -78,13 +78,24 @@ def unique_rows(data: np.ndarray, radix: int | None = None) -> np.ndarray:
     return np.sort(first)
 
 
-def expand_matches(left_key: np.ndarray, right_key: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """All pairs ``(i, j)`` with ``left_key[i] == right_key[j]`` (an equi-join)."""
+def expand_matches(left_key: np.ndarray, right_key: np.ndarray, space: int | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """All pairs ``(i, j)`` with ``left_key[i] == right_key[j]`` (an equi-join).
+
+    With ``space`` (keys known to lie in ``[0, space)``) and a small enough key
+    space, match ranges come from a dense count table instead of binary search.
+    """
     order = np.argsort(right_key, kind="stable")
-    sorted_keys = right_key[order]
-    lo = np.searchsorted(sorted_keys, left_key, side="left")
-    hi = np.searchsorted(sorted_keys, left_key, side="right")
-    counts = hi - lo
+    if space is not None and space <= max(4 * (len(left_key) + len(right_key)), 1 << 16):
+        counts_r = np.bincount(right_key, minlength=space)
+        starts_r = np.cumsum(counts_r) - counts_r
+        lo = starts_r[left_key]
+        counts = counts_r[left_key]
+    else:
+        sorted_keys = right_key[order]
+        lo = np.searchsorted(sorted_keys, left_key, side="left")
+        hi = np.searchsorted(sorted_keys, left_key, side="right")
+        counts = hi - lo
     total = int(counts.sum())
     left_idx = np.repeat(np.arange(len(left_key), dtype=np.int64), counts)
     if total == 0:
@@ -104,7 +115,8 @@ def join(left: Relation, right: Relation, radix: int) -> Relation:
         ri = np.tile(np.arange(nr), nl)
     else:
         lk, rk = encode_pair([left.column(v) for v in shared], [right.column(v) for v in shared], radix)
-        li, ri = expand_matches(lk, rk)
+        space = radix ** len(shared) if radix ** len(shared) < _INT64_LIMIT else None
+        li, ri = expand_matches(lk, rk, space)
     cols = [left.data[li]]
     if extra:
         cols.append(right.data[ri][:, [right.vars.index(v) for v in extra]])

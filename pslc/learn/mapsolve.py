@@ -343,7 +343,8 @@ class FastMap:
         it = 0
         method = "newton"
         for it in range(1, max_iter + 1):
-            res = self.residual(x, g)
+            pg = np.abs(x - P(x - g))
+            res = float(pg.max()) if self.n else 0.0
             if res <= tol:
                 it -= 1
                 break
@@ -359,7 +360,7 @@ class FastMap:
             fixed = at_lo | at_hi | (st.hi - st.lo <= 1e-12)
             fc = self._per_comp(x, zp)
             rc = np.zeros(nc)
-            np.maximum.at(rc, comp, np.abs(x - y) * scale)
+            np.maximum.at(rc, comp, pg)
             conv = rc <= tol
             free = np.flatnonzero(~fixed & ~conv[comp])  # converged components stay put
             d = np.zeros(self.n)

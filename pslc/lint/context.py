@@ -56,13 +56,19 @@ class LintContext:
         return Diagnostic(code, message, source=self.source, span=span, label=label,
                           labels=labels, help=help, notes=notes)
 
-    def rules(self) -> Iterator[ir.Rule]:
-        """One IR rule per source rule (a split arithmetic rule is yielded once)."""
+    def rules(self) -> list[ir.Rule]:
+        """One IR rule per source rule (a split arithmetic rule is given once)."""
+        return self._unique_rules
+
+    @functools.cached_property
+    def _unique_rules(self) -> list[ir.Rule]:
         seen: set[int] = set()
+        out = []
         for r in self.model.rules:
             if id(r.node) not in seen:
                 seen.add(id(r.node))
-                yield r
+                out.append(r)
+        return out
 
     # -- shared analyses ---------------------------------------------------------
     @functools.cached_property
@@ -72,35 +78,38 @@ class LintContext:
         Two positions have the same type when one variable fills both in some
         rule, or two variables filling them are compared with ``==``/``!=``/``%``.
         """
-        parent: dict[object, object] = {}
+        offset, n = [], 0
+        for p in self.model.predicates:
+            offset.append(n)
+            n += p.arity
+        parent = list(range(n))
 
-        def find(x):
-            parent.setdefault(x, x)
+        def find(x: int) -> int:
             while parent[x] != x:
                 parent[x] = parent[parent[x]]
                 x = parent[x]
             return x
 
-        def union(a, b):
-            parent[find(a)] = find(b)
-
         for rule in self.rules():
+            first: dict[int, int] = {}
+            compared = []
             for atom in rule_atoms(rule):
+                if atom.is_special:
+                    compared.append(atom)
+                    continue
+                base = offset[atom.predicate]
                 for i, arg in enumerate(atom.args):
                     if arg.kind == ir.ArgKind.CONST:
                         continue
-                    var = ("v", rule.index, arg.var)
-                    union(var, ("v", rule.index, arg.var) if atom.is_special
-                          else ("s", atom.predicate, i))
-            for atom in rule_atoms(rule):
-                if atom.is_special and all(a.kind != ir.ArgKind.CONST for a in atom.args):
-                    union(("v", rule.index, atom.args[0].var), ("v", rule.index, atom.args[1].var))
-        roots: dict[object, int] = {}
-        out = {}
-        for key in list(parent):
-            if key[0] == "s":
-                out[(key[1], key[2])] = roots.setdefault(find(key), len(roots))
-        return out
+                    slot = base + i
+                    seen = first.setdefault(arg.var, slot)
+                    if seen != slot:
+                        parent[find(slot)] = find(seen)
+            for atom in compared:
+                a, b = atom.args
+                if a.var in first and b.var in first and ir.ArgKind.CONST not in (a.kind, b.kind):
+                    parent[find(first[a.var])] = find(first[b.var])
+        return {(p.id, i): find(offset[p.id] + i) for p in self.model.predicates for i in range(p.arity)}
 
     def variable_types(self, rule: ir.Rule) -> dict[int, int]:
         """Each variable of a rule mapped to the type of the positions it fills."""
@@ -110,9 +119,17 @@ class LintContext:
             if atom.is_special:
                 continue
             for i, arg in enumerate(atom.args):
-                if arg.kind != ir.ArgKind.CONST and (atom.predicate, i) in types:
-                    out.setdefault(arg.var, types[(atom.predicate, i)])
+                if arg.kind != ir.ArgKind.CONST and arg.var not in out:
+                    out[arg.var] = types[(atom.predicate, i)]
         return out
+
+    def variable_spans(self, rule: ir.Rule) -> dict[str, list[Span]]:
+        """Spans of each plain variable's occurrences in a rule's source (cached)."""
+        cache = self.__dict__.setdefault("_spans", {})
+        key = id(rule.node)
+        if key not in cache:
+            cache[key] = variable_spans(rule.node)
+        return cache[key]
 
 
 def rule_atoms(rule: ir.Rule) -> list[ir.RAtom]:

@@ -39,7 +39,7 @@ _EXPORTS = {
     "process_frame": "pslc.scenes.pipeline:process_frame",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = sorted(_EXPORTS)  # noqa: PLE0605
 
 
 def __getattr__(name: str):

@@ -177,7 +177,7 @@ def load_config(path: str | Path | None, model: type[BaseModel] = SceneConfig) -
             import yaml
 
             data = yaml.safe_load(text) or {}
-    except Exception as e:  # yaml.YAMLError, json.JSONDecodeError
+    except Exception as e:  # noqa: BLE001 - yaml.YAMLError, json.JSONDecodeError
         raise ConfigError(Diagnostic("PSL607", f"configuration does not parse: {e}",
                                      path=str(p))) from None
     if not isinstance(data, dict):

@@ -89,7 +89,7 @@ def ground_depth_of_rows(v: np.ndarray, intr: Intrinsics, camera_height: float,
                          cfg: DepthConfig | None = None) -> np.ndarray:
     """Flat-ground forward distance of pinhole rows ``v`` (no undistortion)."""
     cfg = cfg or DepthConfig()
-    fx, fy, cx, cy = intr.pinhole
+    _, fy, _, cy = intr.pinhole
     dy = (np.asarray(v, np.float64) - cy) / fy
     ang = intr.pitch + np.arctan(dy)
     with np.errstate(divide="ignore"):

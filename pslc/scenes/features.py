@@ -47,7 +47,7 @@ def _lowest_rows(mask: np.ndarray, foot_frac: float) -> tuple[np.ndarray, np.nda
     """
     has = mask.any(axis=0)
     low = mask.shape[0] - 1 - np.argmax(mask[::-1, :], axis=0)
-    tol = max(1, int(round(foot_frac * mask.shape[0])))
+    tol = max(1, round(foot_frac * mask.shape[0]))
     cols = np.flatnonzero(has & (low >= mask.shape[0] - 1 - tol))
     return cols, low[cols]
 
@@ -56,7 +56,7 @@ def under_band(obj: SceneObject, shape: tuple[int, int], cfg: FeatureConfig
                ) -> tuple[np.ndarray, np.ndarray]:
     """Pixel coordinates ``(rows, cols)`` of the band under an object."""
     h_img = shape[0]
-    b = max(cfg.under_band_min_px, int(round(cfg.under_band_frac * obj.height)))
+    b = max(cfg.under_band_min_px, round(cfg.under_band_frac * obj.height))
     if cfg.under_band_max_px is not None:
         b = min(b, cfg.under_band_max_px)
     cols, low = _lowest_rows(obj.mask, cfg.under_foot_frac)
@@ -72,7 +72,7 @@ def ring(obj: SceneObject, shape: tuple[int, int], cfg: FeatureConfig
     import cv2
 
     h_img, w_img = shape
-    r = max(cfg.ring_min_px, int(round(cfg.ring_frac * np.sqrt(obj.area))))
+    r = max(cfg.ring_min_px, round(cfg.ring_frac * np.sqrt(obj.area)))
     y0, x0 = max(0, obj.y0 - r), max(0, obj.x0 - r)
     y1 = obj.y1 if cfg.ring_exclude_below else min(h_img, obj.y1 + r)
     x1 = min(w_img, obj.x1 + r)

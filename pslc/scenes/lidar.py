@@ -62,7 +62,7 @@ def load_a2d2_lidar(path: str | Path) -> LidarPoints:
     try:
         data = np.load(p, allow_pickle=False)
         keys = set(data.files)
-    except Exception as e:  # OSError, ValueError, BadZipFile
+    except Exception as e:  # noqa: BLE001 - OSError, ValueError, BadZipFile
         raise data_error("PSL613", f"cannot read LiDAR file: {e}", p) from None
     missing = {"row", "col"} - keys
     if missing or not ({"depth", "points"} & keys):

@@ -86,7 +86,7 @@ def id_width(n: int) -> int:
 
 
 def _kernel_side(cfg: ObjectConfig, height: int) -> int:
-    k = max(cfg.closing_min_px, int(round(cfg.closing_frac * height)))
+    k = max(cfg.closing_min_px, round(cfg.closing_frac * height))
     return k if k % 2 else k + 1          # odd: a centred kernel keeps closing extensive
 
 
@@ -159,7 +159,7 @@ def find_objects(labels13: np.ndarray, config: ObjectConfig | None = None) -> li
     width = id_width(len(found))
     objects = [t[3] for t in found]
     for j, obj in enumerate(objects):
-        obj.id = "o%0*d" % (width, j)
+        obj.id = f"o{j:0{width}d}"
     return objects
 
 

@@ -35,7 +35,7 @@ def render_overlay(rgb: np.ndarray, result: FrameResult, labels13: np.ndarray | 
     if labels13 is not None and tint > 0:
         img = cv2.addWeighted(img, 1 - tint, palette()[labels13], tint, 0)
     scale = max(0.4, rgb.shape[0] / 2600)
-    thick = max(1, int(round(rgb.shape[0] / 700)))
+    thick = max(1, round(rgb.shape[0] / 700))
     for obj in result.objects:
         col = CLASS_COLOURS[obj.cls]
         m = np.pad(obj.mask, 1).astype(np.uint8)
@@ -49,9 +49,9 @@ def render_overlay(rgb: np.ndarray, result: FrameResult, labels13: np.ndarray | 
         if details and obj.height >= 0.03 * rgb.shape[0]:
             f = result.features
             u, c = f.under[obj.id], f.colour[obj.id]
-            text.append("U r%.1f pw%.1f gr%.1f B%.1f" % (u["r"], u["pw"], u["gr"],
-                                                         f.behind[obj.id]["bckgr"]))
-            text.append("W%.1f B%.1f Y%.1f R%.1f" % (c["white"], c["blue"], c["yellow"], c["red"]))
+            b = f.behind[obj.id]["bckgr"]
+            text.append(f"U r{u['r']:.1f} pw{u['pw']:.1f} gr{u['gr']:.1f} B{b:.1f}")
+            text.append(f"W{c['white']:.1f} B{c['blue']:.1f} Y{c['yellow']:.1f} R{c['red']:.1f}")
             z = obj.position[1]
             if np.isfinite(z):
                 text.append(f"Z {z:.1f} m")

@@ -132,7 +132,7 @@ def load_prediction(pred_dir: str | Path, frame_id: str, shape: tuple[int, int])
         return from_labels(read_index(p, "prediction"), str(p), shape)
     try:
         data = np.load(p, allow_pickle=False)
-    except Exception as e:  # ValueError, OSError, zipfile errors
+    except Exception as e:  # noqa: BLE001 - ValueError, OSError, zipfile errors
         raise data_error("PSL601", f"cannot read prediction: {e}", p) from None
     if ext == ".npz":
         keys = set(data.files)

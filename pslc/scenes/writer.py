@@ -35,7 +35,7 @@ FILES = ("intersectionunder_obs", "intersectionbehind_obs", "distance_obs", "has
 
 
 def _v(x: float) -> str:
-    return "%.4f" % min(1.0, max(0.0, float(x)))
+    return f"{min(1.0, max(0.0, float(x))):.4f}"
 
 
 def check_outdir(outdir: str | Path, force: bool = False) -> None:

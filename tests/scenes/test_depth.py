@@ -48,7 +48,7 @@ def test_flat_ground_agrees_with_lidar(lidar_ground):
 
 
 def test_flat_ground_through_the_lens_model(lidar_ground):
-    pts, sel, und, raw = lidar_ground
+    pts, sel, _, raw = lidar_ground
     frame = Frame("x", np.zeros((1208, 1920, 3), np.uint8), None, raw)
     u, v, _ = pts.pixels_for(frame)                       # raw (distorted) pixels
     assert np.abs(u - pts.col).max() > 5                  # distortion moved them

@@ -51,7 +51,7 @@ def test_people_stand_mostly_on_walks_and_crossings(scenes):
 def test_depth_is_flat_ground_geometry(scenes):
     f = scenes[0]
     rows, cols = np.nonzero(np.isin(f.labels13, [ROAD, SIDEWALK]))
-    x, z = ground_position(cols.astype(float), rows.astype(float), f.intrinsics,
+    _, z = ground_position(cols.astype(float), rows.astype(float), f.intrinsics,
                            f.intrinsics.camera_height)
     d = f.depth[rows, cols] * (np.cos(f.intrinsics.pitch)
                                - (rows - f.intrinsics.cy) / f.intrinsics.fy * np.sin(f.intrinsics.pitch))

@@ -33,7 +33,7 @@ def test_objects_match_the_label_components(a2d2_frames):
             mine = [o for o in objs if o.cls == cls]
             owned = [c for o in mine for c in part[o.id]]
             assert len(owned) == len(set(owned))          # no component in two objects
-            n, cc, stats, _ = cv2.connectedComponentsWithStats(
+            n, _, stats, _ = cv2.connectedComponentsWithStats(
                 (f.labels13 == gid).astype(np.uint8), connectivity=8)
             h, w = f.labels13.shape
             big = {i for i in range(1, n) if stats[i, 4] >= cfg.min_area_frac * h * w}

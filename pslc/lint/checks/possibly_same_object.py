@@ -5,7 +5,7 @@ from __future__ import annotations
 from itertools import combinations
 
 from pslc.diagnostics import Label
-from pslc.lint.context import LintContext, rule_atoms, variable_spans
+from pslc.lint.context import LintContext, rule_atoms
 from pslc.lint.registry import check
 from pslc.model import ir
 
@@ -38,7 +38,7 @@ def possibly_same_object(ctx: LintContext):
             continue
         types = ctx.variable_types(rule)
         apart, together = _kept_apart(rule), _together(rule)
-        spans = variable_spans(rule.node)
+        spans = ctx.variable_spans(rule)
         for a, b in combinations(sorted(types), 2):
             pair = frozenset((a, b))
             if types[a] != types[b] or pair in apart or pair in together:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pslc.lint.context import LintContext, ast_atoms, variable_spans
+from pslc.lint.context import LintContext, ast_atoms
 from pslc.lint.registry import check
 from pslc.syntax import ast
 
@@ -20,7 +20,7 @@ def singleton_variable(ctx: LintContext):
         if _atom_count(rule.node) < 2:
             continue
         keys = {f.variable for f in getattr(rule.node, "filters", ())}
-        for name, spans in variable_spans(rule.node).items():
+        for name, spans in ctx.variable_spans(rule).items():
             if len(spans) == 1 and name not in keys:
                 yield ctx.diag(
                     "PSL201", f"variable `{name}` appears only once in its rule", spans[0],

@@ -65,7 +65,7 @@ def shift_gain(grad: np.ndarray, labels: np.ndarray, shift_fracs: tuple[float, .
     base = alignment_score(grad, labels, step)
     best = 0.0
     for frac in shift_fracs:
-        s = max(1, int(round(frac * labels.shape[1])))
+        s = max(1, round(frac * labels.shape[1]))
         for dy, dx in ((0, s), (0, -s), (s, 0), (-s, 0), (s, s), (-s, -s), (s, -s), (-s, s)):
             moved = np.roll(labels, (dy, dx), axis=(0, 1))
             best = max(best, alignment_score(grad, moved, step))

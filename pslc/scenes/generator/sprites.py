@@ -149,7 +149,6 @@ def draw_signal(cv: Canvas, t: Thing, inst: int) -> None:
                 POLE_GREY, POLE)
     else:
         cv.bill(t.x, t.z + 0.05, rect(-0.05, 0, 0.05, bottom + 0.05), POLE_GREY, POLE)
-    yc = bottom + hh / 2
     if p["backplate"]:
         cv.bill(x, t.z, rect(-w * 0.85, bottom - 0.12, w * 0.85, bottom + hh + 0.12),
                 WHITE if p["frame"] else BLACK, TRAFFIC_SIGNAL, inst)
