@@ -120,15 +120,33 @@ def test_round_trip_conformance_corpus():
     ("1: 2 A(X) + |Y| B(+Y) - C(X) <= 1", "1: 2 * A(X) + |Y| * B(+Y) - C(X) <= 1"),
     ("1 + 2 * 3 * A(X) = 99 .", "(1 + 2 * 3) * A(X) = 99 ."),
     ("1: A(X) - B(X) >= - 2", "1: A(X) - B(X) >= -2"),
-    ("1: A(X) / 2 + 3 = 1", "1: 3 + A(X) / 2 = 1"),
-    ("1: 2 * A(X) / 3 + 1 = 0", "1: (2 / 3) * A(X) + 1 = 0"),
+    ("1: A(X) / 2 + 3 = 1", "1: A(X) / (2 + 3) = 1"),  # the divisor is greedy too
+    ("1: 2 * A(X) / 3 + 1 = 0", "1: 2 * A(X) / (3 + 1) = 0"),
+    ("1: 3 + A(X) / 2 = 1", "1: 3 + A(X) / 2 = 1"),
+    ("1: 1 + (2 * 3 * A(X)) = 99", "1: 1 + (2 * 3 * A(X)) = 99"),
+    ("1: 1 - (2 * A(X)) = 99", "1: 1 - (2 * A(X)) = 99"),
+    ("1: B(X) - (2 * A(X)) = 0", "1: B(X) - 2 * A(X) = 0"),
+    ("1: B(+X) - 2 * |X| * A(+Y) = 0", "1: B(+X) - 2 * |X| * A(+Y) = 0"),
     ("1: @Max(1, |X|) A(+X) = 1", "1: @Max[1, |X|] * A(+X) = 1"),
-    ("1: 0 - |X| * A(+X) = 1", "1: (0 - |X|) * A(+X) = 1"),
+    ("1: 0 - |X| * A(+X) = 1", "1: (0 + -1 * |X|) * A(+X) = 1"),  # exact: needs |X|
+    ("1: 1 - 2 * A(X) = 1", "1: (1 - 2) * A(X) = 1"),
     ("A(+X) = 1 .{X: B(X) || !C(X) && D(X)}", "A(+X) = 1 . {X: B(X) | ~C(X) & D(X)}"),
     ("1: A(+X) = 1 ^2 {X: (B(X) | C(X)) & D(X)}", "1: A(+X) = 1 ^2 {X: (B(X) | C(X)) & D(X)}"),
 ])
 def test_canonical(source, expected):
     assert check_round_trip(source) == expected + "\n"
+
+
+def test_constants_never_follow_a_division():
+    from pslc.syntax.parse import parse
+    from pslc.syntax.unparse import side_pieces
+
+    div = parse("1: A(X) / 2 + B(X) = 3").rules[0].lhs[0]
+    pre = parse("1: 2 * A(X) / 3 + B(X) = 3").rules[0].lhs[0]
+    const = parse("1: A(X) = 3").rules[0].rhs[0]
+    assert side_pieces((div, const)) == ["3", "+ A(X) / 2"]
+    assert side_pieces((pre, const)) == ["(2 / 3) * A(X)", "+ 3"]
+    assert side_pieces((const, pre)) == ["3", "+ (2 * A(X) / 3)"]
 
 
 def test_wrapping():
@@ -165,3 +183,39 @@ def test_public_facade():
     import pslc
 
     assert pslc.format_text("1:A(X)>>B(X)") == "1: A(X) >> B(X)\n"
+
+
+# ------------------------------------------------------- comments anywhere ----
+def _tokens_and_gaps(text: str):
+    import re
+
+    return [m.end() for m in re.finditer(r"[)\w'.:&|>]+", text)]
+
+
+def test_comments_anywhere():
+    from hypothesis import given, settings, strategies as st
+
+    rules = ["0.234: ~INTERSECTIONBEHIND(O1, 'bckgr', I) & ~INTERSECTIONUNDER(O1, 'pw', I)\n"
+             "& ~INTERSECTIONUNDER(O1, 'gr', I) >> ~ISTYPE(O1, 'ped', I) ^2\n",
+             "1: A(+X) + 2 * B(X) <= 1 ^2 {X: C(X) | ~D(X)}\nE(Y) >> F(Y) .\n",
+             "1.0 * ISTYPE(O, +Type, I) = 1.0 .\n0.5: A(X) & (X != 'a') >> B(X) | C(X)\n"]
+    comments = st.sampled_from(["// c\n", "# noqa: PSL201\n", "/* b */", "/* multi\n line */", "\n\n",
+                                " // x\n"])
+
+    @settings(max_examples=150, deadline=None, derandomize=True)
+    @given(st.sampled_from(rules), st.lists(st.tuples(st.integers(0, 200), comments), max_size=4))
+    def run(text, inserts):
+        gaps = _tokens_and_gaps(text)
+        for at, c in sorted(((gaps[pos % len(gaps)], c) for pos, c in inserts), key=lambda t: -t[0]):
+            text = text[:at] + " " + c + text[at:]
+        check_round_trip(text)
+
+    run()
+
+
+def test_paper_file_is_the_printed_appendix():
+    tex = ROOT.parent / "shared" / "paper" / "plants-dont-walk-on-the-street.tex"
+    if not tex.exists():
+        pytest.skip("../shared/paper is not available")
+    body = tex.read_text(encoding="utf-8").split("\\begin{verbatim}\n", 1)[1].split("\\end{verbatim}")[0]
+    assert (ROOT / "rules" / "street" / "paper.psl").read_text(encoding="utf-8") == body

@@ -21,9 +21,9 @@ class SolverConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    tol_gap_abs: float = Field(1e-9, gt=0)
-    tol_gap_rel: float = Field(1e-9, gt=0)
-    tol_feas: float = Field(1e-9, gt=0)
+    tol_gap_abs: float = Field(1e-8, gt=0)
+    tol_gap_rel: float = Field(1e-8, gt=0)
+    tol_feas: float = Field(1e-8, gt=0)
     max_iter: int = Field(200, ge=1)
     time_limit: float = Field(float("inf"), gt=0)
     blocks: str = Field("auto", pattern="^(auto|whole|split)$",

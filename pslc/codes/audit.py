@@ -87,4 +87,10 @@ CODES = (
               "did not converge, or the step was turned off.",
          example="pslc audit model.psl --data data/ --no-solve",
          instead="pslc audit model.psl --data data/"),
+    Code("PSL310", "atom-not-a-target", E, "`pslc explain` was asked about an atom that is not a target",
+         what="Reports an `--atom` that does not parse, names an unknown predicate, or is not one of the "
+              "target (open) atoms of the ground program: an observed atom, or one no data lists.",
+         why="Only target atoms get a value from inference; an observed atom's value is its data.",
+         example="pslc explain paper.psl --data d/ --atom \"ISTYPE(o3, ped)\"",
+         instead="pslc explain paper.psl --data d/ --atom \"ISTYPE('o03', 'ped', 'img0007')\""),
 )

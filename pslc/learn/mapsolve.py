@@ -156,8 +156,9 @@ class Projector:
     """Euclidean projection onto ``{lo ≤ x ≤ hi, Σ_{j∈S_b} x_j (= | ≤) r_b}``.
 
     Per block, ``x_j = clip(y_j - τ_b, lo_j, hi_j)`` with the shift ``τ_b`` at which the
-    sum meets ``r_b``; the sum is piecewise linear in ``τ``, so sorting its breakpoints
-    (all blocks at once) gives ``τ_b`` exactly."""
+    sum meets ``r_b``. The sum is piecewise linear and non-increasing in ``τ`` with
+    breakpoints ``y_j - hi_j`` and ``y_j - lo_j``; sorting them (all blocks at once, as
+    rows of a padded matrix) and accumulating slopes gives ``τ_b`` exactly."""
 
     def __init__(self, st: Structure):
         self.st = st
@@ -166,9 +167,17 @@ class Projector:
         self.nb = st.n_blocks
         self.lo_b = st.lo[self.inb]
         self.hi_b = st.hi[self.inb]
-        self.sum_hi = np.bincount(self.bid, weights=self.hi_b, minlength=self.nb)
-        gb = np.concatenate([self.bid, self.bid])
-        self._gb_sorted_cache = gb
+        if self.nb:
+            sizes = np.bincount(self.bid, minlength=self.nb)
+            kmax = int(sizes.max())
+            order = np.argsort(self.bid, kind="stable")
+            starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+            col = np.arange(len(order)) - starts[self.bid[order]]
+            self.slot = np.full((self.nb, kmax), -1, dtype=np.int64)  # position in inb, or -1
+            self.slot[self.bid[order], col] = order
+            self.pad = self.slot < 0
+            self.safe = np.where(self.pad, 0, self.slot)
+            self.sum_hi = np.bincount(self.bid, weights=self.hi_b, minlength=self.nb)
 
     def __call__(self, y: np.ndarray) -> np.ndarray:
         st = self.st
@@ -177,40 +186,33 @@ class Projector:
             return x
         inb, bid, nb = self.inb, self.bid, self.nb
         yb = y[inb]
-        lo, hi = self.lo_b, self.hi_b
         s = np.bincount(bid, weights=x[inb], minlength=nb)
         need = st.eq | (s > st.rhs + 1e-15)
         if not need.any():
             return x
-        k = len(yb)
-        t = np.concatenate([yb - hi, yb - lo])
-        dA = np.concatenate([yb - hi, lo - yb])
-        dm = np.concatenate([np.ones(k), -np.ones(k)])
-        gb = self._gb_sorted_cache
-        order = np.lexsort((t, gb))
-        t, dA, dm, gs = t[order], dA[order], dm[order], gb[order]
-        counts = np.bincount(gs, minlength=nb)
-        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        cA = np.cumsum(dA)
-        cm = np.cumsum(dm)
-        base_A = np.where(start > 0, cA[np.maximum(start - 1, 0)], 0.0)
-        base_m = np.where(start > 0, cm[np.maximum(start - 1, 0)], 0.0)
-        A = self.sum_hi[gs] + cA - base_A[gs]
-        m = cm - base_m[gs]
-        S = A - m * t
+        Y = yb[self.safe]
+        LO = self.lo_b[self.safe]
+        HI = self.hi_b[self.safe]
+        big = 1e300
+        t = np.concatenate([np.where(self.pad, big, Y - HI), np.where(self.pad, big, Y - LO)], axis=1)
+        dA = np.concatenate([np.where(self.pad, 0.0, Y - HI), np.where(self.pad, 0.0, LO - Y)], axis=1)
+        dm = np.concatenate([np.where(self.pad, 0.0, 1.0), np.where(self.pad, 0.0, -1.0)], axis=1)
+        o = np.argsort(t, axis=1, kind="stable")
+        t = np.take_along_axis(t, o, axis=1)
+        A = self.sum_hi[:, None] + np.cumsum(np.take_along_axis(dA, o, axis=1), axis=1)
+        m = np.cumsum(np.take_along_axis(dm, o, axis=1), axis=1)
+        S = A - m * np.where(t >= big, 0.0, t)
         r = st.rhs
-        nfalse = np.bincount(gs, weights=(S > r[gs]).astype(np.float64), minlength=nb).astype(np.int64)
-        kk = start + nfalse  # first event with S <= r
-        prev = kk - 1
-        has_prev = nfalse > 0
-        inside = kk < start + counts
-        pi = np.clip(prev, 0, len(t) - 1)
-        ki = np.clip(kk, 0, len(t) - 1)
-        A_prev, m_prev = A[pi], m[pi]
-        tau = np.where(m_prev > 0.5, (A_prev - r) / np.maximum(m_prev, 1.0), t[ki])
-        tau = np.where(has_prev, tau, t[np.clip(start, 0, len(t) - 1)])
-        tau = np.where(inside | ~has_prev, tau, t[np.clip(start + counts - 1, 0, len(t) - 1)])
-        xb = np.clip(yb - tau[bid], lo, hi)
+        k = np.sum(S > r[:, None], axis=1)  # first breakpoint with S <= r
+        rows = np.arange(nb)
+        last = t.shape[1] - 1
+        kp = np.clip(k - 1, 0, last)
+        A_prev, m_prev = A[rows, kp], m[rows, kp]
+        t_k = t[rows, np.clip(k, 0, last)]
+        tau = np.where(m_prev > 0.5, (A_prev - r) / np.maximum(m_prev, 1.0), t_k)
+        tau = np.where(k == 0, t[:, 0], tau)
+        tau = np.where(t_k >= big, np.where(m_prev > 0.5, tau, t[rows, kp]), tau)
+        xb = np.clip(yb - tau[bid], self.lo_b, self.hi_b)
         sel = need[bid]
         x[inb[sel]] = xb[sel]
         return x
@@ -362,10 +364,8 @@ class FastMap:
             rc = np.zeros(nc)
             np.maximum.at(rc, comp, pg)
             conv = rc <= tol
-            free = np.flatnonzero(~fixed & ~conv[comp])  # converged components stay put
-            d = np.zeros(self.n)
-            if len(free):
-                d[free] = self._newton_direction(H, g, free, x, y, scale)
+            active = ~conv[comp]  # converged components stay put
+            d = self._newton_direction(H, g, x, y, active, fixed, scale)
             xn, ok = self._search(x, g, fc, d, 1.0, 12, conv)
             if not ok.all():  # projected gradient steps where Newton did not descend
                 method = "newton+gradient"
@@ -401,34 +401,57 @@ class FastMap:
             alpha = alpha * 0.5
         return xn, ok
 
-    def _newton_direction(self, H, g, free, x, y, scale):
+    def _newton_direction(self, H, g, x, y, active, fixed, scale, rounds: int = 4) -> np.ndarray:
+        """Newton direction on the face; free atoms whose step crosses a bound are
+        moved onto it and the rest re-solved (up to ``rounds`` times), so that the
+        step rarely needs the projection (which would bend it)."""
         st = self.st
-        Hff = H[free][:, free]
-        nf = len(free)
+        n = self.n
+        d = np.zeros(n)
+        fixed = fixed.copy()
         delta = 1e-10 * scale
-        blocks = st.block[free]
-        # which blocks keep a tight sum: equality blocks, and <= blocks tight at x and y
+        tight = None
         if st.n_blocks:
-            bsum_x = self.E @ x
-            bsum_y = self.E @ y
-            tight = st.eq | ((bsum_x >= st.rhs - 1e-9) & (bsum_y >= st.rhs - 1e-9))
-            inb = (blocks >= 0)
-            inb &= tight[np.maximum(blocks, 0)]
-        else:
-            inb = np.zeros(nf, dtype=bool)
-        K11 = Hff + sp.identity(nf, format="csr") * delta
-        if inb.any():
-            used, rows = np.unique(blocks[inb], return_inverse=True)
-            Ef = sp.csr_matrix((np.ones(int(inb.sum())), (rows, np.flatnonzero(inb))), shape=(len(used), nf))
-            K = sp.bmat([[K11, Ef.T], [Ef, None]], format="csc")
-            rhs = np.concatenate([-g[free], np.zeros(len(used))])
-        else:
-            K = K11.tocsc()
-            rhs = -g[free]
-        try:
-            sol = spla.spsolve(K, rhs)
-        except Exception:  # singular: fall back to the gradient
-            return -g[free] / scale
-        if not np.all(np.isfinite(sol)):
-            return -g[free] / scale
-        return sol[:nf]
+            tight = st.eq | ((self.E @ x >= st.rhs - 1e-9) & (self.E @ y >= st.rhs - 1e-9))
+        Hc = H.tocsr()
+        for _ in range(rounds):
+            free = np.flatnonzero(active & ~fixed)
+            nf = len(free)
+            if not nf:
+                break
+            d[free] = 0.0
+            rhs_x = -g[free] - (Hc[free] @ d if d.any() else 0.0)
+            Hff = Hc[free][:, free]
+            K11 = Hff + sp.identity(nf, format="csr") * delta
+            blocks = st.block[free]
+            inb = blocks >= 0
+            if tight is not None:
+                inb &= tight[np.maximum(blocks, 0)]
+            if inb.any():
+                used, rows = np.unique(blocks[inb], return_inverse=True)
+                Ef = sp.csr_matrix((np.ones(int(inb.sum())), (rows, np.flatnonzero(inb))), shape=(len(used), nf))
+                moved = np.bincount(np.maximum(st.block, 0), weights=np.where(st.block >= 0, d, 0.0),
+                                    minlength=st.n_blocks)
+                K = sp.bmat([[K11, Ef.T], [Ef, None]], format="csc")
+                rhs = np.concatenate([rhs_x, -moved[used]])
+            else:
+                K = K11.tocsc()
+                rhs = rhs_x
+            try:
+                sol = spla.spsolve(K, rhs)
+            except Exception:  # singular: a gradient step instead
+                sol = None
+            if sol is None or not np.all(np.isfinite(sol)):
+                d[free] = -g[free] / scale
+                break
+            d[free] = sol[:nf]
+            xn = x[free] + d[free]
+            over = xn > st.hi[free] + 1e-12
+            under = xn < st.lo[free] - 1e-12
+            cross = over | under
+            if not cross.any():
+                break
+            j = free[cross]
+            d[j] = np.clip(xn[cross], st.lo[j], st.hi[j]) - x[j]
+            fixed[j] = True
+        return d

@@ -10,6 +10,8 @@ Example:
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import sys
 import types
 from typing import Iterable
@@ -50,8 +52,25 @@ def lint_model(model: ir.Model, diagnostics: Iterable[Diagnostic] = (),
     Returns:
         The diagnostics that survive selection and ``# noqa``, sorted by position.
     """
+    with _gc_paused():
+        return _lint_model(model, list(diagnostics), config, schema)
+
+
+@contextlib.contextmanager
+def _gc_paused():
+    """Pause the cyclic garbage collector: the checks allocate many small, acyclic
+    objects next to a large model, and collections would dominate the run time."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _lint_model(model, diagnostics, config, schema) -> list[Diagnostic]:
     full, lint = _configs(config)
-    diagnostics = list(diagnostics)
     has_errors = any(d.severity is Severity.ERROR for d in diagnostics)
     ctx = LintContext(model, lint, schema, has_errors)
     selection = Selection.for_file(full, model.source.name)

@@ -111,17 +111,22 @@ class LintContext:
                     parent[find(first[a.var])] = find(first[b.var])
         return {(p.id, i): find(offset[p.id] + i) for p in self.model.predicates for i in range(p.arity)}
 
+    def facts(self, rule: ir.Rule) -> "RuleFacts":
+        """Variable counts, types and pairings of one rule (computed once)."""
+        cache = self.__dict__.setdefault("_facts", {})
+        key = id(rule.node)
+        found = cache.get(key)
+        if found is None:
+            found = cache[key] = _facts(rule, self.slot_types)
+        return found
+
     def variable_types(self, rule: ir.Rule) -> dict[int, int]:
         """Each variable of a rule mapped to the type of the positions it fills."""
-        types = self.slot_types
-        out: dict[int, int] = {}
-        for atom in rule_atoms(rule):
-            if atom.is_special:
-                continue
-            for i, arg in enumerate(atom.args):
-                if arg.kind != ir.ArgKind.CONST and arg.var not in out:
-                    out[arg.var] = types[(atom.predicate, i)]
-        return out
+        return self.facts(rule).types
+
+    def variable_counts(self, rule: ir.Rule) -> dict[int, int]:
+        """How often each plain (non-summation) variable occurs in a rule's atoms."""
+        return self.facts(rule).counts
 
     def variable_spans(self, rule: ir.Rule) -> dict[str, list[Span]]:
         """Spans of each plain variable's occurrences in a rule's source (cached)."""
@@ -130,6 +135,47 @@ class LintContext:
         if key not in cache:
             cache[key] = variable_spans(rule.node)
         return cache[key]
+
+
+@dataclass
+class RuleFacts:
+    """Per-rule variable facts: ``counts`` of plain variables, their ``types``, the
+    pairs that share a predicate atom (``together``) and the pairs compared by
+    ``==``/``!=``/``%`` (``apart``); pairs are ``(a, b)`` with ``a < b``."""
+
+    counts: dict[int, int]
+    types: dict[int, int]
+    together: set[tuple[int, int]]
+    apart: set[tuple[int, int]]
+
+
+_VAR, _CONST = ir.ArgKind.VAR, ir.ArgKind.CONST
+
+
+def _facts(rule: ir.Rule, slot_types: dict[tuple[int, int], int]) -> RuleFacts:
+    sums = getattr(rule, "sum_variables", frozenset())
+    counts: dict[int, int] = {}
+    types: dict[int, int] = {}
+    together: set[tuple[int, int]] = set()
+    apart: set[tuple[int, int]] = set()
+    for atom in rule_atoms(rule):
+        vs = []
+        for i, arg in enumerate(atom.args):
+            if arg.kind is _CONST:
+                continue
+            v = arg.var
+            vs.append(v)
+            if arg.kind is _VAR and v not in sums:
+                counts[v] = counts.get(v, 0) + 1
+            if atom.predicate >= 0 and v not in types:
+                types[v] = slot_types[(atom.predicate, i)]
+        if len(vs) > 1:
+            pairs = together if atom.predicate >= 0 else apart
+            for j, a in enumerate(vs):
+                for b in vs[j + 1:]:
+                    if a != b:
+                        pairs.add((a, b) if a < b else (b, a))
+    return RuleFacts(counts, types, together, apart)
 
 
 def rule_atoms(rule: ir.Rule) -> list[ir.RAtom]:

@@ -174,8 +174,10 @@ class _Resolver:
                 negated = lit.negations % 2 == 1
                 key = (ra.predicate, ra.special, ra.args, negated)
                 if key in seen:
-                    if len(lits) == 2 or len({(self.ratom(x.atom, names).args, x.negated, x.atom.span)
-                                              for x in lits}) <= 1:
+                    # The reference builds `A & B & C` as ((A & B) & C), merging repeated
+                    # literals at each step: a repetition in the first pair leaves one
+                    # formula where it needs two ("Must provide at least two formulas").
+                    if lit is lits[1] and lits[0].negations == lit.negations:
                         raise self.err(
                             "PSL114", "the same literal twice", lit.span,
                             help="the reference merges repeated literals and then has a single "
@@ -238,6 +240,10 @@ class _Resolver:
                 coef = s.coefficient if sign > 0 else ast.BinaryCoefficient(
                     "*", ast.Number(-1.0, "-1", s.span), s.coefficient, s.coefficient.span)
                 terms.append(ir.LinearTerm(coef, self.fold(coef, sum_vars), ra))
+        if len(terms) > 1 and len({(t.atom.predicate, t.atom.special, t.atom.args) for t in terms}) == 1:
+            raise self.err("PSL114", "the same atom in every term", rule.span,
+                           help="the reference cannot ground this rule (its grounding query merges the "
+                                "repeated atom and fails); combine the terms: `2 * A(X)` for `A(X) + A(X)`")
         for name in sum_vars:
             if name in plain:
                 raise self.err("PSL108", f"summation variable `+{name}` also used as `{name}`", plain[name],
@@ -254,6 +260,7 @@ class _Resolver:
         # filters
         clauses_per_filter = []
         for f in rule.filters:
+            _check_filter_repeats(self, f.formula)
             if not sum_vars:
                 raise self.err("PSL112", "filter on a rule without summation", f.span,
                                help="filters restrict `+X` summation variables; this rule has none")
@@ -302,7 +309,17 @@ class _Resolver:
         try:
             return evaluate_coefficient(c, None)
         except _NeedsCardinality:
-            return None
+            # a divisor that is zero whatever the counts (`|A| - |A|`) fails every grounding
+            names = [n.variable for n in _coef_nodes(c) if isinstance(n, ast.Cardinality)]
+            for k in (1, 2, 3, 7):
+                try:
+                    evaluate_coefficient(c, {v: k for v in names})
+                    return None
+                except ZeroDivisionError as e:
+                    span = e.args[0] if e.args and isinstance(e.args[0], Span) else c.span
+            raise self.err("PSL012", "division by zero", span,
+                           help="the divisor is zero whatever the number of constants; the reference "
+                                "throws `ArithmeticException` when it grounds the rule")
         except ZeroDivisionError as e:
             span = e.args[0] if e.args and isinstance(e.args[0], Span) else c.span
             raise self.err("PSL012", "division by zero", span,
@@ -425,10 +442,61 @@ def rule_key(rule: ir.Rule):
     if isinstance(rule, ir.LogicalRule):
         return ("L", rule.is_hard, rule.squared, frozenset(_atom_key(a, n) for a in rule.positive),
                 frozenset(_atom_key(a, n) for a in rule.negative))
-    return ("A", rule.is_hard, rule.squared, rule.comparator, rule.constant_value,
-            frozenset((t.value, _atom_key(t.atom, n)) for t in rule.terms),
-            tuple((n[v], frozenset((_atom_key(l.atom, n), l.negated) for l in lits))
-                  for v, lits in rule.filters))
+    # terms in order: the reference keeps `A + B = 1` and `B + A = 1` as two rules
+    constant = rule.constant_value if rule.constant_value is not None else _coef_key(rule.constant)
+    return ("A", rule.is_hard, rule.squared, rule.comparator, constant,
+            tuple((t.value if t.value is not None else _coef_key(t.coefficient), _atom_key(t.atom, n))
+                  for t in rule.terms),
+            frozenset((n[v], frozenset((_atom_key(l.atom, n), l.negated) for l in lits))
+                      for v, lits in rule.filters))
+
+
+def _coef_key(c: ast.Coefficient):
+    """A coefficient's structure without its spans."""
+    if isinstance(c, ast.Number):
+        return c.value
+    if isinstance(c, ast.Cardinality):
+        return ("|", c.variable)
+    if isinstance(c, ast.MinMax):
+        return (c.function, _coef_key(c.left), _coef_key(c.right))
+    return (c.op, _coef_key(c.left), _coef_key(c.right))
+
+
+def _filter_key(f):
+    if isinstance(f, ast.FilterNot):
+        return ("~", _filter_key(f.operand))
+    if isinstance(f, (ast.FilterAnd, ast.FilterOr)):
+        return (type(f).__name__, frozenset(_filter_key(x) for x in _flat_filter(f)))
+    if isinstance(f, ast.SpecialAtom):
+        return (f.op, _term_key(f.left), _term_key(f.right))
+    return (f.predicate.upper(), tuple(_term_key(t) for t in f.args))
+
+
+def _term_key(t):
+    return (type(t).__name__, getattr(t, "name", None), getattr(t, "value", None))
+
+
+def _flat_filter(f):
+    out = []
+    for x in f.operands:
+        if type(x) is type(f):
+            out.extend(_flat_filter(x))
+        else:
+            out.append(x)
+    return out
+
+
+def _check_filter_repeats(resolver, f) -> None:
+    """The reference merges repeated parts of `&`/`|` in a filter and fails when one is left."""
+    if isinstance(f, ast.FilterNot):
+        _check_filter_repeats(resolver, f.operand)
+    elif isinstance(f, (ast.FilterAnd, ast.FilterOr)):
+        for x in f.operands:
+            _check_filter_repeats(resolver, x)
+        if len({_filter_key(x) for x in _flat_filter(f)}) < 2:
+            raise resolver.err("PSL114", "the same literal twice", f.span,
+                               help="the reference merges repeated literals and then has a single "
+                                    "literal where it needs two; remove the repetition")
 
 
 def resolve(program: ast.Program, schema: Schema | None = None) -> tuple[ir.Model, list[Diagnostic]]:

@@ -33,10 +33,11 @@ class ObjectConfig(_Strict):
     min_area_frac: float = Field(
         2.5e-5, ge=0, le=0.01,
         description="Minimum object area as a fraction of the image area: 58 px at "
-                    "1920x1208, 3 px at 256x512. Smaller blobs are label noise or objects "
-                    "too far away to show colour or ground.")
+                    "1920x1208. Smaller blobs are label noise or objects too far away to "
+                    "show colour or ground.")
     min_area_px: int = Field(
-        12, ge=1, description="Absolute floor of the minimum area (pixels).")
+        12, ge=1, description="Absolute floor of the minimum area (pixels); it applies at "
+                              "256x512, where the fraction gives 3 px.")
     connectivity: Literal[4, 8] = Field(
         8, description="Pixel connectivity of the components (8 keeps thin diagonal parts).")
     classes: tuple[Literal["ped", "tr_sign", "tr_signal"], ...] = Field(

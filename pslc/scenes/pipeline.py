@@ -129,7 +129,7 @@ def extract(source: SceneSource, outdir: str | Path, config: SceneConfig | None 
             frame = source.load(fid)
             seg = None
             if prediction_dir is not None:
-                seg = load_prediction(prediction_dir, fid, frame.shape)
+                seg = load_prediction(prediction_dir, fid, frame.shape, Path(frame.source).stem)
             res, rgb = process_frame(frame, cfg, seg, corruption)
             if overlay_dir is not None:
                 from pslc.scenes.overlay import write_overlay

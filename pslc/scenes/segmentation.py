@@ -114,18 +114,22 @@ def from_labels(labels: np.ndarray, path: str, shape: tuple[int, int]) -> Segmen
     return Segmentation(lab, None, path)
 
 
-def load_prediction(pred_dir: str | Path, frame_id: str, shape: tuple[int, int]) -> Segmentation:
+def load_prediction(pred_dir: str | Path, frame_id: str, shape: tuple[int, int],
+                    image_stem: str | None = None) -> Segmentation:
     """Load the prediction of one frame from a prediction folder (see module doc).
+
+    Files are looked up by frame id, then by the image file's stem (the convention
+    of :mod:`pslc.vision.predictions`), each as ``.npz``, ``.npy``, ``.png``.
 
     Raises:
         DataError: PSL611 if no file exists for the frame, PSL601/PSL604 if it is bad.
     """
     d = Path(pred_dir)
-    for ext in (".npz", ".npy", ".png"):
-        p = d / f"{frame_id}{ext}"
-        if p.is_file():
-            break
-    else:
+    names = [frame_id] + ([image_stem] if image_stem and image_stem != frame_id else [])
+    cands = [d / f"{n}{ext}" for n in names for ext in (".npz", ".npy", ".png")]
+    p = next((c for c in cands if c.is_file()), None)
+    ext = p.suffix if p is not None else ""
+    if p is None:
         raise data_error("PSL611", f"no prediction for frame {frame_id!r} "
                                    f"(looked for {frame_id}.npz, .npy, .png)", d)
     if ext == ".png":

@@ -296,7 +296,19 @@ def _lex_slow(spec: _LexSpec, source: SourceFile, diags: list[Diagnostic],
         end = m.end()
         if typ == "_ERROR":
             ch = text[pos]
-            if ch in "'\"":
+            loose = _LOOSE_STRING.match(text, pos) if ch in "'\"" else None
+            if loose is not None:
+                # a closed constant with an escape PSL does not know, such as `\x`
+                bad = next((m for m in re.finditer(r"\\(.)", loose.group(), re.S)
+                            if m.group(1) not in _ESCAPES), None)
+            if loose is not None and bad is not None:
+                at = pos + bad.start()
+                diags.append(Diagnostic(
+                    "PSL005", f"invalid escape `{bad.group()}` in a quoted constant", source=source,
+                    span=Span(at, at + 2), label="not an escape PSL knows",
+                    help="the escapes are \\\\ \\' \\\" \\t \\n \\r; write a backslash as \\\\"))
+                pos = loose.end()
+            elif ch in "'\"":
                 nl = text.find("\n", pos)
                 stop = n if nl == -1 else nl
                 diags.append(Diagnostic(
@@ -408,6 +420,24 @@ def _syntax_error(source: SourceFile, chunk: list, idx: int | None,
     tok = chunk[idx]
     span = Span(tok.start_pos, tok.end_pos)
     nxt = chunk[idx + 1] if idx + 1 < len(chunk) else None
+    weighted = len(chunk) > 1 and chunk[1].type == "COLON" or (
+        len(chunk) > 2 and chunk[0].type == "MINUS" and chunk[2].type == "COLON")
+    if weighted and "DOT" in expected:
+        # `w: A(X) B(X) ...`: the first atom ended the rule; the rest read as a hard rule
+        for k in range(1, idx):
+            a, b = chunk[k - 1], chunk[k]
+            if a.type == "RPAR" and b.type == "IDENT" and "\n" not in text[a.end_pos:b.start_pos]:
+                return Diagnostic(
+                    "PSL001", "missing operator between two atoms", source=source,
+                    span=Span(a.end_pos, b.start_pos + 1), label="`&`, `|` or `>>` expected here",
+                    help="the text after the first atom was read as a second rule without `.`")
+    if tok.type == "PLUS" and idx >= 2 and chunk[idx - 1].type == "IDENT" and \
+            chunk[idx - 1].value in ("e", "E") and chunk[idx - 2].type == "NUMBER" and \
+            chunk[idx - 2].end_pos == chunk[idx - 1].start_pos == tok.start_pos - 1:
+        prev = chunk[idx - 2]
+        return Diagnostic("PSL008", "exponent of a number cannot have `+`", source=source,
+                          span=Span(prev.start_pos, nxt.end_pos if nxt else tok.end_pos),
+                          help="PSL numbers allow `1e5` or `1e-5` but not `1e+5`; drop the `+`")
     if tok.type == "TERM_OPERATOR" and tok.value == "^" or (
             tok.type == "EXPONENT" and "EXPONENT" not in expected and "DOT" not in expected):
         end = nxt.end_pos if nxt is not None and nxt.start_pos <= tok.end_pos + 1 else tok.end_pos
@@ -1051,18 +1081,44 @@ class _Builder:
         return ast.ArithmeticRule(weight, lhs, self.value(rel), rhs, squared, built, span, exp_span)
 
     def linear(self, node) -> tuple[ast.Summand, ...]:
-        flat: list[tuple[int, object]] = []
-        self._flatten_sum(node, 1, flat)
+        flat: list[tuple[int, object, int, int]] = []
+        self._flatten_sum(node, 1, flat, [0], 0, 1)
         out: list[ast.Summand] = []
-        pending: list[tuple[int, object]] = []
-        for sign, term in flat:
-            coef, atom, prefixed, tspan = self.product(term)
+        pending: list[tuple[int, object, Span]] = []
+        pending_group = 0
+        # an atom term divided by a coefficient: PSL.g4's divisor is a whole coefficient
+        # expression, so the coefficients after it belong to it: `A / 2 + 1` is `A / 3`
+        open_: list | None = None  # [coefficient, atom, span, divisor, group]
+
+        def close() -> None:
+            nonlocal open_
+            if open_ is not None:
+                coef, atom, tspan, divisor, _ = open_
+                out.append(ast.Summand(ast.BinaryCoefficient("/", coef, divisor, tspan), atom, tspan))
+                open_ = None
+
+        for sign, term, group, gsign in flat:
+            coef, atom, prefixed, tspan, divisor = self.product(term)
             if atom is None:
+                if open_ is not None and open_[4] == group:
+                    d = open_[3]
+                    open_[3] = ast.BinaryCoefficient("+" if sign == gsign else "-", d, coef,
+                                                     Span(d.span.start, coef.span.end))
+                    open_[2] = Span(open_[2].start, tspan.end)
+                    continue
+                close()
+                if pending and group != pending_group:
+                    for s, c, sp in pending:
+                        out.append(ast.Summand(c if s > 0 else _negate(c), None, sp))
+                    pending = []
                 pending.append((sign, coef, tspan))
+                pending_group = group
                 continue
+            close()
             signed = coef if sign > 0 else _negate(coef)
-            if prefixed and pending:
-                # PSL.g4's greedy coefficient: `1 + 2 * A` is `(1 + 2) * A`
+            if prefixed and pending and pending_group == group:
+                # PSL.g4's greedy coefficient: `1 + 2 * A` is `(1 + 2) * A` (but a
+                # parenthesised sum is an operand of its own: `1 + (2 * A)` is `1 + 2 * A`)
                 acc = None
                 for s, c, _ in pending:
                     c = c if s > 0 else _negate(c)
@@ -1073,45 +1129,85 @@ class _Builder:
             for s, c, sp in pending:
                 out.append(ast.Summand(c if s > 0 else _negate(c), None, sp))
             pending = []
-            out.append(ast.Summand(signed, atom, tspan))
+            if divisor is not None:
+                open_ = [signed, atom, tspan, divisor, group]
+            else:
+                out.append(ast.Summand(signed, atom, tspan))
+        close()
         for s, c, sp in pending:
             out.append(ast.Summand(c if s > 0 else _negate(c), None, sp))
         return tuple(out)
 
-    def _flatten_sum(self, node, sign: int, out: list) -> None:
+    def _flatten_sum(self, node, sign: int, out: list, groups: list, group: int, gsign: int) -> None:
         kind = _kind(node)
         if kind in ("plus", "minus"):
-            self._flatten_sum(node[3], sign, out)
-            self._flatten_sum(node[5], sign if kind == "plus" else -sign, out)
-        elif kind == "paren" and _has_atom(node[3]) and _kind(node[3]) in ("plus", "minus", "paren"):
-            self._flatten_sum(node[3], sign, out)
+            self._flatten_sum(node[3], sign, out, groups, group, gsign)
+            self._flatten_sum(node[5], sign if kind == "plus" else -sign, out, groups, group, gsign)
+        elif kind == "paren" and _has_atom(node[3]) and _kind(node[3]) not in _ATOMIC:
+            # `( linear expression )` as an operand: its own group for the greedy rules
+            groups[0] += 1
+            self._flatten_sum(node[3], sign, out, groups, groups[0], sign)
         else:
-            out.append((sign, node))
+            out.append((sign, node, group, gsign))
 
     def product(self, node):
-        """(coefficient, atom | None, coefficient written before the atom?, span)."""
+        """(coefficient, atom | None, coefficient written before the atom?, span, divisor):
+        ``coefficient * atom / divisor`` (``divisor`` is ``None`` without a division)."""
         kind = _kind(node)
         span = self.span(node)
         if kind in ("times", "divide"):
-            lc, la, lp, _ = self.product(node[3])
-            right = node[5]
-            if kind == "divide":
-                if _has_atom(right):
+            chain = []
+            base = node
+            while _kind(base) in ("times", "divide"):
+                chain.append(("*" if base[0] == "times" else "/", base[5]))
+                base = base[3]
+            chain.reverse()
+            items = [base] + [r for _, r in chain]
+            with_atom = [i for i, x in enumerate(items) if _has_atom(x)]
+            if not with_atom:
+                return self.coefficient(node), None, False, span, None
+            k = with_atom[0]
+            if k == 0:
+                coef, atom, prefixed, _, divisor = self.product(base)
+                if divisor is not None:  # pragma: no cover - a product is never an operand here
+                    raise _Failure("PSL011", "invalid term", span)
+            else:
+                op, right = chain[k - 1]
+                lc = self.coefficient(base)
+                for o, r in chain[:k - 1]:
+                    lc = ast.BinaryCoefficient(o, lc, self.coefficient(r),
+                                               Span(lc.span.start, self.span(r).end))
+                if op == "/" and not (_kind(right) or "").startswith("coef_"):
                     raise _Failure("PSL011", "division by an atom", self.span(right),
                                    help="only coefficients can divide: `A(X) / 2`")
-                rc = self.coefficient(right)
-                return ast.BinaryCoefficient("/", lc, rc, span), la, lp, span
-            if la is not None:
+                rc, atom, _, _, divisor = self.product(right)
+                if atom is None or divisor is not None:  # pragma: no cover - defensive
+                    raise _Failure("PSL011", "invalid term", self.span(right))
+                prefixed = True
+                cspan = Span(span.start, self.span(right).end)
+                if op == "*" and isinstance(rc, ast.Number) and rc.value == 1.0 and rc.span.start == rc.span.end:
+                    coef = lc
+                else:
+                    coef = ast.BinaryCoefficient(op, lc, rc, cspan)
+            rest = chain[k:]
+            if not rest:
+                return coef, atom, prefixed, span, None
+            op, right = rest[0]
+            if op != "/":
                 raise _Failure("PSL011", "coefficient after an atom", self.span(right),
                                help="write the coefficient first: `2 * A(X)` (or divide: `A(X) / 2`)")
-            if _has_atom(right):
-                rc, ra, _, _ = self.product(right)
-                if ra is None:
-                    raise _Failure("PSL011", "invalid term", self.span(right))
-                if isinstance(rc, ast.Number) and rc.value == 1.0 and rc.span.start == rc.span.end:
-                    return lc, ra, True, span
-                return ast.BinaryCoefficient("*", lc, rc, span), ra, True, span
-            return ast.BinaryCoefficient("*", lc, self.coefficient(right), span), None, False, span
+            for o, r in rest:
+                if _has_atom(r):
+                    if o == "/":
+                        raise _Failure("PSL011", "division by an atom", self.span(r),
+                                       help="only coefficients can divide: `A(X) / 2`")
+                    raise _Failure("PSL011", "coefficient after an atom", self.span(r),
+                                   help="write the coefficient first: `2 * A(X)` (or divide: `A(X) / 2`)")
+            divisor = self.coefficient(right)
+            for o, r in rest[1:]:
+                divisor = ast.BinaryCoefficient(o, divisor, self.coefficient(r),
+                                                Span(divisor.span.start, self.span(r).end))
+            return coef, atom, prefixed, span, divisor
         if kind and kind.startswith("coef_"):
             kids = node[3:]
             atom_node = kids[-1]
@@ -1129,13 +1225,14 @@ class _Builder:
             else:  # coef_paren
                 coef = self.coefficient(kids[0])
             atom = self.operand_atom(atom_node)
-            return coef, atom, True, span
+            return coef, atom, True, span, None
         if kind in ("atom", "special_atom", "paren") and _has_atom(node):
-            return ast.Number(1.0, "1", Span(span.start, span.start)), self.operand_atom(node), False, span
+            return (ast.Number(1.0, "1", Span(span.start, span.start)), self.operand_atom(node), False,
+                    span, None)
         if kind == "negation":
             raise _Failure("PSL011", "negation in an arithmetic rule", span,
                            help="use `1 - A(X)` for the complement of an atom in arithmetic")
-        return self.coefficient(node), None, False, span
+        return self.coefficient(node), None, False, span, None
 
     def operand_atom(self, node) -> ast.AnyAtom:
         while _kind(node) == "paren":
@@ -1195,6 +1292,12 @@ class _Builder:
         if kind == "or_":
             return ast.FilterOr((self.filter_formula(node[3]), self.filter_formula(node[5])), span)
         if kind == "negation":
+            inner = node[4]
+            while _kind(inner) == "paren":
+                inner = inner[3]
+            if _kind(inner) in ("and_", "or_"):
+                raise _Failure("PSL010", "negation of a compound formula", span,
+                               help="negate single atoms in a filter: `~(A & B)` is `~A | ~B`")
             return ast.FilterNot(self.filter_formula(node[4]), span)
         if kind == "paren":
             return self.filter_formula(node[3])
@@ -1217,6 +1320,8 @@ def _negate(c: ast.Coefficient) -> ast.Coefficient:
 
 
 _ESCAPES = {"\\": "\\", "'": "'", '"': '"', "t": "\t", "n": "\n", "r": "\r"}
+# a quoted constant with any escapes: tells a bad escape from a missing quote
+_LOOSE_STRING = re.compile(r"'(?:\\.|[^\\'])*'" "|" r'"(?:\\.|[^\\"])*"', re.S)
 
 
 def _unquote(text: str) -> str:

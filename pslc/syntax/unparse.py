@@ -68,39 +68,60 @@ def _synthetic_negation(c: ast.Coefficient) -> ast.Coefficient | None:
     return None
 
 
+def _exact(c: ast.Coefficient) -> bool:
+    """Whether ``c`` needs ``|X|``: it cannot be folded, so its structure is its identity
+    (the reference compares such coefficients as trees) and must be printed as it is."""
+    if isinstance(c, ast.Cardinality):
+        return True
+    if isinstance(c, (ast.BinaryCoefficient, ast.MinMax)):
+        return _exact(c.left) or _exact(c.right)
+    return False
+
+
 def split_sign(c: ast.Coefficient) -> tuple[str, ast.Coefficient]:
-    """``("-", |c|)`` for a negative number, a subtracted term or a product starting with one."""
+    """``("-", |c|)`` for a negative number, a subtracted term or a product starting with one.
+
+    A coefficient that needs ``|X|`` is only split where the parser would build the
+    same tree back (a subtracted term), so that printing it keeps its structure.
+    """
     if isinstance(c, ast.Number) and c.text.startswith("-"):
         return "-", ast.Number(-c.value, c.text[1:].lstrip(), c.span)
     inner = _synthetic_negation(c)
     if inner is not None:
         return "-", inner
-    if isinstance(c, ast.BinaryCoefficient) and c.op in "*/":
+    if isinstance(c, ast.BinaryCoefficient) and c.op in "*/" and not _exact(c):
         sign, left = split_sign(c.left)
         if sign == "-":
             return "-", ast.BinaryCoefficient(c.op, left, c.right, c.span)
     return "+", c
 
 
-def coefficient_text(c: ast.Coefficient, prec: int = 0) -> str:
-    """A coefficient with the parentheses its structure needs at precedence ``prec``."""
+def coefficient_text(c: ast.Coefficient, prec: int = 0, exact: bool | None = None) -> str:
+    """A coefficient with the parentheses its structure needs at precedence ``prec``.
+
+    ``exact`` (by default: when ``c`` needs ``|X|``) keeps ``a + -b`` as it is
+    instead of writing ``a - b``, so the parser builds the same tree back.
+    """
+    if exact is None:
+        exact = _exact(c)
     if isinstance(c, ast.Number):
         return c.text
     if isinstance(c, ast.Cardinality):
         return f"|{c.variable}|"
     if isinstance(c, ast.MinMax):
-        return f"{c.function}[{coefficient_text(c.left)}, {coefficient_text(c.right)}]"
+        return (f"{c.function}[{coefficient_text(c.left, 0, exact)}, "
+                f"{coefficient_text(c.right, 0, exact)}]")
     inner = _synthetic_negation(c)
     if inner is not None:
-        text = "-1 * " + coefficient_text(inner, 3)
+        text = "-1 * " + coefficient_text(inner, 3, exact)
         return f"({text})" if prec > 2 else text
     op, p = c.op, _PREC[c.op]
     right = c.right
-    if op == "+":
+    if op == "+" and not exact:
         sign, mag = split_sign(right)
         if sign == "-":
             op, right = "-", mag
-    text = f"{coefficient_text(c.left, p)} {op} {coefficient_text(right, p + 1)}"
+    text = f"{coefficient_text(c.left, p, exact)} {op} {coefficient_text(right, p + 1, exact)}"
     return f"({text})" if p < prec else text
 
 
@@ -152,9 +173,13 @@ def _order(side: tuple[ast.Summand, ...]) -> list[tuple[ast.Summand, bool]]:
 def side_pieces(side: tuple[ast.Summand, ...]) -> list[str]:
     """The summands of one side as ``["2 * A(X)", "- B(X)", "+ 1"]``."""
     out = []
+    prev_constant = False
     for k, (s, prefix_form) in enumerate(_order(side)):
         sign, c = split_sign(s.coefficient)
         body = _summand_body(s, c, prefix_form)
+        if prev_constant and s.atom is not None and not body.startswith(atom_text(s.atom)):
+            body = f"({body})"  # else the constant would join the coefficient (greedy)
+        prev_constant = s.atom is None
         if k > 0:
             out.append(f"{sign} {body}")
         elif sign == "+":

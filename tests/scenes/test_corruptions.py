@@ -89,10 +89,10 @@ def test_errors_name_the_problem(image):
     assert e.value.diagnostics[0].path == "tiny.png"
 
 
-def _reference():
+def _reference(monkeypatch):
     """imagecorruptions 1.1.2 with its two NumPy-2 / setuptools shims, or skip."""
     pytest.importorskip("skimage")
-    np.float_ = np.float64  # the shim data-vision.md §4.7 describes
+    monkeypatch.setattr(np, "float_", np.float64, raising=False)  # data-vision.md §4.7
     if "pkg_resources" not in sys.modules:
         try:
             import pkg_resources  # noqa: F401
@@ -100,13 +100,13 @@ def _reference():
             shim = types.ModuleType("pkg_resources")
             shim.resource_filename = lambda mod, rel: os.path.join(
                 os.path.dirname(sys.modules[mod].__file__), rel)
-            sys.modules["pkg_resources"] = shim
+            monkeypatch.setitem(sys.modules, "pkg_resources", shim)
     return pytest.importorskip("imagecorruptions")
 
 
 @pytest.mark.parametrize("name", ["fog", "frost", "snow", "brightness"])
-def test_parity_with_imagecorruptions_when_installed(image, name):
-    ic = _reference()
+def test_parity_with_imagecorruptions_when_installed(image, name, monkeypatch):
+    ic = _reference(monkeypatch)
     frost_dir = os.path.join(os.path.dirname(ic.__file__), "frost")
     for severity in (1, 4):
         np.random.seed(42)

@@ -126,3 +126,30 @@ def test_write_scenes_refuses_non_empty(tmp_path, scenes):
     with pytest.raises(DataError) as e:
         write_scenes(scenes[:1], tmp_path / "x")
     assert e.value.diagnostics[0].code == "PSL608"
+
+
+def test_predictions_drive_the_region_features(gen_dir, tmp_path, capsys):
+    from pslc.scenes.adapters.generated import GeneratedSource
+    from pslc.scenes.classes import ROAD, SIDEWALK
+
+    src = GeneratedSource(gen_dir)
+    pred = tmp_path / "pred"
+    pred.mkdir()
+    for k, fid in enumerate(src.ids()):
+        lab = src.load(fid).labels13.copy()
+        lab[lab == SIDEWALK] = ROAD                  # a network that never sees sidewalks
+        if k % 2:
+            write_png(pred / f"{fid}.png", lab)
+        else:
+            probs = np.eye(13, dtype=np.float32)[np.where(lab == 255, 0, lab)]
+            np.save(pred / f"{fid}.npy", np.moveaxis(probs, 2, 0))
+    out = tmp_path / "x"
+    assert main(["extract", "--dataset", "generated", str(gen_dir), "-o", str(out), "-q",
+                 "--segmentation", str(pred)]) == 0
+    pw = [float(r[3]) for r in _rows(out / "intersectionunder_obs.tsv") if r[1] == "pw"]
+    assert max(pw) == 0.0
+    victim = min(pred.iterdir())
+    victim.unlink()
+    assert main(["extract", "--dataset", "generated", str(gen_dir), "-o", str(tmp_path / "y"),
+                 "-q", "--segmentation", str(pred)]) == 1
+    assert "PSL611" in capsys.readouterr().err

@@ -13,6 +13,8 @@ from pslc.syntax.unparse import constant_text
 @check("PSL209")
 def constant_outside_domain(ctx: LintContext):
     """Constants compared against the schema's ``domains``."""
+    if not any(d is not None for p in ctx.model.predicates for d in p.domains):
+        return
     for rule in ctx.rules():
         for atom in ast_atoms(rule.node):
             if not isinstance(atom, ast.Atom):

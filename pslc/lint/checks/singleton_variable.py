@@ -19,11 +19,14 @@ def singleton_variable(ctx: LintContext):
     for rule in ctx.rules():
         if _atom_count(rule.node) < 2:
             continue
-        keys = {f.variable for f in getattr(rule.node, "filters", ())}
-        for name, spans in ctx.variable_spans(rule).items():
-            if len(spans) == 1 and name not in keys:
+        singles = [rule.variables[v] for v, n in ctx.variable_counts(rule).items() if n == 1]
+        if not singles:
+            continue
+        spans = ctx.variable_spans(rule)
+        for name in singles:
+            if len(spans.get(name, ())) == 1:
                 yield ctx.diag(
-                    "PSL201", f"variable `{name}` appears only once in its rule", spans[0],
+                    "PSL201", f"variable `{name}` appears only once in its rule", spans[name][0],
                     label="used only here",
                     help=f"use `{name}` again to join two atoms, or replace it by a constant; "
                          f"as written the rule is grounded once per value of `{name}`")

@@ -1,0 +1,147 @@
+"""Content-addressed cache of the experiment's stages.
+
+Each stage's result is stored under ``CACHE/<stage>-<key>/`` where ``key`` is a
+hash of everything the result depends on: the relevant part of the
+configuration, the keys of the stages it consumes, and the content of its input
+files (rule files, checkpoints, data-set files by size and mtime). A rerun with
+the same inputs finds the folder and loads it instead of recomputing; anything
+that changes an input changes the key. A stage folder is complete only once its
+``done.json`` is written (last, atomically), so an interrupted run never leaves
+a half-written result that a later run would trust.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+CACHE_VERSION = 1
+"""Bumped when a stage's stored format or meaning changes (invalidates every key)."""
+
+
+def _canonical(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _canonical(v) for k, v in sorted(obj.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(obj, (list, tuple)):
+        return [_canonical(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return {"__array__": hashlib.sha256(np.ascontiguousarray(obj).tobytes()).hexdigest(),
+                "dtype": str(obj.dtype), "shape": list(obj.shape)}
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if isinstance(obj, Path):
+        return str(obj)
+    if hasattr(obj, "model_dump"):
+        return _canonical(obj.model_dump(mode="json"))
+    return obj
+
+
+def content_hash(*parts: Any, length: int = 16) -> str:
+    """A short hex sha256 of the canonical JSON of ``parts``."""
+    text = json.dumps([CACHE_VERSION, *(_canonical(p) for p in parts)], sort_keys=True,
+                      separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:length]
+
+
+def file_hash(path: str | Path) -> str:
+    """sha256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def tree_signature(root: str | Path, patterns: tuple[str, ...] = ("*",)) -> list:
+    """Names, sizes and mtimes of the files under ``root`` (cheap identity of a data set)."""
+    r = Path(root)
+    out = []
+    for pat in patterns:
+        for p in sorted(r.rglob(pat)):
+            if p.is_file():
+                st = p.stat()
+                out.append([str(p.relative_to(r)), st.st_size, int(st.st_mtime)])
+    return out
+
+
+@dataclass
+class StageRecord:
+    """What one stage did in this run."""
+
+    stage: str
+    key: str
+    cached: bool
+    seconds: float
+
+
+@dataclass
+class Cache:
+    """The stage folders of one cache directory, and a record of hits and misses.
+
+    Args:
+        root: The cache directory (created on first write).
+        reuse: Load complete stage folders whose key matches (``--resume``); when
+            False every stage is recomputed (its old folder is replaced).
+    """
+
+    root: Path
+    reuse: bool = True
+    records: list[StageRecord] = field(default_factory=list)
+
+    def folder(self, stage: str, key: str) -> Path:
+        return self.root / f"{stage}-{key}"
+
+    def has(self, stage: str, key: str) -> bool:
+        return (self.folder(stage, key) / "done.json").is_file()
+
+    def run(self, stage: str, key: str, compute: Callable[[Path], Any],
+            load: Callable[[Path], Any]) -> Any:
+        """Load the stage from its folder if complete (and reuse is on), else compute it.
+
+        ``compute(folder)`` writes its result into ``folder`` and returns it;
+        ``load(folder)`` reads it back.
+        """
+        t0 = time.perf_counter()
+        folder = self.folder(stage, key)
+        if self.reuse and self.has(stage, key):
+            result = load(folder)
+            self.records.append(StageRecord(stage, key, True, time.perf_counter() - t0))
+            return result
+        tmp = self.root / f".{stage}-{key}.tmp{os.getpid()}"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir(parents=True)
+        try:
+            result = compute(tmp)
+            (tmp / "done.json").write_text(json.dumps(
+                {"stage": stage, "key": key, "version": CACHE_VERSION,
+                 "seconds": round(time.perf_counter() - t0, 3)}) + "\n", encoding="utf-8")
+            if folder.exists():
+                shutil.rmtree(folder)
+            os.replace(tmp, folder)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        self.records.append(StageRecord(stage, key, False, time.perf_counter() - t0))
+        return result
+
+    def hits(self) -> int:
+        return sum(r.cached for r in self.records)
+
+    def misses(self) -> int:
+        return sum(not r.cached for r in self.records)
+
+    def summary(self) -> list[dict]:
+        return [{"stage": r.stage, "key": r.key, "cached": r.cached,
+                 "seconds": round(r.seconds, 3)} for r in self.records]

@@ -1,0 +1,370 @@
+"""The experiment's configuration: one validated pydantic model, read from YAML.
+
+Every key has a default, so ``pslc experiment`` with no file runs the default
+experiment; ``--quick`` starts from :meth:`ExperimentConfig.quick` instead. A file
+holds any subset of the keys and is merged over the chosen base (nested mappings
+key by key). Unknown keys and bad values are errors that name the key
+(:class:`~pslc.errors.ConfigError`, code PSL750).
+
+``configs/experiment.yaml`` and ``configs/experiment-quick.yaml`` write the two
+presets out in full (a test checks that they equal these defaults).
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from pslc.scenes.config import SceneConfig
+
+CONFIG_CODE = "PSL750"
+"""Diagnostic code of an invalid experiment configuration."""
+
+CORRUPTIONS = ("brightness", "fog", "frost", "snow")
+SOURCES = ("generated", "a2d2", "cityscapes", "camvid", "generic")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class SplitConfig(_Strict):
+    """Where the frames of one split come from."""
+
+    source: Literal["generated", "a2d2", "cityscapes", "camvid", "generic"] = Field(
+        "generated", description="Data-set adapter (pslc.scenes.adapters): generated street "
+                                 "scenes by default, or a labelled data set under `path`.")
+    path: str | None = Field(
+        None, description="Root folder of the data set (not used for generated scenes). "
+                          "Relative paths are relative to the configuration file.")
+    count: int | None = Field(
+        None, ge=1, description="Generated: number of scenes (required). Data sets: use only "
+                                "the first `count` frames (null: all).")
+    seed: int = Field(0, description="Generated: seed of the scene set (train and test must "
+                                     "differ, so that no test scene was seen in training).")
+    size: tuple[int, int] | None = Field(
+        None, description="(height, width) the frames are rendered at (generated) or resized "
+                          "to (data sets; null keeps their size). Objects, features and "
+                          "corruptions are measured at this size.")
+    options: dict[str, Any] = Field(
+        default_factory=dict, description="Adapter options (e.g. `geometry` for A2D2, "
+                                          "`classmap` for generic).")
+
+    @field_validator("size")
+    @classmethod
+    def _size(cls, value: tuple[int, int] | None) -> tuple[int, int] | None:
+        if value is not None and (value[0] < 32 or value[1] < 32):
+            raise ValueError("size must be at least 32x32 (corruptions need it)")
+        return value
+
+    @model_validator(mode="after")
+    def _generated_needs_count(self) -> SplitConfig:
+        if self.source == "generated" and self.count is None:
+            raise ValueError("generated scenes need `count`")
+        if self.source != "generated" and not self.path:
+            raise ValueError(f"source {self.source!r} needs `path`")
+        return self
+
+
+class DataConfig(_Strict):
+    """The training split (network and rule weights) and the test split (evaluation)."""
+
+    train: SplitConfig = Field(default_factory=lambda: SplitConfig(
+        count=200, seed=0, size=(256, 512)))
+    test: SplitConfig = Field(default_factory=lambda: SplitConfig(
+        count=60, seed=1, size=(256, 512)))
+
+
+class NetworkTrainConfig(_Strict):
+    """ERFNet training (pslc.vision.train.TrainConfig; unlisted fields keep its defaults)."""
+
+    epochs: int = Field(40, ge=1, description="Planned epochs (the budget may stop earlier).")
+    batch_size: int = Field(8, ge=1)
+    lr: float = Field(5e-4, gt=0, description="Adam learning rate (the paper's recipe).")
+    input_size: tuple[int, int] = Field(
+        (128, 256), description="Network input (height, width), multiples of 8.")
+    width: float = Field(0.5, gt=0, le=1.0,
+                         description="ERFNet channel multiplier (1.0 = the paper's network; "
+                                     "0.5 learns much more within a CPU budget).")
+    max_seconds: float | None = Field(
+        330.0, gt=0, description="Wall-clock budget of training (null: no limit).")
+    poly_by: Literal["epoch", "budget"] = Field(
+        "budget", description="Poly learning-rate decay over the epochs or over the budget.")
+    seed: int = 0
+
+    def train_config(self, device: str, num_threads: int | None):
+        from pslc.vision.train import TrainConfig
+
+        poly = self.poly_by if self.max_seconds is not None else "epoch"
+        return TrainConfig(epochs=self.epochs, batch_size=self.batch_size, lr=self.lr,
+                           input_size=self.input_size, width=self.width,
+                           max_seconds=self.max_seconds, poly_by=poly, seed=self.seed,
+                           device=device, num_threads=num_threads)
+
+
+class NetworkConfig(_Strict):
+    """The segmentation network whose predictions are evaluated."""
+
+    source: Literal["train", "checkpoint", "predictions"] = Field(
+        "train", description="train: an ERFNet trained on the training split (cached by "
+                             "content hash); checkpoint: load `checkpoint`; predictions: "
+                             "another network's outputs on disk under `predictions`.")
+    checkpoint: str | None = Field(None, description="ERFNet checkpoint file (source: checkpoint).")
+    predictions: str | None = Field(
+        None, description="Folder with one sub-folder per condition (`clean`, `fog-3`, ...) "
+                          "holding `<frame id>.npy` probabilities or `.png` label maps "
+                          "(source: predictions; see pslc.vision.predictions).")
+    train: NetworkTrainConfig = Field(default_factory=NetworkTrainConfig)
+    batch_size: int = Field(8, ge=1, description="Images per forward pass at prediction.")
+
+    @model_validator(mode="after")
+    def _paths(self) -> NetworkConfig:
+        if self.source == "checkpoint" and not self.checkpoint:
+            raise ValueError("source 'checkpoint' needs `checkpoint`")
+        if self.source == "predictions" and not self.predictions:
+            raise ValueError("source 'predictions' needs `predictions`")
+        return self
+
+
+class RulesConfig(_Strict):
+    """The two PSL models: the rules alone, and the rules with the network's prior."""
+
+    rules: str = Field("paper", description="Rule file of the rules-alone model: `paper`, "
+                                            "`cleaned` (rules/street/) or a path.")
+    prior_rules: str = Field("prior", description="Rule file of the rules + prior model: "
+                                                  "`prior` (rules/street/prior.psl) or a path.")
+    learn: bool = Field(True, description="Learn the rule weights on the training split (with "
+                                          "ground-truth observations); false keeps the file's.")
+    prior_weight: float = Field(
+        1.0, ge=0, description="Weight of the two rules that tie PRIOR to ISTYPE (they are not "
+                               "learned: the training split has no unseen-image network "
+                               "outputs). The paper's rules keep their learned weights.")
+    prior_method: Literal["mean", "fraction"] = Field(
+        "mean", description="PRIOR(o, c) = the network's mean probability of class c inside "
+                            "the object (mean) or the fraction of its pixels predicted as c.")
+
+
+class LearnConfig(_Strict):
+    """Weight learning: maximum likelihood with the MAP approximation (voted perceptron)."""
+
+    method: str = Field("mle", description="Learner of pslc.learn (mle: the reference 2.x "
+                                           "default MaxLikelihoodMPE).")
+    steps: int = Field(25, ge=1, description="Gradient steps (reference: 25).")
+    step_size: float = Field(0.2, gt=0, description="Step size (reference: 0.2).")
+    seed: int = 0
+
+
+class ConditionsConfig(_Strict):
+    """The test conditions: clean, and every corruption at every severity."""
+
+    corruptions: tuple[Literal["brightness", "fog", "frost", "snow"], ...] = Field(
+        CORRUPTIONS, description="Corruptions (Michaelis et al.), applied to the test images.")
+    severities: tuple[int, ...] = Field((1, 2, 3, 4, 5), description="Severities 1..5.")
+    seed: int = Field(0, description="Seed of the corruptions' random draws (per frame).")
+    frost_dir: str | None = Field(None, description="Ice photos for frost (default: procedural).")
+
+    @field_validator("severities")
+    @classmethod
+    def _sev(cls, value: tuple[int, ...]) -> tuple[int, ...]:
+        if not value or any(not 1 <= s <= 5 for s in value) or len(set(value)) != len(value):
+            raise ValueError("severities must be distinct integers in 1..5")
+        return tuple(sorted(value))
+
+    @field_validator("corruptions")
+    @classmethod
+    def _corr(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        if len(set(value)) != len(value):
+            raise ValueError("corruptions must be distinct")
+        return value
+
+    def names(self) -> list[str]:
+        """Condition names in order: ``clean``, then ``<corruption>-<severity>``."""
+        return ["clean"] + [f"{c}-{s}" for c in self.corruptions for s in self.severities]
+
+
+class FiguresConfig(_Strict):
+    """What the figures show."""
+
+    histograms: tuple[str, ...] = Field(
+        ("clean", "brightness-5"),
+        description="Conditions of the score histograms (the paper: clean and brightness-5).")
+    bins: int = Field(20, ge=2, le=200, description="Histogram bins over [0, 1].")
+    dpi: int = Field(90, ge=30, le=300)
+
+
+class RuntimeConfig(_Strict):
+    """Where and how it runs."""
+
+    device: str = Field("auto", description="auto (CUDA when present), cpu or cuda[:N].")
+    num_threads: int | None = Field(
+        1, ge=1, description="torch threads (1 is fastest on a busy 2-core machine).")
+    cache_dir: str | None = Field(
+        None, description="Cache of intermediate results (default: OUTDIR/cache).")
+
+    @field_validator("device")
+    @classmethod
+    def _device(cls, value: str) -> str:
+        if value not in ("auto", "cpu") and not value.startswith("cuda"):
+            raise ValueError(f"device must be auto, cpu or cuda[:N], got {value!r}")
+        return value
+
+
+class ExperimentConfig(_Strict):
+    """The whole experiment (see docs/experiment.md)."""
+
+    name: str = Field("default", description="Label shown in the report.")
+    data: DataConfig = Field(default_factory=DataConfig)
+    network: NetworkConfig = Field(default_factory=NetworkConfig)
+    rules: RulesConfig = Field(default_factory=RulesConfig)
+    learn: LearnConfig = Field(default_factory=LearnConfig)
+    scenes: SceneConfig = Field(default_factory=SceneConfig)
+    conditions: ConditionsConfig = Field(default_factory=ConditionsConfig)
+    figures: FiguresConfig = Field(default_factory=FiguresConfig)
+    runtime: RuntimeConfig = Field(default_factory=RuntimeConfig)
+
+    @model_validator(mode="after")
+    def _histograms_known(self) -> ExperimentConfig:
+        names = set(self.conditions.names())
+        bad = [h for h in self.figures.histograms if h not in names]
+        if bad:
+            raise ValueError(f"figures.histograms: unknown condition(s) {bad} "
+                             f"(known: clean, <corruption>-<severity>)")
+        return self
+
+    @classmethod
+    def quick(cls) -> ExperimentConfig:
+        """The ``--quick`` preset (what CI runs, about 2 minutes on 2 cores)."""
+        return cls.model_validate(QUICK_OVERRIDES)
+
+
+QUICK_OVERRIDES: dict[str, Any] = {
+    "name": "quick",
+    "data": {"train": {"source": "generated", "count": 48, "seed": 0, "size": [128, 256]},
+             "test": {"source": "generated", "count": 8, "seed": 1, "size": [128, 256]}},
+    "network": {"train": {"epochs": 12, "batch_size": 8, "input_size": [64, 128],
+                          "width": 0.25, "max_seconds": 25.0}},
+    "learn": {"steps": 10},
+}
+"""What ``--quick`` changes: few small scenes, a quarter-width ERFNet at 64x128 for at
+most 25 s, 10 learning steps. All 4 corruptions x 5 severities still run."""
+
+
+def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``over`` merged into ``base``: nested mappings key by key, anything else replaced."""
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def _error(message: str, path: str | None, notes: tuple[str, ...] = (), help: str | None = None):
+    from pslc.diagnostics import Diagnostic
+    from pslc.errors import ConfigError
+
+    return ConfigError(Diagnostic(CONFIG_CODE, message, path=path, notes=notes,
+                                  help=help or "see docs/experiment.md for every key"))
+
+
+def _loc(err: dict) -> str:
+    parts = [str(x) for x in err["loc"] if not str(x).startswith("function-")]
+    return ".".join(parts) or "(top level)"
+
+
+def validate(data: dict[str, Any], path: str | None = None) -> ExperimentConfig:
+    """Validate a mapping, raising PSL750 that names the first bad key."""
+    try:
+        return ExperimentConfig.model_validate(data)
+    except ValidationError as e:
+        msgs = []
+        for err in e.errors():
+            msg = err["msg"]
+            if err["type"] == "extra_forbidden":
+                msg = "unknown key"
+            msgs.append(f"{_loc(err)}: {msg}")
+        raise _error(f"invalid experiment configuration: {msgs[0]}", path,
+                     tuple(msgs[1:])) from None
+
+
+def _absolute(data: dict[str, Any], root: Path) -> dict[str, Any]:
+    """Relative paths in a configuration file are relative to the file."""
+    out = copy.deepcopy(data)
+
+    def fix(d: dict, key: str) -> None:
+        v = d.get(key)
+        if isinstance(v, str) and v and not Path(v).expanduser().is_absolute():
+            d[key] = str((root / v).resolve())
+        elif isinstance(v, str):
+            d[key] = str(Path(v).expanduser())
+
+    for split in ("train", "test"):
+        s = (out.get("data") or {}).get(split)
+        if isinstance(s, dict):
+            fix(s, "path")
+            opts = s.get("options")
+            if isinstance(opts, dict):
+                for k in ("classmap", "class_list", "cams_lidars"):
+                    fix(opts, k)
+    net = out.get("network")
+    if isinstance(net, dict):
+        fix(net, "checkpoint")
+        fix(net, "predictions")
+    rules = out.get("rules")
+    if isinstance(rules, dict):
+        for k in ("rules", "prior_rules"):
+            v = rules.get(k)
+            if isinstance(v, str) and (v.endswith(".psl") or "/" in v):
+                fix(rules, k)
+    cond = out.get("conditions")
+    if isinstance(cond, dict):
+        fix(cond, "frost_dir")
+    rt = out.get("runtime")
+    if isinstance(rt, dict):
+        fix(rt, "cache_dir")
+    return out
+
+
+def load_config(path: str | Path | None = None, quick: bool = False) -> ExperimentConfig:
+    """The configuration: the default (or quick) preset, with a YAML file merged over it.
+
+    Raises:
+        ConfigError: PSL750 for an unreadable or unparsable file, a file that is not a
+            mapping, an unknown key or a bad value (the message names the key).
+    """
+    base = ExperimentConfig.quick() if quick else ExperimentConfig()
+    if path is None:
+        return base
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as e:
+        raise _error(f"cannot read configuration: {e.strerror or e}", str(p)) from None
+    import yaml
+
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark is not None else ""
+        raise _error(f"configuration is not valid YAML{where}: "
+                     f"{getattr(e, 'problem', None) or e}", str(p)) from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise _error("configuration must be a mapping of keys", str(p))
+    data = _absolute(data, p.resolve().parent)
+    merged = merge(base.model_dump(mode="json"), data)
+    return validate(merged, str(p))
+
+
+def dump_yaml(config: ExperimentConfig) -> str:
+    """The configuration as YAML (every key)."""
+    import yaml
+
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False,
+                          default_flow_style=None, width=100)
