@@ -59,13 +59,15 @@ def bench_once(text: str, schema) -> dict:
 
     _clear_caches()
     out = {}
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     program, diags = parse_source(SourceFile("bench.psl", text))
-    t1 = time.perf_counter()
+    c1, t1 = time.process_time(), time.perf_counter()
     model, rdiags = resolve(program, schema)
-    t2 = time.perf_counter()
+    c2, t2 = time.process_time(), time.perf_counter()
     out["parse"] = t1 - t0
     out["resolve"] = t2 - t1
+    out["parse_cpu"] = c1 - c0
+    out["resolve_cpu"] = c2 - c1
     out["rules"] = len(program.rules)
     out["model_rules"] = len(model.rules)
     out["errors"] = sum(d.severity.value == "error" for d in diags + rdiags)
@@ -78,13 +80,16 @@ def bench_once(text: str, schema) -> dict:
         if "path" in params:
             kwargs["path"] = "bench.psl"
         _clear_caches()
-        t3 = time.perf_counter()
+        c3, t3 = time.process_time(), time.perf_counter()
         lint_text(text, **kwargs)
-        t4 = time.perf_counter()
+        c4, t4 = time.process_time(), time.perf_counter()
         # lint_text parses and resolves too: report its own share and the whole
         out["lint_total"] = t4 - t3
+        out["lint_total_cpu"] = c4 - c3
         out["lint"] = max(0.0, out["lint_total"] - out["parse"] - out["resolve"])
+        out["lint_cpu"] = max(0.0, out["lint_total_cpu"] - out["parse_cpu"] - out["resolve_cpu"])
     out["total"] = out["parse"] + out["resolve"] + out.get("lint", 0.0)
+    out["total_cpu"] = out["parse_cpu"] + out["resolve_cpu"] + out.get("lint_cpu", 0.0)
     return out
 
 
@@ -122,13 +127,16 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"file: {args.rules} rules, {len(text):,} bytes; {best['rules']} parsed, "
           f"{best['model_rules']} kept, {best['errors']} errors")
-    print(f"parse    {best['parse']:7.3f} s")
-    print(f"resolve  {best['resolve']:7.3f} s")
+    print("           wall      cpu   (best of %d; cpu = process time, steadier on a shared machine)"
+          % args.repeat)
+    print(f"parse    {best['parse']:7.3f}  {best['parse_cpu']:7.3f} s")
+    print(f"resolve  {best['resolve']:7.3f}  {best['resolve_cpu']:7.3f} s")
     if "lint" in best:
-        print(f"lint     {best['lint']:7.3f} s   (lint_text end to end {best['lint_total']:.3f} s)")
+        print(f"lint     {best['lint']:7.3f}  {best['lint_cpu']:7.3f} s   "
+              f"(lint_text end to end {best['lint_total']:.3f} s wall, {best['lint_total_cpu']:.3f} s cpu)")
     else:
         print("lint       n/a     (pslc.api.lint_text not importable)")
-    print(f"total    {best['total']:7.3f} s   (target <= 1.0 s)")
+    print(f"total    {best['total']:7.3f}  {best['total_cpu']:7.3f} s   (target <= 1.0 s)")
     print(f"pslc --version {best['version']:5.3f} s   (median of 5, target <= 0.3 s)")
     return 0
 

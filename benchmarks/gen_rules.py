@@ -127,7 +127,7 @@ class _Gen:
         if rng.random() < 0.1 and len(body) >= 2:
             body[0] = f"({body[0]} & {body[1]})"
             del body[1]
-        body = list(dict.fromkeys(body))
+        body = list({b.upper().replace(" ", ""): b for b in reversed(body)}.values())[::-1]
         and_ = " && " if rng.random() < 0.1 else " & "
         head = self.atom(bound)
         if rng.random() < 0.15:
@@ -208,7 +208,7 @@ class _Gen:
             n1, n2 = self.pred(2), self.pred(2)
             a1 = [pool[0], pool[1]]
             a2 = [pool[1], pool[0]] if rng.random() < 0.5 else [pool[0], pool[1]]
-            if n1 == n2 and a1 == a2:
+            if n1.upper() == n2.upper() and a1 == a2:
                 a2 = [pool[0], pool[2]]
                 a1 = [pool[0], pool[1]]
             rel = rng.choice(["=", "<=", ">="])

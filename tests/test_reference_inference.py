@@ -59,9 +59,9 @@ def test_paper_model_matches_reference(size, rec, tmp_path):
         pytest.skip("../shared/tools/refpsl/gen_paper_data.py is absent (it regenerates the recorded data)")
     if size == "500x20" and not rec.get("run_large", False):
         pytest.skip("500x20 runs in benchmarks/bench_infer.py")
-    args = rec["gen_args"]
+    a = rec["gen_paper_data_args"]
     out = tmp_path / size
-    subprocess.run([sys.executable, str(gen), *map(str, args), "--out", str(out)], check=True,
-                   capture_output=True)
-    counts = [t["terms"] if isinstance(t, dict) else t for t in rec["terms_per_rule"]]
-    _check(ROOT / "rules" / "street" / "paper.psl", out, counts, rec["exact_objective"])
+    subprocess.run([sys.executable, str(gen), "--images", str(a["images"]), "--objects", str(a["objects"]),
+                    "--seed", str(a["seed"]), "--out", str(out)], check=True, capture_output=True)
+    counts = [t["terms"] for t in rec["terms_per_rule"]]
+    _check(ROOT / "rules" / "street" / "paper.psl", out, counts, rec["exact"]["objective"])

@@ -182,6 +182,11 @@ def atom_var(prog, name: str, args: tuple[str, ...]) -> int:
     k = atoms.names.index(name)
     rows = atoms.args[k]
     ids = [prog.database.constant_id(a) for a in args]
+    if not len(rows):
+        observed = prog.database.predicates.get(name)
+        what = "observed data" if observed is not None and len(observed.observed) else "not in the data"
+        raise ExplainError(Diagnostic("PSL310", f"`{pretty}`: `{name}` has no target atoms ({what})",
+                                      path="--atom", help="only target (open) atoms get a value from inference"))
     if rows.shape[1] != len(args):
         raise ExplainError(Diagnostic("PSL310", f"`{pretty}`: `{name}` takes {rows.shape[1]} arguments",
                                       path="--atom"))

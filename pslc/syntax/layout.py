@@ -7,6 +7,9 @@ Each comment is attached by its span:
 * a comment inside a rule (between its tokens) moves to its own line just
   before the rule; a ``noqa`` comment inside a rule trails it instead, so it
   still covers the rule's lines;
+* a block comment spanning lines never trails (the lines after its first would
+  start a new line of the rule's text): it moves before the rule; block comments
+  trail before line comments, which end the line;
 * any other comment *leads* the next rule (or ends the file).
 
 One blank line is kept wherever the source had one or more between two rules
@@ -74,10 +77,21 @@ def _comment_text(c: ast.Comment) -> str:
     return c.text.rstrip()
 
 
-def layout(program: ast.Program, render: Callable[[ast.Rule], list[str]]) -> str:
-    """The whole file: ``render`` gives the lines of one rule."""
+def _settle(slot: _Slot) -> None:
+    """Multi-line block comments lead; the other trailing comments put line comments last."""
+    moved = [c for c in slot.trailing if "\n" in c.text]
+    slot.inside += moved
+    rest = [c for c in slot.trailing if "\n" not in c.text]
+    slot.trailing = [c for c in rest if c.text.startswith("/*")] + \
+        [c for c in rest if not c.text.startswith("/*")]
+
+
+def layout(program: ast.Program, render: Callable[[ast.Rule, ast.Rule | None], list[str]]) -> str:
+    """The whole file: ``render(rule, next_rule)`` gives the lines of one rule."""
     src = program.source
     slots, tail = _attach(program)
+    for slot in slots:
+        _settle(slot)
     out: list[str] = []
     prev_last: int | None = None
 
@@ -85,7 +99,7 @@ def layout(program: ast.Program, render: Callable[[ast.Rule], list[str]]) -> str
         if prev_last is not None and first > prev_last + 1 and out and out[-1] != "":
             out.append("")
 
-    for slot in slots:
+    for k, slot in enumerate(slots):
         for c in slot.leading:
             gap(_line(src, c.span.start))
             out.extend(_comment_text(c).split("\n"))
@@ -93,7 +107,7 @@ def layout(program: ast.Program, render: Callable[[ast.Rule], list[str]]) -> str
         gap(slot.first)
         for c in slot.inside:
             out.extend(_comment_text(c).split("\n"))
-        lines = render(slot.rule)
+        lines = render(slot.rule, slots[k + 1].rule if k + 1 < len(slots) else None)
         if slot.trailing:
             lines[-1] += "  " + "  ".join(_comment_text(c) for c in slot.trailing)
         out.extend("\n".join(lines).split("\n"))

@@ -6,7 +6,8 @@ docs/language.md, "Canonical form"):
 
 * ``w: A(X) & B(X) >> C(X) | D(X) ^2`` and ``A(X) >> B(X) .``: one space around
   operators, ``&``/``|``/``>>``/``~`` spellings, ``<<`` rules turned body first;
-* weights exactly as written (``3.2E-5`` stays ``3.2E-5``), ``^1`` dropped;
+* weights exactly as written (``3.2E-5`` stays ``3.2E-5``); ``^1`` dropped, except
+  before a hard rule, where it marks where the soft rule ends;
 * predicate names and variables as written; constants single-quoted;
 * comparisons as ``(A != B)`` (``~=`` and ``-`` become ``!=``, ``^`` becomes ``%``);
 * arithmetic with explicit ``*``: ``2 * A(X) - B(X) / 2 <= 1``; a coefficient
@@ -207,8 +208,12 @@ def filter_text(f: ast.Filter) -> str:
 
 
 # ---------------------------------------------------------------- rules ----
-def rule_pieces(rule: ast.Rule) -> list[str]:
-    """A rule cut where it may wrap; joined with spaces it is the one-line form."""
+def rule_pieces(rule: ast.Rule, separate: bool = False) -> list[str]:
+    """A rule cut where it may wrap; joined with spaces it is the one-line form.
+
+    ``separate`` writes ``^1`` after a linear soft rule: a hard rule that follows
+    could otherwise be read as the continuation of this one.
+    """
     prefix = f"{rule.weight.text}: " if rule.weight is not None else ""
     if isinstance(rule, ast.LogicalRule):
         pieces = [literal_text(lit) if k == 0 else "& " + literal_text(lit)
@@ -228,14 +233,16 @@ def rule_pieces(rule: ast.Rule) -> list[str]:
         pieces[-1] += " ."
     elif rule.squared:
         pieces[-1] += " ^2"
+    elif separate and not getattr(rule, "filters", ()):
+        pieces[-1] += " ^1"
     if isinstance(rule, ast.ArithmeticRule):
         pieces += [filter_text(f) for f in rule.filters]
     return pieces
 
 
-def rule_lines(rule: ast.Rule, width: int = WIDTH) -> list[str]:
+def rule_lines(rule: ast.Rule, width: int = WIDTH, separate: bool = False) -> list[str]:
     """The rule on one line, or wrapped greedily at ``width`` columns."""
-    pieces = rule_pieces(rule)
+    pieces = rule_pieces(rule, separate)
     one = " ".join(pieces)
     if len(one) <= width:
         return [one]
@@ -269,7 +276,8 @@ def unparse(program: ast.Program, width: int = WIDTH) -> str:
     """
     from pslc.syntax.layout import layout
 
-    return layout(program, lambda r: rule_lines(r, width))
+    return layout(program, lambda r, following: rule_lines(
+        r, width, separate=following is not None and following.weight is None))
 
 
 def format_text(text: str, path: str | None = None, width: int = WIDTH) -> str:

@@ -1,0 +1,522 @@
+"""The experiment, stage by stage (each cached by content hash).
+
+Stages and what their keys hash:
+
+``network``            the training split, the training settings -> ERFNet checkpoint
+``train-data``         the training split, the scene settings -> ground-truth observations
+``weights``            train-data, the rules file, the learner settings -> learned weights
+``predict-<cond>``     network, the test split, the scene settings, the condition ->
+                       per-object network scores and the observations measured on the
+                       network's prediction of the corrupted image
+``infer-<cond>``       predict-<cond>, weights, both rule files, the prior settings ->
+                       MAP values of ISTYPE with the rules alone and with the prior
+
+Then the outputs are written from the stage results (always, they are cheap): CSV and
+JSON of every number, the figures with their data, and the HTML report.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pslc.experiment.cache import Cache, content_hash, file_hash
+from pslc.experiment.config import ExperimentConfig, dump_yaml
+from pslc.experiment.data import Split
+from pslc.scenes.classes import NAMES, PSL_CLASSES
+
+MARKER = "experiment.json"
+FORMAT = "pslc-experiment"
+OUTPUT_CODE = "PSL608"
+
+
+def parse_condition(name: str) -> tuple[str, int]:
+    """``clean`` -> ("clean", 0); ``fog-3`` -> ("fog", 3)."""
+    if name == "clean":
+        return "clean", 0
+    corr, sev = name.rsplit("-", 1)
+    return corr, int(sev)
+
+
+# ------------------------------------------------------------------ output dir ----
+def is_experiment_output(path: Path) -> bool:
+    m = path / MARKER
+    if not m.is_file():
+        return False
+    try:
+        return json.loads(m.read_text(encoding="utf-8")).get("format") == FORMAT
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def check_output(path: Path, force: bool) -> None:
+    """Refuse a non-empty folder that is not an earlier experiment output (unless force)."""
+    from pslc.diagnostics import Diagnostic
+    from pslc.errors import DataError
+
+    if path.exists() and not path.is_dir():
+        raise DataError(Diagnostic(OUTPUT_CODE, "output path exists and is not a directory",
+                                   path=str(path)))
+    if path.is_dir() and any(path.iterdir()) and not is_experiment_output(path) and not force:
+        raise DataError(Diagnostic(
+            OUTPUT_CODE, "output directory is not empty and is not an earlier experiment "
+                         "output", path=str(path),
+            help="choose another directory (or an earlier `pslc experiment` output), or pass "
+                 "--force to write into it"))
+
+
+# ------------------------------------------------------------------ progress ----
+def _progress_factory(quiet: bool):
+    def bar(it, desc: str, total: int | None = None):
+        if quiet:
+            return it
+        from tqdm import tqdm
+
+        return tqdm(it, desc=desc, total=total, file=sys.stderr, leave=False,
+                    dynamic_ncols=True)
+    return bar
+
+
+@dataclass
+class Context:
+    config: ExperimentConfig
+    out: Path
+    cache: Cache
+    progress: Callable
+    log: Callable[[str], None]
+    quiet: bool = False
+    timings: dict = field(default_factory=dict)
+    train: Split | None = None
+    test: Split | None = None
+    _oracle_test: list | None = None
+
+    def oracle_test(self):
+        """Oracle objects of the test frames (computed once, shared by every condition)."""
+        if self._oracle_test is None:
+            from pslc.experiment.measure import oracle
+
+            frames = self.test.frames(self.progress)
+            self._oracle_test = [oracle(f, self.config.scenes) for f in frames]
+        return self._oracle_test
+
+
+# --------------------------------------------------------------------- stages ----
+def _device(cfg: ExperimentConfig) -> str:
+    return cfg.runtime.device
+
+
+def stage_network(ctx: Context):
+    """The network: (predict function or None, key, info dict)."""
+    cfg = ctx.config
+    net = cfg.network
+    if net.source == "predictions":
+        from pslc.vision.predictions import PredictionSource
+
+        root = Path(net.predictions)
+        key = content_hash("predictions", str(root.resolve()))
+
+        def predict_dir(cond: str, frames):
+            src = PredictionSource(root / cond, list(NAMES), resize=True)
+            missing = src.missing([f.id for f in frames])
+            if missing:
+                from pslc.diagnostics import Diagnostic
+                from pslc.errors import DataError
+
+                raise DataError(Diagnostic("PSL611", f"{len(missing)} frame(s) of condition "
+                                           f"{cond!r} have no prediction: "
+                                           f"{', '.join(missing[:5])}", path=str(root / cond)))
+            return [src.probabilities(f.id, f.shape) for f in frames]
+
+        return predict_dir, key, {"source": "predictions", "path": str(root)}
+
+    import torch
+
+    from pslc.vision.checkpoint import load_checkpoint, save_checkpoint
+
+    if cfg.runtime.num_threads:
+        torch.set_num_threads(cfg.runtime.num_threads)
+    if net.source == "checkpoint":
+        path = Path(net.checkpoint)
+        key = content_hash("checkpoint", file_hash(path))
+        model, meta = load_checkpoint(path, device="cpu")
+        info = {"source": "checkpoint", "path": str(path), "meta": _meta_summary(meta)}
+    else:
+        tc = net.train.train_config(_device(cfg), cfg.runtime.num_threads)
+        key = content_hash("network", ctx.train.identity(), tc.model_dump(mode="json",
+                                                                        exclude={"device",
+                                                                                 "num_threads"}))
+
+        def compute(folder: Path):
+            from pslc.vision.train import train_segmenter
+
+            frames = ctx.train.frames(ctx.progress)
+            images = np.stack([f.rgb for f in frames])
+            labels = np.stack([f.labels13 for f in frames])
+            bar = None if ctx.quiet else _train_bar(tc)
+            cb = bar.update if bar is not None else None
+            try:
+                model, report = train_segmenter(images, labels, list(NAMES), tc, cb)
+            finally:
+                if bar is not None:
+                    bar.close()
+            save_checkpoint(folder / "erfnet.pt", model, list(NAMES), tuple(tc.input_size),
+                            tc, report)
+            return None
+
+        ctx.cache.run("network", key, compute, lambda f: None)
+        model, meta = load_checkpoint(ctx.cache.folder("network", key) / "erfnet.pt",
+                                      device="cpu")
+        info = {"source": "train", "checkpoint": str(ctx.cache.folder("network", key) /
+                                                     "erfnet.pt"), "meta": _meta_summary(meta)}
+    from pslc.vision.train import predict_proba, resolve_device
+
+    dev = resolve_device(cfg.runtime.device)
+    model.to(dev)
+    if list(getattr(model, "class_names", NAMES)) != list(NAMES):
+        from pslc.diagnostics import Diagnostic
+        from pslc.errors import DataError
+
+        raise DataError(Diagnostic(
+            "PSL611", f"the network's classes {model.class_names} are not the 13 group13 "
+                      "classes the experiment needs", path=info.get("path")))
+
+    def predict(cond: str, frames, rgbs):
+        sizes = {f.shape for f in frames}
+        if len(sizes) == 1:
+            return list(predict_proba(model, np.stack(rgbs), batch_size=net.batch_size,
+                                      device=dev))
+        return [predict_proba(model, r[None], device=dev)[0] for r in rgbs]
+
+    return predict, key, info
+
+
+class _TrainBar:
+    def __init__(self, bar, total: float | None):
+        self.bar = bar
+        self.total = total
+        self.last = 0.0
+
+    def update(self, p) -> None:
+        if self.total:
+            now = min(p.seconds, self.total)
+            self.bar.update(now - self.last)
+            self.last = now
+        else:
+            self.bar.update(1)
+        self.bar.set_postfix(epoch=p.epoch + 1, loss=f"{p.loss:.3f}", refresh=False)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _train_bar(tc) -> _TrainBar:
+    from tqdm import tqdm
+
+    total = tc.max_seconds
+    bar = tqdm(total=total, desc="train network", unit="s" if total else "step",
+               file=sys.stderr, leave=False, dynamic_ncols=True,
+               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f}s {postfix}" if total else None)
+    return _TrainBar(bar, total)
+
+
+def _meta_summary(meta: dict) -> dict:
+    rep = meta.get("report") or {}
+    return {"n_classes": meta.get("n_classes"), "width": meta.get("width"),
+            "input_size": meta.get("input_size"), "steps": rep.get("steps"),
+            "epochs_completed": rep.get("epochs_completed"), "seconds": rep.get("seconds"),
+            "stopped_early": rep.get("stopped_early"), "n_params": rep.get("n_params"),
+            "device": rep.get("device"),
+            "final_loss": (rep.get("epoch_losses") or [None])[-1],
+            "epoch_losses": rep.get("epoch_losses")}
+
+
+def stage_train_data(ctx: Context):
+    """Ground-truth observations of the training split (a PSL data directory)."""
+    from pslc.experiment.measure import features, oracle
+    from pslc.experiment.psl import Rows
+    from pslc.scenes.segmentation import ground_truth
+
+    cfg = ctx.config
+    key = content_hash("train-data", ctx.train.identity(), cfg.scenes)
+
+    def compute(folder: Path):
+        rows = Rows.empty()
+        frames = ctx.train.frames(ctx.progress)
+        for f in ctx.progress(frames, "train observations"):
+            of = oracle(f, cfg.scenes)
+            feats = features(of, f.rgb, ground_truth(f.labels13), cfg.scenes)
+            rows.add_frame(f.id, of.objects, feats)
+        rows.write(folder)
+        counts = {c: sum(1 for r in rows.truth if r[1] == c and r[3] > 0.5) for c in PSL_CLASSES}
+        (folder / "counts.json").write_text(json.dumps({"frames": len(frames),
+                                                        "objects": counts}) + "\n")
+        return rows
+
+    def load(folder: Path):
+        from pslc.experiment.psl import Rows as R
+
+        return R.read(folder)
+
+    rows = ctx.cache.run("train-data", key, compute, load)
+    counts = json.loads((ctx.cache.folder("train-data", key) / "counts.json").read_text())
+    return rows, key, counts
+
+
+def _rules_hash(name: str) -> str:
+    from pslc.experiment.psl import rule_path
+
+    return file_hash(rule_path(name))
+
+
+def stage_weights(ctx: Context, rows, train_key: str):
+    """Learned weights of the rules-alone model (JSON)."""
+    from pslc.experiment.learning import learn_weights
+    from pslc.experiment.psl import load_model
+
+    cfg = ctx.config
+    model = load_model(cfg.rules.rules)
+    key = content_hash("weights", train_key, _rules_hash(cfg.rules.rules), cfg.learn,
+                       cfg.rules.learn)
+
+    def compute(folder: Path):
+        initial = [np.nan if r.weight is None else float(r.weight) for r in model.rules]
+        if cfg.rules.learn:
+            db = rows.database(truth=True)
+            res = learn_weights(model, db, cfg.learn, ctx.progress)
+            data = {"weights": _nan_list(res.weights), "initial": _nan_list(res.initial),
+                    "backend": res.backend, "steps": res.steps,
+                    "seconds": round(res.seconds, 3), "history": res.history}
+        else:
+            data = {"weights": _nan_list(initial), "initial": _nan_list(initial),
+                    "backend": "none (rules.learn: false)", "steps": 0, "seconds": 0.0,
+                    "history": []}
+        data["rules"] = [model.rule_text(r) for r in model.rules]
+        (folder / "weights.json").write_text(json.dumps(data, indent=1) + "\n")
+        return data
+
+    def load(folder: Path):
+        return json.loads((folder / "weights.json").read_text())
+
+    data = ctx.cache.run("weights", key, compute, load)
+    return model, np.array([np.nan if w is None else w for w in data["weights"]]), key, data
+
+
+def _nan_list(a) -> list:
+    return [None if (w is None or (isinstance(w, float) and np.isnan(w))) else float(w)
+            for w in np.asarray(a, dtype=np.float64).tolist()]
+
+
+def _corrupted(ctx: Context, cond: str, frames) -> list[np.ndarray]:
+    corr, sev = parse_condition(cond)
+    if corr == "clean":
+        return [f.rgb for f in frames]
+    from pslc.scenes.corruptions import corrupt
+    from pslc.scenes.pipeline import Corruption
+
+    c = Corruption(corr, sev, ctx.config.conditions.seed, ctx.config.conditions.frost_dir)
+    return [corrupt(f.rgb, corr, sev, seed=c.frame_seed(f.id), frost_dir=c.frost_dir,
+                    path=f.source) for f in frames]
+
+
+OBJECT_FIELDS = ("image", "object", "true_class", "pixels")
+
+
+def stage_predict(ctx: Context, cond: str, predict, net_key: str):
+    """Per-object network scores and observations on the network's prediction."""
+    from pslc.experiment.measure import (
+        confusion,
+        features,
+        object_scores,
+        segmentation_from_probs,
+    )
+    from pslc.experiment.psl import Rows
+
+    cfg = ctx.config
+    key = content_hash("predict", net_key, ctx.test.identity(), cfg.scenes, cond,
+                       cfg.conditions.seed, cfg.conditions.frost_dir)
+
+    def compute(folder: Path):
+        ofs = ctx.oracle_test()
+        frames = [o.frame for o in ofs]
+        rows = Rows.empty()
+        records = []
+        conf = np.zeros((len(NAMES), len(NAMES)), np.int64)
+        bs = max(1, cfg.network.batch_size)
+        for start in ctx.progress(range(0, len(ofs), bs), f"{cond}: predict",
+                                  total=(len(ofs) + bs - 1) // bs):
+            chunk = ofs[start:start + bs]
+            fr = frames[start:start + bs]
+            rgbs = _corrupted(ctx, cond, fr)
+            probs = predict(cond, fr, rgbs)
+            for of, rgb, p in zip(chunk, rgbs, probs):
+                seg = segmentation_from_probs(p)
+                conf += confusion(of.frame.labels13, seg.labels)
+                feats = features(of, rgb, seg, cfg.scenes)
+                prior = {}
+                for obj in of.objects:
+                    s = object_scores(obj, seg.labels, seg.probs)
+                    rec = {"image": of.frame.id, "object": obj.id, "true_class": obj.cls,
+                           "pixels": int(obj.area)}
+                    for c in PSL_CLASSES:
+                        rec[f"network_{c}"] = round(s["fraction"][c], 6)
+                        rec[f"prob_{c}"] = round(s["mean"][c], 6)
+                    prior[obj.id] = s["mean"] if cfg.rules.prior_method == "mean" \
+                        else s["fraction"]
+                    records.append(rec)
+                rows.add_frame(of.frame.id, of.objects, feats, prior)
+        rows.write(folder / "data")
+        np.save(folder / "confusion.npy", conf)
+        (folder / "objects.json").write_text(json.dumps(records) + "\n")
+        return rows, records, conf
+
+    def load(folder: Path):
+        return (Rows.read(folder / "data"),
+                json.loads((folder / "objects.json").read_text()),
+                np.load(folder / "confusion.npy"))
+
+    rows, records, conf = ctx.cache.run(f"predict-{cond}", key, compute, load)
+    return rows, records, conf, key
+
+
+def stage_infer(ctx: Context, cond: str, rows, pred_key: str, models, weights_key: str):
+    """MAP values of ISTYPE: rules alone and rules + prior."""
+    from pslc.experiment.psl import solve
+
+    cfg = ctx.config
+    (m_rules, w_rules), (m_prior, w_prior) = models
+    key = content_hash("infer", pred_key, weights_key, _rules_hash(cfg.rules.rules),
+                       _rules_hash(cfg.rules.prior_rules), cfg.rules.prior_weight)
+
+    def compute(folder: Path):
+        out = {}
+        if rows.targets:
+            r = solve(m_rules, rows.database(), w_rules)
+            p = solve(m_prior, rows.database(prior=True), w_prior)
+        else:
+            r, p = {}, {}
+        for (o, c, i), v in r.items():
+            out.setdefault(f"{i}\t{o}", {})[f"rules_{c}"] = round(v, 6)
+        for (o, c, i), v in p.items():
+            out.setdefault(f"{i}\t{o}", {})[f"combined_{c}"] = round(v, 6)
+        (folder / "map.json").write_text(json.dumps(out) + "\n")
+        return out
+
+    def load(folder: Path):
+        return json.loads((folder / "map.json").read_text())
+
+    return ctx.cache.run(f"infer-{cond}", key, compute, load)
+
+
+# ------------------------------------------------------------------------ main ----
+@dataclass
+class ExperimentResult:
+    out: Path
+    records: list[dict]
+    summary: dict
+    cache: Cache
+    seconds: float
+
+
+def run_experiment(config: ExperimentConfig, out: str | Path, *, resume: bool = False,
+                   force: bool = False, quiet: bool = False,
+                   log: Callable[[str], None] | None = None) -> ExperimentResult:
+    """Run the whole experiment into ``out`` (see the module doc for the stages)."""
+    from pslc.experiment import outputs
+
+    t_start = time.perf_counter()
+    out = Path(out)
+    check_output(out, force)
+    out.mkdir(parents=True, exist_ok=True)
+    cache_dir = Path(config.runtime.cache_dir) if config.runtime.cache_dir else out / "cache"
+    cache = Cache(cache_dir, reuse=resume)
+    log = log or (lambda s: None)
+    ctx = Context(config, out, cache, _progress_factory(quiet), log, quiet)
+    ctx.train = Split("train", config.data.train)
+    ctx.test = Split("test", config.data.test)
+    # a marker first, so that an interrupted run's folder is recognised (and resumable)
+    _write_marker(out, config, status="running")
+
+    t = time.perf_counter()
+    predict, net_key, net_info = stage_network(ctx)
+    ctx.timings["network"] = time.perf_counter() - t
+    log(f"network: {net_info['source']} ({ctx.timings['network']:.1f} s)")
+
+    t = time.perf_counter()
+    rows, train_key, train_counts = stage_train_data(ctx)
+    ctx.timings["train-data"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    m_rules, w_rules, weights_key, weights = stage_weights(ctx, rows, train_key)
+    ctx.timings["weights"] = time.perf_counter() - t
+    log(f"weights: {weights['backend']} ({ctx.timings['weights']:.1f} s)")
+
+    from pslc.experiment.psl import load_model, transfer_weights
+
+    m_prior = load_model(config.rules.prior_rules, prior=True)
+    w_prior = transfer_weights(m_rules, w_rules, m_prior, config.rules.prior_weight)
+    models = ((m_rules, w_rules), (m_prior, w_prior))
+
+    records: list[dict] = []
+    confusions: dict[str, np.ndarray] = {}
+    conds = config.conditions.names()
+    t_pred = t_inf = 0.0
+    for cond in ctx.progress(conds, "conditions"):
+        t = time.perf_counter()
+        crows, recs, conf, pred_key = stage_predict(ctx, cond, predict, net_key)
+        t_pred += time.perf_counter() - t
+        t = time.perf_counter()
+        mapv = stage_infer(ctx, cond, crows, pred_key, models, weights_key)
+        t_inf += time.perf_counter() - t
+        corr, sev = parse_condition(cond)
+        for rec in recs:
+            r = dict(rec)
+            r.update(mapv.get(f"{rec['image']}\t{rec['object']}", {}))
+            records.append({"condition": cond, "corruption": corr, "severity": sev, **r})
+        confusions[cond] = conf
+    ctx.timings["predict"] = t_pred
+    ctx.timings["infer"] = t_inf
+    log(f"conditions: {len(conds)} (predict {t_pred:.1f} s, inference {t_inf:.1f} s)")
+
+    t = time.perf_counter()
+    info = {"network": net_info, "train_objects": train_counts, "weights": weights,
+            "prior_weights": _nan_list(w_prior),
+            "prior_rules": [m_prior.rule_text(r) for r in m_prior.rules],
+            "test_frames": len(ctx.test.ids()), "train_frames": len(ctx.train.ids())}
+    summary = outputs.write_all(out, config, records, confusions, info, cache, ctx.timings)
+    ctx.timings["outputs"] = time.perf_counter() - t
+    seconds = time.perf_counter() - t_start
+    ctx.timings["total"] = seconds
+    _write_marker(out, config, status="complete", timings=ctx.timings, cache=cache,
+                  summary=summary)
+    log(f"done in {seconds:.1f} s: {out / 'report.html'}")
+    return ExperimentResult(out, records, summary, cache, seconds)
+
+
+def _write_marker(out: Path, config: ExperimentConfig, status: str, timings: dict | None = None,
+                  cache: Cache | None = None, summary: dict | None = None) -> None:
+    import pslc
+
+    data = {"format": FORMAT, "version": 1, "status": status, "name": config.name,
+            "config_hash": content_hash(config), "pslc": pslc.__version__,
+            "python": platform.python_version(), "machine": platform.machine(),
+            "cpus": os.cpu_count()}
+    if timings:
+        data["timings_s"] = {k: round(v, 2) for k, v in timings.items()}
+    if cache is not None:
+        data["stages"] = cache.summary()
+        data["stages_cached"] = cache.hits()
+        data["stages_computed"] = cache.misses()
+    if summary is not None:
+        data["claims"] = summary.get("claims")
+    tmp = out / f".{MARKER}.tmp"
+    tmp.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    os.replace(tmp, out / MARKER)
+    (out / "config.yaml").write_text(dump_yaml(config), encoding="utf-8")
