@@ -12,8 +12,8 @@ Example:
 from __future__ import annotations
 
 import os
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 from pslc.config import LintConfig, PslcConfig, load_config
 from pslc.diagnostics import Diagnostic, Severity

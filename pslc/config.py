@@ -103,7 +103,7 @@ def _display(path: Path) -> str:
 def _error(path: Path, text: str, message: str, key: str | None = None) -> ConfigError:
     line = None
     if key:
-        m = re.search(rf"^\s*{re.escape(key)}\s*=", text, re.M)
+        m = re.search(rf"^\s*{re.escape(key)}\s*=", text, re.MULTILINE)
         if m:
             line = text.count("\n", 0, m.start()) + 1
     return ConfigError(Diagnostic("PSL290", message, path=_display(path), line=line,

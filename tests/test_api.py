@@ -54,7 +54,7 @@ def test_load_bad_input(tmp_path, content, code):
     with pytest.raises(ParseError) as info:
         pslc.load(path)
     assert code in [d.code for d in info.value.diagnostics]
-    assert [d.code for d in pslc.lint(path) if d.severity is Severity.ERROR][0] == code
+    assert next(d.code for d in pslc.lint(path) if d.severity is Severity.ERROR) == code
 
 
 def test_load_collects_all_errors(tmp_path):

@@ -269,3 +269,14 @@ def test_pairs_of_rows_in_both_orders():
     for c in feas.conflicts:
         assert [r.line for r in c.rows] == [1, 2, 3]
         assert len({r.binding["X"] for r in c.rows}) == 1
+
+
+def test_docs_show_the_current_conflict_output(monkeypatch, capsys):
+    root = Path(__file__).parents[1]
+    monkeypatch.chdir(root)
+    doc = (root / "docs" / "audit.md").read_text(encoding="utf-8")
+    rel = "tests/fixtures/audit/conflict/"
+    assert main(["audit", rel + "conflict.psl", "--data", rel + "data"]) == 1
+    assert capsys.readouterr().out.rstrip() in doc, "docs/audit.md is stale (the conflict example)"
+    assert main(["audit", "rules/street/paper.psl", "--format", "concise"]) == 0
+    assert capsys.readouterr().out.rstrip() in doc, "docs/audit.md is stale (the paper model)"

@@ -199,7 +199,7 @@ def test_fmt_stdin(monkeypatch, capsys):
 def test_fmt_refuses_syntax_errors(write, capsys):
     path = write("bad.psl", "1.0:A(X)&&B(X)->C(X)\n2: A(X) >> \n")
     assert main(["fmt", path]) == 1
-    out, err = capsys.readouterr()
+    err = capsys.readouterr().err
     assert "PSL017" in err and "not formatted" in err
     assert Path(path).read_text() == "1.0:A(X)&&B(X)->C(X)\n2: A(X) >> \n"
 

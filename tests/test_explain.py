@@ -208,3 +208,24 @@ def test_cli_infeasible_model_fails_with_the_audit_explanation(capsys):
     rc = main(["explain", str(conflict / "conflict.psl"), "--data", str(conflict / "data"),
                "--atom", "ISPED('o1')"])
     assert rc == 1 and "PSL308" in capsys.readouterr().err
+
+
+def _mask(text: str) -> str:
+    """Solver noise (values below 1e-9) differs between machines: compare it as `~0`."""
+    import re
+
+    return re.sub(r"[-+]?\d(\.\d+)?e-(09|1\d|[2-9]\d)", "~0", text)
+
+
+def test_docs_example_is_current(tmp_path, capsys):
+    spec = importlib.util.spec_from_file_location("audit_paper_data", FIX / "paper_data.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    data = mod.write(tmp_path / "d", images=3, objects=5, seed=1)
+    doc = (Path(__file__).parents[1] / "docs" / "explain.md").read_text(encoding="utf-8")
+    for extra in (["--top", "4"], ["--all-classes"]):
+        assert main(["explain", str(PAPER), "--data", str(data), "--atom", "ISTYPE('o03', 'ped', 'img002')",
+                     *extra]) == 0
+        out = capsys.readouterr().out
+        shown = out if extra[0] == "--top" else out[:out.index("each cell")]
+        assert _mask(shown.rstrip()) in _mask(doc), f"docs/explain.md is stale for {extra}"

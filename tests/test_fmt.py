@@ -82,7 +82,7 @@ def _corpus() -> list[str]:
     for row in rows:
         if row.get("accepted") is False:
             continue
-        program, diags = parse_source(SourceFile("x.psl", row["rule"]))
+        _, diags = parse_source(SourceFile("x.psl", row["rule"]))
         if not any(d.severity.value == "error" for d in diags):
             out.append(row["rule"])
     return out
@@ -193,10 +193,11 @@ def _tokens_and_gaps(text: str):
 
 
 def test_comments_anywhere():
-    from hypothesis import given, settings, strategies as st
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
 
-    rules = ["0.234: ~INTERSECTIONBEHIND(O1, 'bckgr', I) & ~INTERSECTIONUNDER(O1, 'pw', I)\n"
-             "& ~INTERSECTIONUNDER(O1, 'gr', I) >> ~ISTYPE(O1, 'ped', I) ^2\n",
+    rules = [("0.234: ~INTERSECTIONBEHIND(O1, 'bckgr', I) & ~INTERSECTIONUNDER(O1, 'pw', I)\n"
+              "& ~INTERSECTIONUNDER(O1, 'gr', I) >> ~ISTYPE(O1, 'ped', I) ^2\n"),
              "1: A(+X) + 2 * B(X) <= 1 ^2 {X: C(X) | ~D(X)}\nE(Y) >> F(Y) .\n",
              "1.0 * ISTYPE(O, +Type, I) = 1.0 .\n0.5: A(X) & (X != 'a') >> B(X) | C(X)\n"]
     comments = st.sampled_from(["// c\n", "# noqa: PSL201\n", "/* b */", "/* multi\n line */", "\n\n",

@@ -8,6 +8,7 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from snapshot_util import assert_snapshot
 
 from pslc import codes
 from pslc.api import lint_file, lint_text, load
@@ -16,7 +17,6 @@ from pslc.diagnostics import Severity, render
 from pslc.errors import ConfigError
 from pslc.lint import apply_duplicate_policy, lint_model
 from pslc.lint.registry import CHECKS, Selection, all_checks
-from snapshot_util import assert_snapshot
 
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = ROOT / "tests" / "fixtures" / "lint"
@@ -80,7 +80,7 @@ def test_every_lint_code_has_a_fixture():
     lint_codes = [c.code for c in codes.registry().values() if c.code.startswith("PSL2")]
     have = {_fixture_code(p) for p in FIXTURE_FILES}
     assert sorted(set(lint_codes) - have) == []
-    assert {c.code for c in all_checks()} <= set(lint_codes)
+    assert {c.code for c in all_checks()} == {f"PSL2{i:02d}" for i in range(1, 12)}
     for c in CHECKS:
         assert codes.lookup(c).severity is Severity.WARNING
 

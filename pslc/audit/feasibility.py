@@ -104,11 +104,10 @@ class _System:
         """Atoms touched by the items."""
         m, n = self.m, self.n
         rows = items[items < m]
-        A = self.A
-        cols = [A.indices[A.indptr[r]:A.indptr[r + 1]] for r in rows]
         box = items[items >= m]
+        cols = [self.A[rows].indices] if len(rows) else []
         cols.append((box - m) % n)
-        return np.unique(np.concatenate(cols)) if cols else np.zeros(0, np.int64)
+        return np.unique(np.concatenate(cols)).astype(np.int64)
 
     def matrix(self, items: np.ndarray):
         """(A, b, n_zero, order, cols): rows of ``items`` (equalities first), over their atoms."""
@@ -450,10 +449,11 @@ def feasibility_diagnostics(prog: GroundProgram, feas: Feasibility) -> list[Diag
 
 def infeasibility_diagnostics(prog: GroundProgram, max_conflicts: int = 5) -> list[Diagnostic]:
     """The audit's explanation of infeasible hard constraints (PSL308), for ``pslc infer``:
-    one diagnostic per minimal conflicting subset. Empty when the constraints are feasible."""
+    one diagnostic per minimal conflicting subset. Empty when the constraints are feasible
+    (or the LP cannot decide: the caller then keeps its own message)."""
     feas = check_feasibility(prog, max_conflicts)
-    if feas.status == FEASIBLE:
-        return []
+    if feas.status != INFEASIBLE or not feas.conflicts:
+        return []  # the caller keeps its own message (the solver's certificate)
     return feasibility_diagnostics(prog, feas)
 
 

@@ -81,10 +81,12 @@ def feasibility_line(report: AuditReport) -> str | None:
     return f"hard constraints: not decided ({f.message})"
 
 
-def render_text(report: AuditReport) -> str:
+def render_text(report: AuditReport, style: str = "full") -> str:
+    """Diagnostics (``full`` with source excerpts, or ``concise`` one per line), the
+    feasibility and MAP summary, the per-rule table, and a count."""
     parts = []
     if report.diagnostics:
-        parts.append(render(report.diagnostics, "full"))
+        parts.append(render(report.diagnostics, style))
     info = []
     fl = feasibility_line(report)
     if fl:
@@ -96,7 +98,7 @@ def render_text(report: AuditReport) -> str:
         info.append(f"grounding: {report.ground_rules:,} ground rules over {report.atoms:,} target atoms")
     if info:
         parts.append("\n".join(info))
-    if report.rules and report.data_path:
+    if report.rules and any(s.estimated is not None or s.ground is not None for s in report.rules):
         parts.append("rules:\n" + _table(COLUMNS, rule_rows(report)))
     parts.append(summary_line(report))
     return "\n\n".join(parts) + "\n"
@@ -218,4 +220,4 @@ def render_report(report: AuditReport, fmt: str = "text") -> str:
         return render_json(report)
     if fmt == "html":
         return render_html(report)
-    return render_text(report)
+    return render_text(report, "concise" if fmt == "concise" else "full")

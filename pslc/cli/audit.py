@@ -16,8 +16,9 @@ import click
 @click.option("--data", "data", default=None,
               help="a PSL 2.4 config, a PSL 2.3 .data file or a folder of TSV files (enables the data checks)")
 @click.option("--schema", default=None, help="predicate declarations (.toml/.json/.yaml)")
-@click.option("--format", "fmt", type=click.Choice(["text", "json", "html"]), default="text", show_default=True,
-              help="lint-style text with a per-rule table, JSON, or a self-contained HTML page")
+@click.option("--format", "fmt", type=click.Choice(["text", "concise", "json", "html"]), default="text",
+              show_default=True, help="lint-style text with a per-rule table (concise: one line per "
+                                      "diagnostic), JSON, or a self-contained HTML page")
 @click.option("-o", "--output", "output", default=None, help="write the report to this file (default: stdout)")
 @click.option("--strict", is_flag=True, help="exit 1 on warnings too")
 @click.option("--no-lint", "no_lint", is_flag=True, help="leave out the lint checks (PSL2xx)")

@@ -26,7 +26,7 @@ def _codes(values: tuple[str, ...], option: str) -> list[str]:
 
 def _summary(diags, n_files: int) -> str:
     count = {s: sum(d.severity is s for d in diags) for s in Severity}
-    plural = lambda n, w: f"{n} {w}{'' if n == 1 else 's'}"  # noqa: E731
+    plural = lambda n, w: f"{n} {w}{'' if n == 1 else 's'}"
     return (f"{plural(n_files, 'file')} checked: {plural(count[Severity.ERROR], 'error')}, "
             f"{plural(count[Severity.WARNING], 'warning')}, {plural(count[Severity.INFO], 'note')}")
 

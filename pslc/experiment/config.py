@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from pslc.learn.config import LearnConfig
 from pslc.scenes.config import SceneConfig
 
 CONFIG_CODE = "PSL750"
@@ -147,16 +148,6 @@ class RulesConfig(_Strict):
                             "the object (mean) or the fraction of its pixels predicted as c.")
 
 
-class LearnConfig(_Strict):
-    """Weight learning: maximum likelihood with the MAP approximation (voted perceptron)."""
-
-    method: str = Field("mle", description="Learner of pslc.learn (mle: the reference 2.x "
-                                           "default MaxLikelihoodMPE).")
-    steps: int = Field(25, ge=1, description="Gradient steps (reference: 25).")
-    step_size: float = Field(0.2, gt=0, description="Step size (reference: 0.2).")
-    seed: int = 0
-
-
 class ConditionsConfig(_Strict):
     """The test conditions: clean, and every corruption at every severity."""
 
@@ -219,7 +210,10 @@ class ExperimentConfig(_Strict):
     data: DataConfig = Field(default_factory=DataConfig)
     network: NetworkConfig = Field(default_factory=NetworkConfig)
     rules: RulesConfig = Field(default_factory=RulesConfig)
-    learn: LearnConfig = Field(default_factory=LearnConfig)
+    learn: LearnConfig = Field(
+        default_factory=LearnConfig,
+        description="Weight learning (pslc.learn.LearnConfig): method mle (MaxLikelihoodMPE, "
+                    "the reference 2.x default), steps, step_size, ...")
     scenes: SceneConfig = Field(default_factory=SceneConfig)
     conditions: ConditionsConfig = Field(default_factory=ConditionsConfig)
     figures: FiguresConfig = Field(default_factory=FiguresConfig)
@@ -246,7 +240,7 @@ QUICK_OVERRIDES: dict[str, Any] = {
              "test": {"source": "generated", "count": 8, "seed": 1, "size": [128, 256]}},
     "network": {"train": {"epochs": 12, "batch_size": 8, "input_size": [64, 128],
                           "width": 0.25, "max_seconds": 25.0}},
-    "learn": {"steps": 10},
+    "learn": {"method": "mle", "steps": 10},
 }
 """What ``--quick`` changes: few small scenes, a quarter-width ERFNet at 64x128 for at
 most 25 s, 10 learning steps. All 4 corruptions x 5 severities still run."""

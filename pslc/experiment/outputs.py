@@ -209,6 +209,8 @@ def write_all(out: Path, config, records: list[dict], confusions: dict, info: di
         for k in ("initial", "learned"):
             r[k] = float("nan") if r[k] is None else r[k]
     write_csv(out / "weights.csv", wrows, ("rule", "initial", "learned", "text"))
+    if w.get("learned_text"):
+        (out / "learned.psl").write_text(w["learned_text"], encoding="utf-8")
     checks = claims(summ, config)
     fig_dir = out / "figures"
     fig_dir.mkdir(exist_ok=True)

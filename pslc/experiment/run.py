@@ -289,15 +289,12 @@ def stage_weights(ctx: Context, rows, train_key: str):
     def compute(folder: Path):
         initial = [np.nan if r.weight is None else float(r.weight) for r in model.rules]
         if cfg.rules.learn:
-            db = rows.database(truth=True)
-            res = learn_weights(model, db, cfg.learn, ctx.progress)
-            data = {"weights": _nan_list(res.weights), "initial": _nan_list(res.initial),
-                    "backend": res.backend, "steps": res.steps,
-                    "seconds": round(res.seconds, 3), "history": res.history}
+            data = learn_weights(model, rows.database(truth=True), cfg.learn, ctx.quiet)
         else:
             data = {"weights": _nan_list(initial), "initial": _nan_list(initial),
-                    "backend": "none (rules.learn: false)", "steps": 0, "seconds": 0.0,
-                    "history": []}
+                    "backend": "none (rules.learn: false)", "method": None, "steps": 0,
+                    "seconds": 0.0, "history": [], "discarded": [False] * len(initial),
+                    "learned_text": model.source.text}
         data["rules"] = [model.rule_text(r) for r in model.rules]
         (folder / "weights.json").write_text(json.dumps(data, indent=1) + "\n")
         return data

@@ -50,8 +50,9 @@ def render_text(e: Explanation, top: int | None = None) -> str:
     hidden_bounds = [c for c in e.contributions if c not in shown]
     if top is not None:
         shown = shown[:top]
-    n_terms = sum(c.source in ("rule", "constraint") for c in e.contributions)
-    out.append(f"{n_terms} ground rule{'s' if n_terms != 1 else ''} and constraint{'s' if n_terms != 1 else ''} "
+    nr = sum(c.source == "rule" for c in e.contributions)
+    nc = sum(c.source == "constraint" for c in e.contributions)
+    out.append(f"{nr} ground rule{'s' if nr != 1 else ''} and {nc} hard constraint{'s' if nc != 1 else ''} "
                f"touch it; pulls at the optimum (+ raises the atom), largest first"
                + (f", top {top}" if top is not None else "") + ":")
     out.append("")

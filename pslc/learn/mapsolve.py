@@ -190,32 +190,65 @@ class Projector:
         need = st.eq | (s > st.rhs + 1e-15)
         if not need.any():
             return x
-        Y = yb[self.safe]
-        LO = self.lo_b[self.safe]
-        HI = self.hi_b[self.safe]
+        rows = np.flatnonzero(need)
+        tau = self._shifts(yb, rows)
+        sel = self.slot[rows]
+        ok = sel >= 0
+        pos = sel[ok]
+        x[inb[pos]] = np.clip(yb[pos] - np.repeat(tau, ok.sum(axis=1)), self.lo_b[pos], self.hi_b[pos])
+        return x
+
+    def project_blocks(self, y: np.ndarray, x: np.ndarray, blocks: np.ndarray) -> None:
+        """Project the atoms of ``blocks`` of ``y`` into ``x`` (in place); the caller
+        clips the atoms outside blocks."""
+        if not len(blocks):
+            return
+        inb = self.inb
+        sel = self.slot[blocks]
+        ok = sel >= 0
+        pos = sel[ok]
+        yb = np.zeros(len(inb))
+        yb[pos] = y[inb[pos]]
+        xb = np.clip(yb[pos], self.lo_b[pos], self.hi_b[pos])
+        s = np.bincount(np.repeat(np.arange(len(blocks)), ok.sum(axis=1)), weights=xb, minlength=len(blocks))
+        need = self.st.eq[blocks] | (s > self.st.rhs[blocks] + 1e-15)
+        x[inb[pos]] = xb
+        if need.any():
+            rows = blocks[need]
+            tau = self._shifts(yb, rows)
+            sel = self.slot[rows]
+            ok = sel >= 0
+            pos = sel[ok]
+            x[inb[pos]] = np.clip(yb[pos] - np.repeat(tau, ok.sum(axis=1)), self.lo_b[pos], self.hi_b[pos])
+
+    def _shifts(self, yb: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """The shift ``τ_b`` of each block in ``rows``."""
+        st = self.st
+        pad = self.pad[rows]
+        safe = self.safe[rows]
+        Y = yb[safe]
+        LO = self.lo_b[safe]
+        HI = self.hi_b[safe]
         big = 1e300
-        t = np.concatenate([np.where(self.pad, big, Y - HI), np.where(self.pad, big, Y - LO)], axis=1)
-        dA = np.concatenate([np.where(self.pad, 0.0, Y - HI), np.where(self.pad, 0.0, LO - Y)], axis=1)
-        dm = np.concatenate([np.where(self.pad, 0.0, 1.0), np.where(self.pad, 0.0, -1.0)], axis=1)
+        t = np.concatenate([np.where(pad, big, Y - HI), np.where(pad, big, Y - LO)], axis=1)
+        dA = np.concatenate([np.where(pad, 0.0, Y - HI), np.where(pad, 0.0, LO - Y)], axis=1)
+        dm = np.concatenate([np.where(pad, 0.0, 1.0), np.where(pad, 0.0, -1.0)], axis=1)
         o = np.argsort(t, axis=1, kind="stable")
         t = np.take_along_axis(t, o, axis=1)
-        A = self.sum_hi[:, None] + np.cumsum(np.take_along_axis(dA, o, axis=1), axis=1)
+        A = self.sum_hi[rows][:, None] + np.cumsum(np.take_along_axis(dA, o, axis=1), axis=1)
         m = np.cumsum(np.take_along_axis(dm, o, axis=1), axis=1)
         S = A - m * np.where(t >= big, 0.0, t)
-        r = st.rhs
+        r = st.rhs[rows]
         k = np.sum(S > r[:, None], axis=1)  # first breakpoint with S <= r
-        rows = np.arange(nb)
+        ix = np.arange(len(rows))
         last = t.shape[1] - 1
         kp = np.clip(k - 1, 0, last)
-        A_prev, m_prev = A[rows, kp], m[rows, kp]
-        t_k = t[rows, np.clip(k, 0, last)]
+        A_prev, m_prev = A[ix, kp], m[ix, kp]
+        t_k = t[ix, np.clip(k, 0, last)]
         tau = np.where(m_prev > 0.5, (A_prev - r) / np.maximum(m_prev, 1.0), t_k)
         tau = np.where(k == 0, t[:, 0], tau)
-        tau = np.where(t_k >= big, np.where(m_prev > 0.5, tau, t[rows, kp]), tau)
-        xb = np.clip(yb - tau[bid], self.lo_b, self.hi_b)
-        sel = need[bid]
-        x[inb[sel]] = xb[sel]
-        return x
+        tau = np.where(t_k >= big, np.where(m_prev > 0.5, tau, t[ix, kp]), tau)
+        return tau
 
 
 class FastMap:
@@ -283,6 +316,11 @@ class FastMap:
         Aq = self.Aq
         first = np.where(np.diff(Aq.indptr) > 0, Aq.indices[np.minimum(Aq.indptr[:-1], max(Aq.nnz - 1, 0))], -1)
         self.comp_q = np.where(first >= 0, self.comp[np.maximum(first, 0)], 0) if self.n else np.zeros(0, np.int64)
+        st = self.st
+        if st.n_blocks:
+            self.block_comp = np.zeros(st.n_blocks, dtype=np.int64)
+            inb = np.flatnonzero(st.block >= 0)
+            self.block_comp[st.block[inb]] = self.comp[inb]
 
     def _per_comp(self, x: np.ndarray, zp: np.ndarray) -> np.ndarray:
         fc = np.bincount(self.comp_q, weights=self.wq * zp * zp, minlength=self.n_comp)
@@ -366,40 +404,125 @@ class FastMap:
             conv = rc <= tol
             active = ~conv[comp]  # converged components stay put
             d = self._newton_direction(H, g, x, y, active, fixed, scale)
-            xn, ok = self._search(x, g, fc, d, 1.0, 12, conv)
-            if not ok.all():  # projected gradient steps where Newton did not descend
+            todo = ~conv
+            a = self._line_min(x, g, d, todo)
+            xn, ok = self._step(x, g, fc, d, a, todo)
+            rest = todo & ~ok
+            if rest.any():  # a projected-gradient chord where Newton did not descend
                 method = "newton+gradient"
-                dg = np.where(ok[comp], 0.0, -g)
-                xg, _ = self._search(x, g, fc, dg, s, 30, ok)
-                xn = np.where(ok[comp], xn, xg)
+                dg = np.where(rest[comp], P(x - g) - x, 0.0)
+                a = self._line_min(x, g, dg, rest, amax_cap=1.0)
+                xg, ok2 = self._step(x, g, fc, dg, a, rest)
+                xn = np.where(ok2[comp], xg, xn)
             x = xn
             f, g, zp = self.value_grad(x)
         return MapResult(x, f, it, res, res <= tol, time.perf_counter() - t0, method)
 
-    def _search(self, x, g, fc, d, alpha0, tries, skip):
-        """Per-component Armijo search along ``P(x + α d)``: each component gets the
-        largest ``α = alpha0 / 2^k`` that decreases its energy enough. Returns the new
-        point and which components took a step (``skip`` ones count as done)."""
-        comp, nc = self.comp, self.n_comp
-        alpha = np.full(nc, alpha0)
-        moving = np.bincount(comp, weights=np.abs(d), minlength=nc) > 0
-        done = skip | ~moving
-        ok = skip.copy()
-        xn = x.copy()
-        for _ in range(tries):
-            if done.all():
+    def _line_min(self, x, g, d, comps, amax_cap=np.inf):
+        """Exact minimisation of the energy along ``x + α d``, per component in
+        ``comps`` (bool [n_comp]), over the feasible ``α ∈ [0, α_max]``.
+
+        Along a line the energy is piecewise quadratic in ``α``; its derivative is
+        piecewise linear and non-decreasing, so a bracketed Newton iteration on it
+        finds the minimiser exactly after a few steps. Returns ``α`` per component
+        (0 where ``d`` is not a descent direction)."""
+        comp, nc, st = self.comp, self.n_comp, self.st
+        alpha = np.zeros(nc)
+        atoms = np.flatnonzero(comps[comp])
+        if not len(atoms):
+            return alpha
+        ca = comp[atoms]
+        da, xa = d[atoms], x[atoms]
+        slope0 = np.bincount(ca, weights=g[atoms] * da, minlength=nc)
+        desc = comps & (slope0 < 0)
+        if not desc.any():
+            return alpha
+        # the largest feasible step: bounds, and <= sums that are not tight
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(da > 0, (st.hi[atoms] - xa) / da, np.where(da < 0, (st.lo[atoms] - xa) / da, np.inf))
+        room = np.maximum(room, 0.0)
+        amax = np.full(nc, amax_cap)
+        np.minimum.at(amax, ca, room)
+        if st.n_blocks:
+            inb = np.flatnonzero((st.block >= 0) & comps[comp])
+            if len(inb):
+                b = st.block[inb]
+                bs = np.bincount(b, weights=x[inb], minlength=st.n_blocks)
+                bd = np.bincount(b, weights=d[inb], minlength=st.n_blocks)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    lim = np.where(~st.eq & (bd > 1e-15), np.maximum(st.rhs - bs, 0.0) / bd, np.inf)
+                np.minimum.at(amax, self.block_comp, lim)
+        rows = np.flatnonzero(desc[self.comp_q])
+        Aq = self.Aq[rows]
+        z = Aq @ x + self.cq[rows]
+        sd = Aq @ d
+        keep = sd != 0
+        rows, z, sd = rows[keep], z[keep], sd[keep]
+        w2 = 2.0 * self.wq[rows]
+        hq = self.hq[rows]
+        crow = self.comp_q[rows]
+        clin = np.bincount(ca, weights=self.g_lin[atoms] * da, minlength=nc) if len(self.l_rows) else np.zeros(nc)
+
+        def deriv(a):
+            zz = z + sd * a[crow]
+            act = ~hq | (zz > 0)
+            f1 = np.bincount(crow, weights=np.where(act, w2 * sd * zz, 0.0), minlength=nc) + clin
+            f2 = np.bincount(crow, weights=np.where(act, w2 * sd * sd, 0.0), minlength=nc)
+            return f1, f2
+
+        lo = np.zeros(nc)
+        hi = np.where(desc, amax, 0.0)
+        fin = np.isfinite(hi)
+        # an unbounded step: grow until the derivative turns non-negative (or give up)
+        if not fin.all():
+            hi = np.where(fin, hi, 1.0)
+            for _ in range(60):
+                f1, _ = deriv(hi)
+                grow = desc & ~fin & (f1 < 0)
+                if not grow.any():
+                    break
+                hi = np.where(grow, hi * 4.0, hi)
+        f1h, _ = deriv(hi)
+        at_end = desc & (f1h <= 0)
+        a = np.where(desc, np.minimum(1.0, hi), 0.0)
+        todo = desc & ~at_end
+        for _ in range(60):
+            if not todo.any():
                 break
-            a = np.where(done, 0.0, alpha)
-            xt = self.proj(x + a[comp] * d)
-            ft = self._per_comp(xt, self._zp(xt))
-            gd = np.bincount(comp, weights=g * (xt - x), minlength=nc)
-            good = ~done & (ft <= fc + 1e-4 * gd) & (gd < 0)
-            sel = good[comp]
-            xn[sel] = xt[sel]
-            done |= good
-            ok |= good
-            alpha = alpha * 0.5
-        return xn, ok
+            f1, f2 = deriv(a)
+            lo = np.where(todo & (f1 < 0), a, lo)
+            hi = np.where(todo & (f1 > 0), a, hi)
+            done = todo & (np.abs(f1) <= 1e-14 * (1.0 + np.abs(slope0)))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                newton = a - f1 / f2
+            inside = (f2 > 0) & (newton > lo) & (newton < hi)
+            nxt = np.where(inside, newton, 0.5 * (lo + hi))
+            tight = (hi - lo) <= 1e-15 * np.maximum(hi, 1e-300)
+            done |= todo & tight
+            a = np.where(todo & ~done, nxt, a)
+            todo &= ~done
+        alpha = np.where(at_end, hi, np.where(desc, a, 0.0))
+        return alpha
+
+    def _step(self, x, g, fc, d, alpha, comps):
+        """``x + α d`` on ``comps`` where it lowers the energy; the new point and the
+        components that moved."""
+        comp, nc = self.comp, self.n_comp
+        use = comps & (alpha > 0)
+        if not use.any():
+            return x, use
+        xt = x + np.where(use, alpha, 0.0)[comp] * d
+        xt = np.clip(xt, self.st.lo, self.st.hi)
+        atoms = np.flatnonzero(use[comp])
+        rows = np.flatnonzero(use[self.comp_q])
+        z = self.Aq[rows] @ xt + self.cq[rows]
+        zp = np.where(self.hq[rows], np.maximum(z, 0.0), z)
+        ft = np.bincount(self.comp_q[rows], weights=self.wq[rows] * zp * zp, minlength=nc)
+        if len(self.l_rows):
+            ft += np.bincount(comp[atoms], weights=self.g_lin[atoms] * xt[atoms], minlength=nc)
+        good = use & (ft <= fc + 1e-12 * np.abs(fc))
+        xn = np.where(good[comp], xt, x)
+        return xn, good
 
     def _newton_direction(self, H, g, x, y, active, fixed, scale, rounds: int = 4) -> np.ndarray:
         """Newton direction on the face; free atoms whose step crosses a bound are

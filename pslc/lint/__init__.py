@@ -14,18 +14,24 @@ import contextlib
 import gc
 import sys
 import types
-from typing import Iterable
+from collections.abc import Iterable
 
 from pslc.config import LintConfig, PslcConfig
 from pslc.diagnostics import Diagnostic, Severity, sort_key
 from pslc.lint.context import LintContext
 from pslc.lint.policy import apply_duplicate_policy, merged_weight
-from pslc.lint.registry import (Selection, all_checks, check, filter_diagnostics, noqa_diagnostics,
-                                parse_noqa)
+from pslc.lint.registry import (
+    Selection,
+    all_checks,
+    check,
+    filter_diagnostics,
+    noqa_diagnostics,
+    parse_noqa,
+)
 from pslc.model import ir
 from pslc.model.schema import Schema
 
-__all__ = ["lint_model", "apply_duplicate_policy", "merged_weight", "check", "LintContext"]
+__all__ = ["LintContext", "apply_duplicate_policy", "check", "lint_model", "merged_weight"]
 
 
 def _configs(config: PslcConfig | LintConfig | None) -> tuple[PslcConfig, LintConfig]:

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import functools
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Iterator
 
 from pslc.config import LintConfig
 from pslc.diagnostics import Diagnostic, Label
@@ -111,7 +111,7 @@ class LintContext:
                     parent[find(first[a.var])] = find(first[b.var])
         return {(p.id, i): find(offset[p.id] + i) for p in self.model.predicates for i in range(p.arity)}
 
-    def facts(self, rule: ir.Rule) -> "RuleFacts":
+    def facts(self, rule: ir.Rule) -> RuleFacts:
         """Variable counts, types and pairings of one rule (computed once)."""
         cache = self.__dict__.setdefault("_facts", {})
         key = id(rule.node)

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import fnmatch
 import re
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path, PurePath
-from typing import TYPE_CHECKING, Callable, Iterable
+from typing import TYPE_CHECKING
 
 from pslc.diagnostics import Diagnostic, Severity
 from pslc.source import Span
@@ -96,7 +97,7 @@ class Selection:
         return best_sel >= 0 and best_sel >= best_ign
 
     @classmethod
-    def for_file(cls, config: "PslcConfig", path: str | None) -> "Selection":
+    def for_file(cls, config: PslcConfig, path: str | None) -> Selection:
         lint: LintConfig = config.lint
         ignore = list(lint.ignore)
         if path and lint.per_file_ignores:
@@ -120,7 +121,7 @@ def _per_file(table: dict[str, list[str]], path: str, root: Path | None) -> list
 
 
 # ----------------------------------------------------------------- noqa ----
-_NOQA = re.compile(r"(?:#|//)\s*noqa(?::\s*(?P<codes>[\w-]+(?:[\s,]+[\w-]+)*))?", re.I)
+_NOQA = re.compile(r"(?:#|//)\s*noqa(?::\s*(?P<codes>[\w-]+(?:[\s,]+[\w-]+)*))?", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -138,13 +139,13 @@ class Noqa:
     unknown: tuple[str, ...] = ()
 
 
-def _rule_lines(program: "ast.Program") -> list[tuple[int, int]]:
+def _rule_lines(program: ast.Program) -> list[tuple[int, int]]:
     src = program.source
     return [(src.line_col(r.span.start)[0], src.line_col(max(r.span.start, r.span.end - 1))[0])
             for r in program.rules]
 
 
-def parse_noqa(program: "ast.Program") -> list[Noqa]:
+def parse_noqa(program: ast.Program) -> list[Noqa]:
     """Find ``# noqa`` / ``// noqa`` / ``# noqa: PSL201, singleton-variable`` comments."""
     from pslc.codes import lookup
 
@@ -173,7 +174,7 @@ def parse_noqa(program: "ast.Program") -> list[Noqa]:
     return out
 
 
-def noqa_diagnostics(program: "ast.Program", noqas: list[Noqa]) -> list[Diagnostic]:
+def noqa_diagnostics(program: ast.Program, noqas: list[Noqa]) -> list[Diagnostic]:
     """PSL291 for every unknown code named in a ``# noqa:`` comment."""
     out = []
     for n in noqas:

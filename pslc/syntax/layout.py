@@ -18,8 +18,8 @@ or comments; none is added.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 from pslc.syntax import ast
 

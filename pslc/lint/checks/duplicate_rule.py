@@ -12,7 +12,7 @@ from pslc.syntax.unparse import literal_text
 
 
 def _sides(node: ast.LogicalRule) -> tuple[frozenset, frozenset]:
-    key = lambda lit: (literal_text(lit).upper(), lit.negated)  # noqa: E731
+    key = lambda lit: (literal_text(lit).upper(), lit.negated)
     return frozenset(map(key, node.body)), frozenset(map(key, node.head))
 
 

@@ -9,10 +9,21 @@ from pslc.syntax import ast
 from pslc.syntax.unparse import atom_text, coefficient_text, split_sign
 
 
+def _needs_cardinality(c: ast.Coefficient) -> bool:
+    if isinstance(c, ast.Cardinality):
+        return True
+    if isinstance(c, (ast.BinaryCoefficient, ast.MinMax)):
+        return _needs_cardinality(c.left) or _needs_cardinality(c.right)
+    return False
+
+
 def _value(c: ast.Coefficient) -> float | None:
+    """The folded value, or ``None`` when it needs ``|X|`` or divides by zero."""
+    if _needs_cardinality(c):
+        return None
     try:
         return evaluate_coefficient(c, None)
-    except Exception:  # needs |X|, or divides by zero (reported elsewhere)
+    except ZeroDivisionError:  # reported by the resolver
         return None
 
 

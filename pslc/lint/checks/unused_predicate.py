@@ -17,7 +17,7 @@ def _line_of(path: str | None, name: str) -> int | None:
         text = Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
         return None
-    m = re.search(rf"\b{re.escape(name)}\b", text, re.I)
+    m = re.search(rf"\b{re.escape(name)}\b", text, re.IGNORECASE)
     return text.count("\n", 0, m.start()) + 1 if m else None
 
 

@@ -1,0 +1,180 @@
+"""The figures (PNG, matplotlib's Agg canvas, no pyplot state), each with its data.
+
+* ``hist_<condition>_<class>.png``: the paper's Fig. 4 and appendix: for the objects
+  of one class, histograms of the scores of the true class ("right") and of the two
+  other classes ("wrong"), for the network, the rules and rules + prior, with the
+  means in the legend.
+* ``severity_<corruption>_<class>.png``: the paper's Fig. 5 and appendix: the mean
+  score of the true class against the severity (0 = clean) for the three methods.
+* ``severity_grid.png``: all corruptions x classes in one figure.
+
+Every PNG has a ``.json`` beside it with exactly the numbers it draws (histogram
+counts, means), so that a test can recompute them from ``scores.csv``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pslc.scenes.classes import PSL_CLASSES
+
+METHODS = ("network", "rules", "combined")
+LABELS = {"network": "network", "rules": "rules", "combined": "rules + prior"}
+COLOURS = {"network": "#d62728", "rules": "#1f77b4", "combined": "#2ca02c"}
+CLASS_NAMES = {"ped": "pedestrian", "tr_sign": "traffic sign", "tr_signal": "traffic signal",
+               "all": "all objects"}
+
+
+def _finite(values) -> np.ndarray:
+    v = np.asarray([x for x in values if x is not None], dtype=np.float64)
+    return v[np.isfinite(v)]
+
+
+def histogram_data(records: list[dict], condition: str, cls: str, bins: int) -> dict:
+    """Counts per bin over [0, 1] and means, for the right and the wrong classes."""
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    sel = [r for r in records if r["condition"] == condition and r["true_class"] == cls]
+    panels = {}
+    for panel in ("right", "wrong"):
+        panels[panel] = {}
+        for m in METHODS:
+            if panel == "right":
+                vals = _finite(r[f"{m}_{cls}"] for r in sel)
+            else:
+                vals = _finite(r[f"{m}_{c}"] for r in sel for c in PSL_CLASSES if c != cls)
+            counts, _ = np.histogram(np.clip(vals, 0.0, 1.0), bins=edges)
+            panels[panel][m] = {"counts": counts.astype(int).tolist(), "n": int(vals.size),
+                                "mean": float(vals.mean()) if vals.size else None}
+    return {"kind": "histogram", "condition": condition, "class": cls,
+            "objects": len(sel), "bins": edges.round(6).tolist(), "panels": panels}
+
+
+def severity_data(records: list[dict], corruption: str, cls: str,
+                  severities: tuple[int, ...]) -> dict:
+    """Mean true-class score per severity (0 = clean) for each method."""
+    xs = [0, *severities]
+    data = {"kind": "severity", "corruption": corruption, "class": cls, "severity": xs}
+    counts = []
+    for m in METHODS:
+        ys = []
+        for s in xs:
+            cond = "clean" if s == 0 else f"{corruption}-{s}"
+            vals = _finite(r[f"{m}_score"] for r in records if r["condition"] == cond
+                           and (cls == "all" or r["true_class"] == cls))
+            ys.append(float(vals.mean()) if vals.size else None)
+            if m == "network":
+                counts.append(int(vals.size))
+        data[m] = ys
+    data["objects"] = counts
+    return data
+
+
+def _figure(w: float, h: float, dpi: int):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(w, h), dpi=dpi)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _mean_label(m: str, d: dict) -> str:
+    mean = d["mean"]
+    return f"{LABELS[m]} (mean {mean:.2f}, n={d['n']})" if mean is not None else \
+        f"{LABELS[m]} (no objects)"
+
+
+def plot_histogram(data: dict, path: Path, dpi: int) -> None:
+    fig = _figure(10, 3.6, dpi)
+    edges = np.asarray(data["bins"])
+    centres = (edges[:-1] + edges[1:]) / 2
+    width = (edges[1] - edges[0]) / (len(METHODS) + 0.5)
+    for k, panel in enumerate(("right", "wrong")):
+        ax = fig.add_subplot(1, 2, k + 1)
+        for j, m in enumerate(METHODS):
+            d = data["panels"][panel][m]
+            ax.bar(centres + (j - 1) * width, d["counts"], width=width, color=COLOURS[m],
+                   alpha=0.85, label=_mean_label(m, d))
+        what = "true class" if panel == "right" else "wrong classes"
+        ax.set_title(f"{CLASS_NAMES[data['class']]}: score of the {what}", fontsize=10)
+        ax.set_xlabel("score")
+        ax.set_ylabel("count")
+        ax.set_xlim(0, 1)
+        ax.legend(fontsize=7, loc="upper center")
+    fig.suptitle(f"{data['condition']}: {data['objects']} {CLASS_NAMES[data['class']]} "
+                 f"object(s)", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def _plot_severity_axes(ax, data: dict, small: bool = False) -> None:
+    xs = data["severity"]
+    for m in METHODS:
+        ys = [np.nan if y is None else y for y in data[m]]
+        ax.plot(xs, ys, marker="o", color=COLOURS[m], label=LABELS[m], linewidth=1.5,
+                markersize=3 if small else 5)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xticks(xs)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{data['corruption']}: {CLASS_NAMES[data['class']]}",
+                 fontsize=8 if small else 10)
+    if not small:
+        ax.set_xlabel("severity (0 = clean)")
+        ax.set_ylabel("mean score of the true class")
+
+
+def plot_severity(data: dict, path: Path, dpi: int) -> None:
+    fig = _figure(5, 3.6, dpi)
+    ax = fig.add_subplot(1, 1, 1)
+    _plot_severity_axes(ax, data)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def plot_grid(grid: list[dict], corruptions, classes, path: Path, dpi: int) -> None:
+    fig = _figure(3 * len(classes), 2.4 * len(corruptions), dpi)
+    for i, corr in enumerate(corruptions):
+        for j, cls in enumerate(classes):
+            d = next(g for g in grid if g["corruption"] == corr and g["class"] == cls)
+            ax = fig.add_subplot(len(corruptions), len(classes), i * len(classes) + j + 1)
+            _plot_severity_axes(ax, d, small=True)
+            if i == 0 and j == 0:
+                ax.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def make_all(folder: Path, records: list[dict], config) -> list[dict]:
+    """Draw every figure into ``folder``; returns [{name, png, json, title}]."""
+    dpi = config.figures.dpi
+    out = []
+
+    def save(name: str, data: dict, title: str, draw) -> None:
+        png, js = folder / f"{name}.png", folder / f"{name}.json"
+        js.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+        draw(data, png, dpi)
+        out.append({"name": name, "png": png.name, "json": js.name, "title": title,
+                    "kind": data["kind"]})
+
+    for cond in config.figures.histograms:
+        for cls in PSL_CLASSES:
+            d = histogram_data(records, cond, cls, config.figures.bins)
+            save(f"hist_{cond}_{cls}", d, f"Scores of {CLASS_NAMES[cls]} objects, {cond}",
+                 plot_histogram)
+    grid = []
+    classes = (*PSL_CLASSES, "all")
+    for corr in config.conditions.corruptions:
+        for cls in classes:
+            d = severity_data(records, corr, cls, config.conditions.severities)
+            grid.append(d)
+            save(f"severity_{corr}_{cls}", d,
+                 f"Mean score against severity: {corr}, {CLASS_NAMES[cls]}", plot_severity)
+    gdata = {"kind": "grid", "panels": grid}
+    save("severity_grid", gdata, "Mean score against severity, every corruption and class",
+         lambda d, p, dpi: plot_grid(d["panels"], config.conditions.corruptions, classes, p,
+                                     dpi))
+    return out

@@ -1,0 +1,184 @@
+"""The self-contained HTML report: figures embedded as base64, tables, weights, config."""
+
+from __future__ import annotations
+
+import base64
+import html
+from pathlib import Path
+
+import numpy as np
+
+from pslc.scenes.classes import PSL_CLASSES
+
+KEY_CONDITIONS = ("clean", "brightness-5", "frost-5")
+
+CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;
+max-width:1150px;color:#222;line-height:1.45;padding:0 1em}
+h1{font-size:1.6em}h2{margin-top:2em;border-bottom:1px solid #ddd;padding-bottom:.2em}
+table{border-collapse:collapse;margin:.8em 0;font-size:.88em}
+th,td{border:1px solid #ccc;padding:.25em .55em;text-align:right}
+th{background:#f4f4f4}td.l,th.l{text-align:left}
+.ok{color:#18794e;font-weight:600}.no{color:#b42318;font-weight:600}
+img{max-width:100%;border:1px solid #eee;margin:.4em 0}
+.figs{display:grid;grid-template-columns:repeat(auto-fill,minmax(340px,1fr));gap:.6em}
+pre{background:#f7f7f7;padding:.8em;overflow-x:auto;font-size:.8em}
+.small{font-size:.85em;color:#555}
+"""
+
+
+def _f(v, digits: int = 3) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, (float, np.floating)):
+        return "–" if np.isnan(v) else f"{v:.{digits}f}"
+    return html.escape(str(v))
+
+
+def _table(header: list[str], rows: list[list], left: int = 1) -> str:
+    h = "".join(f"<th class='{'l' if i < left else ''}'>{html.escape(x)}</th>"
+                for i, x in enumerate(header))
+    body = []
+    for r in rows:
+        body.append("<tr>" + "".join(f"<td class='{'l' if i < left else ''}'>{c}</td>"
+                                     for i, c in enumerate(r)) + "</tr>")
+    return f"<table><tr>{h}</tr>{''.join(body)}</table>"
+
+
+def _img(path: Path, alt: str) -> str:
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    return f"<img alt='{html.escape(alt)}' src='data:image/png;base64,{data}'>"
+
+
+def _yes(b: bool) -> str:
+    return "<span class='ok'>yes</span>" if b else "<span class='no'>no</span>"
+
+
+def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
+    from pslc.experiment.config import dump_yaml
+
+    info = summary["info"]
+    by = {(r["condition"], r["class"]): r for r in summary["summary"]}
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'>"
+             f"<title>pslc experiment: {html.escape(config.name)}</title>"
+             f"<style>{CSS}</style></head><body>"]
+    parts.append(f"<h1>Plants don't walk on the street: rules vs network under corruptions"
+                 f"</h1><p class='small'>pslc experiment <b>{html.escape(config.name)}</b>; "
+                 f"{info['train_frames']} training and {info['test_frames']} test frames "
+                 f"({html.escape(config.data.train.source)} / "
+                 f"{html.escape(config.data.test.source)}); "
+                 f"{sum(summary['objects_per_class'].values())} test objects "
+                 f"({', '.join(f'{c}: {n}' for c, n in summary['objects_per_class'].items())})"
+                 f"; total {summary['timings_s'].get('total', 0):.0f} s so far.</p>")
+
+    # --- the paper's comparison
+    parts.append("<h2>The paper's comparison</h2>"
+                 "<p>Mean score of the objects' true class. <b>Network</b>: the fraction of "
+                 "the object's pixels the network predicts as its class. <b>Rules</b>: the MAP "
+                 "value of ISTYPE(object, class) with the learned rules alone, on features "
+                 "measured from the network's prediction of the (corrupted) image. "
+                 "<b>Rules + prior</b>: the same with PRIOR(object, class) = the network's mean "
+                 "class probability inside the object tied to ISTYPE.</p>")
+    rows = []
+    for cls in (*PSL_CLASSES, "all"):
+        row = [html.escape(cls)]
+        for cond in KEY_CONDITIONS:
+            r = by.get((cond, cls))
+            row += [_f(r[f"{m}_mean"]) if r else "–" for m in ("network", "rules", "combined")]
+        rows.append(row)
+    header = ["class"] + [f"{c}: {m}" for c in KEY_CONDITIONS
+                          for m in ("network", "rules", "rules+prior")]
+    parts.append(_table(header, rows))
+    crow = []
+    for c in summary["claims"]:
+        crow.append([html.escape(c["class"]), str(c["objects"]), _f(c["network_drop"]),
+                     _f(c["rules_drop"]), _f(c["combined_drop"]), _yes(c["network_drops"]),
+                     _yes(c["rules_nearly_unaffected"]), html.escape(c["combined_beats_network"]),
+                     _yes(c["combined_beats_network_majority"])])
+    parts.append("<p>The claims, checked per class: drop = clean mean minus the mean over the "
+                 f"corruptions at severity {max(config.conditions.severities)}. "
+                 "<i>Rules nearly unaffected</i>: the rules drop by less than half the "
+                 "network's drop (or by under 0.02). <i>Rules + prior beat the network</i>: in "
+                 "how many corrupted conditions its mean is higher.</p>")
+    parts.append(_table(["class", "objects", "network drop", "rules drop", "rules+prior drop",
+                         "network drops", "rules nearly unaffected",
+                         "rules+prior > network", "in most conditions"], crow))
+
+    figs = summary["figures"]
+    grid = [f for f in figs if f["name"] == "severity_grid"]
+    if grid:
+        parts.append("<h2>Mean score against severity (Fig. 5 and appendix)</h2>")
+        parts.append(_img(fig_dir / grid[0]["png"], grid[0]["title"]))
+    parts.append("<h2>Score histograms (Fig. 4 and appendix)</h2>")
+    for f in figs:
+        if f["kind"] == "histogram":
+            parts.append(f"<h3>{html.escape(f['title'])}</h3>" + _img(fig_dir / f["png"],
+                                                                     f["title"]))
+    parts.append("<h2>Per corruption and class</h2><div class='figs'>")
+    for f in figs:
+        if f["kind"] == "severity":
+            parts.append(_img(fig_dir / f["png"], f["title"]))
+    parts.append("</div>")
+
+    # --- full table
+    parts.append("<h2>Every condition</h2><p>Means of the true class's score, the mean score "
+                 "of the wrong classes, and the accuracy (argmax over the three classes = true "
+                 "class; for the network, an object none of whose pixels is predicted as an "
+                 "object class counts as wrong).</p>")
+    rows = []
+    for r in summary["summary"]:
+        rows.append([html.escape(r["condition"]), html.escape(r["class"]), str(r["objects"]),
+                     *(_f(r[f"{m}_mean"]) for m in ("network", "rules", "combined")),
+                     *(_f(r[f"{m}_wrong_mean"]) for m in ("network", "rules", "combined")),
+                     *(_f(r[f"{m}_accuracy"]) for m in ("network", "rules", "combined"))])
+    parts.append(_table(["condition", "class", "objects", "network", "rules", "rules+prior",
+                         "network wrong", "rules wrong", "rules+prior wrong", "network acc",
+                         "rules acc", "rules+prior acc"], rows, left=2))
+
+    # --- segmentation quality
+    seg = summary["segmentation"]
+    parts.append("<h2>The network</h2>")
+    net = info["network"]
+    meta = net.get("meta") or {}
+    parts.append("<p>" + html.escape(
+        f"source: {net['source']}; width {meta.get('width')}, input {meta.get('input_size')}, "
+        f"{meta.get('n_params')} parameters, {meta.get('steps')} steps "
+        f"({meta.get('epochs_completed')} full epochs) in "
+        f"{_f(meta.get('seconds'), 0)} s on {meta.get('device')}, final loss "
+        f"{_f(meta.get('final_loss'))}" if meta else f"source: {net['source']}") + "</p>")
+    names = [k[4:] for k in seg[0] if k.startswith("iou_")] if seg else []
+    srows = [[html.escape(s["condition"]), _f(s["miou"]), _f(s["pixel_accuracy"]),
+              *(_f(s[f"iou_{n}"], 2) for n in names)] for s in seg]
+    parts.append(_table(["condition", "mIoU", "pixel acc"] + names, srows))
+
+    # --- weights
+    w = info["weights"]
+    parts.append(f"<h2>Rule weights</h2><p>Learned on the training split with ground-truth "
+                 f"observations: {html.escape(str(w['backend']))}, {w['steps']} steps, "
+                 f"{_f(w['seconds'], 1)} s. The rules + prior model uses the same weights and "
+                 f"weight {config.rules.prior_weight:g} on its two PRIOR rules.</p>")
+    wrows = [[str(i + 1), f"<code>{html.escape(' '.join(t.split()))}</code>", _f(a, 4),
+              _f(b, 4)] for i, (t, a, b) in enumerate(zip(w["rules"], w["initial"],
+                                                          w["weights"]))]
+    parts.append(_table(["#", "rule", "initial", "learned"], wrows, left=2))
+    hist = w.get("history") or []
+    if hist:
+        parts.append("<p class='small'>Learning: " + ", ".join(
+            f"step {h.get('step')}: train accuracy {_f(h.get('accuracy'))}"
+            for h in hist[:: max(1, len(hist) // 6)]) + "</p>")
+
+    # --- run facts
+    parts.append("<h2>Run</h2>")
+    st = summary["stages"]
+    parts.append(f"<p>{summary['stages_computed']} stage(s) computed, "
+                 f"{summary['stages_cached']} loaded from the cache.</p>")
+    parts.append(_table(["stage", "key", "cached", "seconds"],
+                        [[html.escape(s["stage"]), f"<code>{s['key']}</code>",
+                          "yes" if s["cached"] else "no", _f(s["seconds"], 1)] for s in st]))
+    parts.append(_table(["phase", "seconds"], [[html.escape(k), _f(v, 1)]
+                                               for k, v in summary["timings_s"].items()]))
+    parts.append("<h2>Configuration</h2><pre>" + html.escape(dump_yaml(config)) + "</pre>")
+    parts.append("<p class='small'>Numbers: objects.csv, scores.csv, summary.csv, "
+                 "segmentation.csv, weights.csv, summary.json; each figure's data is the "
+                 ".json beside its PNG in figures/.</p></body></html>")
+    path.write_text("\n".join(parts), encoding="utf-8")
