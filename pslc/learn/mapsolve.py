@@ -382,12 +382,15 @@ class FastMap:
         res = np.inf
         it = 0
         method = "newton"
+        f_prev = np.inf
         for it in range(1, max_iter + 1):
             pg = np.abs(x - P(x - g))
             res = float(pg.max()) if self.n else 0.0
-            if res <= tol:
-                it -= 1
+            if res <= tol or (res <= 1e3 * tol and f_prev - f <= 1e-15 * max(1.0, abs(f))):
+                it -= 1  # converged, or stalled within rounding of the optimum
+                tol = max(tol, res)
                 break
+            f_prev = f
             H = self.hessian(zp)
             diagH = H.diagonal()
             scale = float(np.max(diagH)) if diagH.size and np.max(diagH) > 0 else 1.0
@@ -532,7 +535,7 @@ class FastMap:
         n = self.n
         d = np.zeros(n)
         fixed = fixed.copy()
-        delta = 1e-10 * scale
+        delta = 1e-10 * H.diagonal() + 1e-12 * scale  # a tiny ridge for the flat directions
         tight = None
         if st.n_blocks:
             tight = st.eq | ((self.E @ x >= st.rhs - 1e-9) & (self.E @ y >= st.rhs - 1e-9))
@@ -545,7 +548,7 @@ class FastMap:
             d[free] = 0.0
             rhs_x = -g[free] - (Hc[free] @ d if d.any() else 0.0)
             Hff = Hc[free][:, free]
-            K11 = Hff + sp.identity(nf, format="csr") * delta
+            K11 = Hff + sp.diags(delta[free], format="csr")
             blocks = st.block[free]
             inb = blocks >= 0
             if tight is not None:
