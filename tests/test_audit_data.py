@@ -213,7 +213,7 @@ def test_paper_data_feasible_with_rule_table(paper_report):
 def test_paper_report_renders(paper_report):
     text = render_text(paper_report)
     assert "hard constraints: feasible" in text and "MAP state: optimal" in text
-    assert re.search(r"^\s+51\s+arith hard", text, re.M)
+    assert re.search(r"^\s+51\s+arith hard", text, re.MULTILINE)
     doc = json.loads(render_json(paper_report))
     assert doc["summary"]["rules"] == 20 and len(doc["rules"]) == 20
     assert {"line", "estimated", "ground", "share", "mean_distance", "violated", "fires"} <= set(doc["rules"][0])

@@ -7,7 +7,12 @@ from pathlib import Path
 import pytest
 
 from pslc.audit import audit, symbolic_diagnostics
-from pslc.audit.symbolic import contradicting_rules, hard_conflicts, never_grounding, unpushed_targets
+from pslc.audit.symbolic import (
+    contradicting_rules,
+    hard_conflicts,
+    never_grounding,
+    unpushed_targets,
+)
 from pslc.model.load import model_from_text
 from pslc.model.schema import Schema
 

@@ -12,7 +12,14 @@ import pytest
 from pslc.cli import main
 from pslc.cli._inputs import load_inputs
 from pslc.data.database import ObjectDatabase
-from pslc.explain import ExplainError, explain, explain_many, parse_atom, related_atoms, stationarity
+from pslc.explain import (
+    ExplainError,
+    explain,
+    explain_many,
+    parse_atom,
+    related_atoms,
+    stationarity,
+)
 from pslc.model.load import model_from_text
 from pslc.pipeline import compile as compile_program
 

@@ -15,8 +15,14 @@ Example:
     ['PSL202', 'PSL203', 'PSL204', 'PSL205', 'PSL304']
 """
 
-from pslc.audit.feasibility import (Conflict, ConflictRow, Feasibility, check_feasibility,
-                                    feasibility_diagnostics, infeasibility_diagnostics)
+from pslc.audit.feasibility import (
+                                    Conflict,
+                                    ConflictRow,
+                                    Feasibility,
+                                    check_feasibility,
+                                    feasibility_diagnostics,
+                                    infeasibility_diagnostics,
+)
 from pslc.audit.report import render_html, render_json, render_report, render_text, to_json_dict
 from pslc.audit.run import AuditReport, audit, audit_data, audit_model
 from pslc.audit.stats import RuleStats

@@ -20,8 +20,15 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from pslc.audit._text import (binding_text, constraint_text, ground_rule_text, linear_text, num,
-                              rule_binding, var_atom)
+from pslc.audit._text import (
+    binding_text,
+    constraint_text,
+    ground_rule_text,
+    linear_text,
+    num,
+    rule_binding,
+    var_atom,
+)
 from pslc.diagnostics import Diagnostic, Label
 from pslc.ground.program import EQ, GroundProgram
 
@@ -248,7 +255,7 @@ def _block_rows(system: _System, items: np.ndarray) -> np.ndarray:
     if m == 0:
         return items
     pattern = sp.csr_matrix((np.ones_like(A.data), A.indices, A.indptr), shape=A.shape)
-    k, lab = connected_components(pattern.T @ pattern, directed=False)
+    _, lab = connected_components(pattern.T @ pattern, directed=False)
     cols = system.columns(items)
     comps = np.unique(lab[cols])
     in_block = np.isin(lab, comps)

@@ -7,8 +7,15 @@ import time
 from dataclasses import dataclass, field
 
 from pslc.audit.feasibility import Feasibility, check_feasibility, feasibility_diagnostics
-from pslc.audit.stats import (RuleStats, base_stats, estimates, ground_stats, map_stats,
-                              never_fire_diagnostics, predicates_without_data)
+from pslc.audit.stats import (
+    RuleStats,
+    base_stats,
+    estimates,
+    ground_stats,
+    map_stats,
+    never_fire_diagnostics,
+    predicates_without_data,
+)
 from pslc.audit.symbolic import symbolic_diagnostics
 from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic, Severity, sort_key

@@ -212,7 +212,7 @@ class _UF:
     def __init__(self):
         self.parent: dict = {}
 
-    def copy(self) -> "_UF":
+    def copy(self) -> _UF:
         u = _UF()
         u.parent = dict(self.parent)
         return u
@@ -560,7 +560,7 @@ def _cluster_conflicts(model: ir.Model, hard: list[ir.Rule]) -> list[Diagnostic]
         if infeasible(members) is None:
             continue
         keep = list(members)
-        for m in list(members):
+        for m in members:
             trial = [x for x in keep if x is not m]
             if len(trial) >= 2 and infeasible(trial) is not None:
                 keep = trial

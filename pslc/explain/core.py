@@ -28,8 +28,15 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from pslc.audit._text import (binding_text, constraint_text, ground_rule_text, num, rule_binding,
-                              rule_source, var_atom)
+from pslc.audit._text import (
+    binding_text,
+    constraint_text,
+    ground_rule_text,
+    num,
+    rule_binding,
+    rule_source,
+    var_atom,
+)
 from pslc.diagnostics import Diagnostic
 from pslc.errors import PslcError
 from pslc.ground.program import EQ
@@ -105,7 +112,8 @@ class Explanation:
 
 # ---------------------------------------------------------------- gradients ----
 def potential_factors(compiled, sol) -> np.ndarray:
-    """Per potential row, d(w φ^p)/dℓ at the optimum (the multiplier for linear hinges)."""
+    """Per potential row, d(w φ^p)/dℓ at the optimum: the gradient for potentials lowered without a
+    slack, the solver's multiplier of `t >= ℓ` for hinges with one, 0 for hinges left out."""
     prog = compiled.program
     inv = compiled.inverse
     w = np.nan_to_num(sol.weights)[prog.pot_rule]
@@ -116,11 +124,9 @@ def potential_factors(compiled, sol) -> np.ndarray:
     linear = slack == -1
     f[linear & ~sq] = w[linear & ~sq]
     f[linear & sq] = 2.0 * w[linear & sq] * lin[linear & sq]
-    hinge = slack >= 0
     hp = inv.hinge_potentials
     if len(hp):  # the solver's multipliers of t >= ℓ: y = 2 w t (squared), y in [0, w] (linear)
         f[hp] = np.asarray(sol.hinge_duals, dtype=float)
-    del hinge
     return f
 
 
@@ -134,7 +140,7 @@ def stationarity(compiled, sol) -> np.ndarray:
 
 
 # ----------------------------------------------------------------- lookups ----
-_ATOM = re.compile(r"^\s*([A-Za-z_]\w*)\s*\((.*)\)\s*$", re.S)
+_ATOM = re.compile(r"^\s*([A-Za-z_]\w*)\s*\((.*)\)\s*$", re.DOTALL)
 
 
 def parse_atom(text: str) -> tuple[str, tuple[str, ...]]:

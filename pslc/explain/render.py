@@ -8,7 +8,6 @@ import math
 from pslc.audit._text import binding_text, num
 from pslc.explain.core import Contribution, Explanation
 
-
 TINY = 1e-9  # pulls and multipliers below this are solver noise: shown as 0
 
 
@@ -60,9 +59,7 @@ def render_text(e: Explanation, top: int | None = None) -> str:
     for c in shown:
         out.append(f"{_signed(c.pull, width)}  {_head(c)}")
         pad = " " * (width + 2)
-        if c.source == "rule":
-            out.append(f"{pad}{c.ground_rule}")
-        elif c.source == "constraint":
+        if c.source == "rule" or c.source == "constraint":
             out.append(f"{pad}{c.ground_rule}")
         if c.binding:
             out.append(f"{pad}{binding_text(c.binding)}")

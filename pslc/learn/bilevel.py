@@ -22,7 +22,7 @@ redundant constraints). Since the MAP state does not depend on the weights' scal
 
 **Outer steps.** Mirror descent on the unit simplex (the MAP state is scale-free, so
 this loses nothing) with Armijo backtracking: a step is taken only if the loss falls,
-so the loss never increases; the step grows by 1.5 after a success and halves on a
+so the loss never increases; the step doubles after a success and halves on a
 failure. It stops after ``steps`` steps, when no step lowers the loss, or when the
 relative improvement over ``patience`` steps is below ``tolerance``.
 """
@@ -149,7 +149,7 @@ def learn_bilevel(problem: LearningProblem, config: LearnConfig, callback: Callb
     recent = [loss]
     for step in range(cfg.steps):
         accepted = False
-        for _ in range(20):
+        for _ in range(cfg.backtracks):
             cand = mirror_step(theta, g, eta)
             xc, lc, dc = evaluate(cand)
             if lc <= loss + 1e-4 * float(np.sum(g * (cand - theta))) and lc <= loss:
@@ -166,7 +166,7 @@ def learn_bilevel(problem: LearningProblem, config: LearnConfig, callback: Callb
         it = Iteration(step, cfg.steps, loss, theta.copy(), movement, float(np.linalg.norm(g)),
                        time.perf_counter() - t0, eta)
         history.append(it)
-        eta *= 1.5
+        eta *= 2.0
         recent.append(loss)
         if callback is not None and callback(it) is False:
             reason = "callback"

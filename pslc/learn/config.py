@@ -32,11 +32,14 @@ METHODS: tuple[str, ...] = ("mle", "mple", "perceptron", "bilevel-mse", "bilevel
 
 # per-method defaults for the fields left unset
 _DEFAULTS: dict[str, dict] = {
-    "mle": dict(steps=25, step_size=0.2, scale_step=True, scale_gradient=True, tolerance=1e-4),
-    "mple": dict(steps=25, step_size=0.2, scale_step=True, scale_gradient=True, tolerance=1e-4),
-    "perceptron": dict(steps=500, step_size=0.1, scale_step=True, scale_gradient=False, tolerance=1e-3),
-    "bilevel-mse": dict(steps=100, step_size=1.0, scale_step=False, scale_gradient=False, tolerance=1e-5),
-    "bilevel-bce": dict(steps=100, step_size=1.0, scale_step=False, scale_gradient=False, tolerance=1e-5),
+    "mle": dict(steps=25, step_size=0.2, scale_step=True, scale_gradient=True, tolerance=1e-4, patience=1),
+    "mple": dict(steps=25, step_size=0.2, scale_step=True, scale_gradient=True, tolerance=1e-4, patience=1),
+    "perceptron": dict(steps=500, step_size=0.1, scale_step=True, scale_gradient=False, tolerance=1e-3,
+                       patience=1),
+    "bilevel-mse": dict(steps=100, step_size=2.0, scale_step=False, scale_gradient=False, tolerance=5e-3,
+                        patience=2),
+    "bilevel-bce": dict(steps=100, step_size=2.0, scale_step=False, scale_gradient=False, tolerance=5e-3,
+                        patience=2),
 }
 
 
@@ -61,6 +64,7 @@ class LearnConfig(BaseModel):
             by more than ``tolerance`` (relative to the largest weight); ``bilevel`` when the
             loss improves by less than ``tolerance`` (relative) over ``patience`` steps.
         patience: steps of little improvement before a bilevel learner stops.
+        backtracks: the most halvings of a bilevel step before it stops ("no-descent").
         seed: seeds everything random (only ``mple_blocks="sampled"`` draws numbers);
             learning is deterministic for a seed.
         solver: ``auto`` (the warm-started projected Newton solver where the program has
@@ -92,7 +96,8 @@ class LearnConfig(BaseModel):
     average: bool = False
     clip_negative: bool = True
     tolerance: float | None = Field(None, ge=0)
-    patience: int = Field(3, ge=1)
+    patience: int | None = Field(None, ge=1)
+    backtracks: int = Field(5, ge=1, le=60)
     seed: int = 0
     solver: Literal["auto", "fast", "clarabel"] = "auto"
     map_tolerance: float = Field(1e-8, gt=0)

@@ -119,7 +119,7 @@ def weight_table(model, result: LearnResult) -> list[dict]:
     return rows
 
 
-def report(model, result: LearnResult, **extra) -> dict:
+def report(model, result: LearnResult, /, **extra) -> dict:
     """A JSON-able summary: settings, weights table, per-step losses, timings."""
     doc = {
         "method": result.method,
