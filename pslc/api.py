@@ -11,6 +11,8 @@ Example:
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import os
 from collections.abc import Iterable
 from pathlib import Path
@@ -90,6 +92,25 @@ def _inferred_note(name: str) -> Diagnostic:
 
 
 # ---------------------------------------------------------------- models ----
+@contextlib.contextmanager
+def _gc_paused():
+    """Pause the cyclic garbage collector over a whole front-end run.
+
+    Parsing, resolving and linting build a large acyclic structure (the AST, the
+    model, the checks' indexes) that reference counting frees when the run ends;
+    a collection in between would only rescan it. Pausing over the whole run,
+    not phase by phase, keeps the collections that a phase's allocations would
+    trigger in the next phase from happening at all.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def _front(source: SourceFile, schema: SchemaArg, rules_path: str | None):
     from pslc.model.resolve import resolve
     from pslc.syntax.parse import parse_source
@@ -117,10 +138,11 @@ def load(path: str | os.PathLike, schema: SchemaArg = None) -> ir.Model:
     source, diags = read_rule_file(path)
     if source is None:
         raise ParseError(diags)
-    model, _, diags = _front(source, schema, os.fspath(path))
-    if any(d.severity is Severity.ERROR for d in diags):
-        raise ParseError(diags)
-    return model
+    with _gc_paused():
+        model, _, diags = _front(source, schema, os.fspath(path))
+        if any(d.severity is Severity.ERROR for d in diags):
+            raise ParseError(diags)
+        return model
 
 
 # --------------------------------------------------------------- linting ----
@@ -136,9 +158,15 @@ def lint_source(source: SourceFile, schema: SchemaArg = None,
                 config: PslcConfig | LintConfig | None = None,
                 rules_path: str | None = None) -> list[Diagnostic]:
     """Lint an already read source file (see :func:`lint_text`)."""
+    cfg = _config_for(config, rules_path)
+    with _gc_paused():  # the model is freed (by reference counting) before it resumes
+        return _lint_front(source, schema, cfg, rules_path)
+
+
+def _lint_front(source: SourceFile, schema: SchemaArg, cfg: PslcConfig,
+                rules_path: str | None) -> list[Diagnostic]:
     from pslc.lint import lint_model
 
-    cfg = _config_for(config, rules_path)
     model, decls, diags = _front(source, schema, rules_path)
     return lint_model(model, diags, cfg, schema=decls)
 

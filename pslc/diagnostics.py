@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import enum
 import json
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Iterable, Sequence
 
 from pslc.source import SourceFile, Span
@@ -56,10 +56,7 @@ class Diagnostic:
 
     def __post_init__(self) -> None:
         if self.severity is None:
-            from pslc.codes import lookup
-
-            code = lookup(self.code)
-            object.__setattr__(self, "severity", code.severity if code else Severity.ERROR)
+            object.__setattr__(self, "severity", _severity_of(self.code))
 
     # -- location ---------------------------------------------------------
     @property
@@ -110,8 +107,56 @@ class DiagnosticSink:
 
 
 def sort_key(d: Diagnostic) -> tuple:
-    line, col, _, _ = d.location()
-    return (d.file or "", line or 0, col or 0, d.code)
+    """``(file, line, column, code)``: the order diagnostics are reported in."""
+    source = d.source
+    if source is not None:
+        span = d.span
+        if span is not None:  # as ``d.location()``, without the end position
+            line, col = source.line_col(span.start)
+            return (source.name or "", line, col, d.code)
+        return (source.name or "", d.line or 0, d.column or 0, d.code)
+    return (d.path or "", d.line or 0, d.column or 0, d.code)
+
+
+_FIELDS = ("code", "message", "severity", "source", "span", "label", "labels", "help", "notes",
+           "path", "line", "column")
+
+
+_SEVERITY: dict[str, Severity] = {}
+
+
+def _severity_of(code: str) -> Severity:
+    """The severity ``Diagnostic.__post_init__`` gives ``code`` (memoised)."""
+    sev = _SEVERITY.get(code)
+    if sev is None:
+        from pslc.codes import lookup
+
+        found = lookup(code)
+        sev = found.severity if found else Severity.ERROR
+        if len(_SEVERITY) < 4096:
+            _SEVERITY[code] = sev
+    return sev
+
+
+def make_diagnostic(code: str, message: str, source: SourceFile | None, span: Span | None,
+                    label: str = "", labels: tuple[Label, ...] = (), help: str | None = None,
+                    notes: tuple[str, ...] = ()) -> Diagnostic:
+    """``Diagnostic(code, message, source=source, span=span, label=..., labels=..., help=...,
+    notes=...)``: the same object, built without the frozen dataclass's per-field
+    ``__setattr__`` calls (the linter makes tens of thousands)."""
+    d = _new_object(Diagnostic)
+    d.__dict__.update({"code": code, "message": message, "severity": _severity_of(code),
+                       "source": source, "span": span, "label": label, "labels": labels,
+                       "help": help, "notes": notes, "path": None, "line": None, "column": None})
+    return d
+
+
+_new_object = object.__new__
+if tuple(f.name for f in fields(Diagnostic)) != _FIELDS or "__slots__" in Diagnostic.__dict__:
+    def make_diagnostic(code, message, source, span, label="", labels=(), help=None,  # noqa: F811
+                        notes=()):  # pragma: no cover - only if the fields change
+        return Diagnostic(code, message, source=source, span=span, label=label, labels=labels,
+                          help=help, notes=notes)
 
 
 # -- renderers ------------------------------------------------------------------

@@ -31,7 +31,7 @@ class SolverConfig(BaseModel):
                                     "or choose by size (auto)")
     threads: int = Field(default_factory=lambda: min(2, os.cpu_count() or 1), ge=1,
                          description="worker processes for independent blocks")
-    block_size: int = Field(500, ge=1, description="merge independent blocks into solves of about "
+    block_size: int = Field(1500, ge=1, description="merge independent blocks into solves of about "
                                                     "this many variables")
     iterative_refinement: bool = Field(
         False, description="Clarabel's iterative refinement of each KKT solve; off is about a third "
@@ -85,7 +85,8 @@ def solve_conic(cp: ConicProgram, config: SolverConfig | None = None) -> RawResu
     if cp.n_nonneg:
         cones.append(clarabel.NonnegativeConeT(cp.n_nonneg))
     t0 = time.perf_counter()
-    solver = clarabel.DefaultSolver(cp.P, cp.q, cp.A, cp.b, cones, settings)
+    A = cp.A if cp.A.format == "csc" else cp.A.tocsc()
+    solver = clarabel.DefaultSolver(cp.P, cp.q, A, cp.b, cones, settings)
     sol = solver.solve()
     raw = str(sol.status)
     status = STATUS_MAP.get(raw.split(".")[-1], Status.NUMERICAL_ERROR)

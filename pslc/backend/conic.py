@@ -27,7 +27,7 @@ from pslc.ground.program import EQ, GroundProgram
 class ConicProgram:
     P: sp.csc_matrix  # upper triangular
     q: np.ndarray
-    A: sp.csc_matrix
+    A: sp.csr_matrix  # Clarabel gets a CSC copy
     b: np.ndarray
     n_zero: int  # rows in the zero cone
     n_nonneg: int  # rows in the non-negative cone
@@ -109,9 +109,9 @@ def lower(prog: GroundProgram, weights: np.ndarray | None = None) -> tuple[Conic
     hinge = prog.pot_hinge & (lo < 0)
     never = prog.pot_hinge & (hi <= 0)
     hinge &= ~never
-    hinge_rows = np.flatnonzero(hinge)
+    hinge_rows = np.flatnonzero(hinge).astype(np.int32 if m < 2**31 else np.int64)
     h = len(hinge_rows)
-    slack = np.full(m, -1, dtype=np.int64)
+    slack = np.full(m, -1, dtype=np.int32 if n + h < 2**31 else np.int64)
     slack[never] = -2
     slack[hinge_rows] = n + np.arange(h)
     eq = np.flatnonzero(prog.con_sense == EQ)
@@ -120,16 +120,39 @@ def lower(prog: GroundProgram, weights: np.ndarray | None = None) -> tuple[Conic
     linear_hinge = prog.pot_power[hinge_rows] == 1
     n_t = int(linear_hinge.sum())
 
-    def pad(mat: sp.csr_matrix) -> sp.csr_matrix:
-        return sp.hstack([mat, sp.csr_matrix((mat.shape[0], h))], format="csr")
+    # A is assembled once from COO parts (no intermediate stacked copies)
+    parts_r, parts_c, parts_v = [], [], []
+    row0 = 0
 
-    A_eq = pad(prog.con_matrix[eq])
-    A_le = pad(prog.con_matrix[le])
-    A_h = sp.hstack([A_pot[hinge_rows], -sp.identity(h, format="csr")], format="csr")
-    t_rows = -sp.identity(h, format="csr")[np.flatnonzero(linear_hinge)]
-    A_t = sp.hstack([sp.csr_matrix((n_t, n)), t_rows], format="csr")
-    eye_x = sp.hstack([sp.identity(n, format="csr"), sp.csr_matrix((n, h))], format="csr")
-    A = sp.vstack([A_eq, A_le, A_h, A_t, -eye_x, eye_x], format="csc")
+    def add_rows(mat: sp.csr_matrix) -> None:
+        nonlocal row0
+        coo = mat.tocoo()
+        parts_r.append(coo.row.astype(np.int32) + np.int32(row0))
+        parts_c.append(coo.col.astype(np.int32))
+        parts_v.append(coo.data)
+        row0 += mat.shape[0]
+
+    def add_diag(cols: np.ndarray, value: float) -> None:
+        nonlocal row0
+        parts_r.append(row0 + np.arange(len(cols), dtype=np.int32))
+        parts_c.append(cols.astype(np.int32))
+        parts_v.append(np.full(len(cols), value))
+        row0 += len(cols)
+
+    add_rows(prog.con_matrix[eq])
+    add_rows(prog.con_matrix[le])
+    r_hinge = row0
+    add_rows(A_pot[hinge_rows])  # a·x - t <= -c
+    parts_r.append(r_hinge + np.arange(h, dtype=np.int32))
+    parts_c.append(n + np.arange(h, dtype=np.int32))
+    parts_v.append(np.full(h, -1.0))
+    add_diag(n + np.flatnonzero(linear_hinge), -1.0)  # -t <= 0 (linear hinges)
+    add_diag(np.arange(n), -1.0)  # -x <= 0
+    add_diag(np.arange(n), 1.0)  # x <= 1
+    # CSR: the block split slices rows; a whole solve converts to CSC on the fly
+    A = sp.csr_matrix((np.concatenate(parts_v), (np.concatenate(parts_r), np.concatenate(parts_c))),
+                      shape=(row0, nz))
+    del parts_r, parts_c, parts_v
     b = np.concatenate([prog.con_rhs[eq], prog.con_rhs[le], -prog.pot_constant[hinge_rows],
                         np.zeros(n_t), np.zeros(n), np.ones(n)])
     r_h = len(eq) + len(le)

@@ -17,17 +17,24 @@ _STATUS_ORDER = [Status.OPTIMAL, Status.OPTIMAL_INACCURATE, Status.ITERATION_LIM
 
 
 def column_components(cp: ConicProgram) -> tuple[int, np.ndarray]:
-    """Connected components of the conic variables (linked through rows of A or P)."""
+    """Connected components of the conic variables, linked through rows of A or entries of P.
+
+    Each row links its columns to its first column (a star), so the graph has one
+    edge per nonzero; forming AᵀA instead would cost far more memory than the program.
+    """
     from scipy.sparse.csgraph import connected_components
 
-    A = cp.A.tocsr()
-    pattern = sp.csr_matrix((np.ones_like(A.data), A.indices, A.indptr), shape=A.shape)
-    adj = (pattern.T @ pattern)
-    if cp.P.nnz:
-        Pp = cp.P.copy()
-        Pp.data = np.ones_like(Pp.data)
-        adj = adj + Pp + Pp.T
-    return connected_components(adj, directed=False)
+    A = cp.A if cp.A.format == "csr" else cp.A.tocsr()
+    n_cols = A.shape[1]
+    lengths = np.diff(A.indptr)
+    first = A.indices[A.indptr[:-1][lengths > 0]]
+    src = np.repeat(first, lengths[lengths > 0])
+    P = sp.coo_matrix(cp.P)
+    off = P.row != P.col
+    src = np.concatenate([src, P.row[off].astype(src.dtype)])
+    dst = np.concatenate([A.indices, P.col[off].astype(A.indices.dtype)])
+    graph = sp.csr_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(n_cols, n_cols))
+    return connected_components(graph, directed=False)
 
 
 def _take(mat: sp.csr_matrix, rows: np.ndarray, newcol: np.ndarray, ncols: int) -> sp.csc_matrix:
@@ -42,6 +49,7 @@ def _take(mat: sp.csr_matrix, rows: np.ndarray, newcol: np.ndarray, ncols: int) 
 def _groups(comp: np.ndarray, n_comp: int, target: int) -> np.ndarray:
     """Merge components into groups of about ``target`` columns (fewer, larger solves)."""
     sizes = np.bincount(comp, minlength=n_comp)
+    # consecutive components fill a group until it would exceed the target
     group_of = np.empty(n_comp, dtype=np.int64)
     g, acc = 0, 0
     for k in range(n_comp):
@@ -52,53 +60,61 @@ def _groups(comp: np.ndarray, n_comp: int, target: int) -> np.ndarray:
     return group_of
 
 
-def _subproblems(cp: ConicProgram, target: int):
-    n_comp, comp = column_components(cp)
-    grp_of = _groups(comp, n_comp, target)
-    col_grp = grp_of[comp]
-    n_grp = int(col_grp.max()) + 1 if len(col_grp) else 0
-    A = cp.A.tocsr()
-    P = cp.P.tocsr()
-    row_grp = col_grp[A.indices[A.indptr[:-1]]]
-    order_cols = np.argsort(col_grp, kind="stable")
-    col_bounds = np.searchsorted(col_grp[order_cols], np.arange(n_grp + 1))
-    newcol = np.empty(cp.n_vars, dtype=np.int64)
-    for k in range(n_grp):
-        cols = order_cols[col_bounds[k]:col_bounds[k + 1]]
-        newcol[cols] = np.arange(len(cols))
-    order_rows = np.argsort(row_grp, kind="stable")  # keeps zero-cone rows first within a group
-    row_bounds = np.searchsorted(row_grp[order_rows], np.arange(n_grp + 1))
-    out = []
-    for k in range(n_grp):
-        cols = order_cols[col_bounds[k]:col_bounds[k + 1]]
-        rows = order_rows[row_bounds[k]:row_bounds[k + 1]]
-        n_zero = int(np.sum(rows < cp.n_zero))
-        sub = ConicProgram(sp.triu(_take(P, cols, newcol, len(cols)), format="csc"), cp.q[cols],
-                           _take(A, rows, newcol, len(cols)), cp.b[rows], n_zero, len(rows) - n_zero)
-        out.append((cols, rows, sub))
-    return out, n_comp
+class Partition:
+    """The program cut into independent groups; sub-problems are built on demand."""
+
+    def __init__(self, cp: ConicProgram, target: int):
+        self.cp = cp
+        self.n_components, comp = column_components(cp)
+        col_grp = _groups(comp, self.n_components, target)[comp]
+        self.n = int(col_grp.max()) + 1 if len(col_grp) else 0
+        self.A = cp.A if cp.A.format == "csr" else cp.A.tocsr()
+        self.P = cp.P.tocsr()
+        row_grp = col_grp[self.A.indices[self.A.indptr[:-1]]]
+        self.order_cols = np.argsort(col_grp, kind="stable")
+        self.col_bounds = np.searchsorted(col_grp[self.order_cols], np.arange(self.n + 1))
+        # position of every column inside its group
+        self.newcol = np.empty(cp.n_vars, dtype=np.int32)
+        self.newcol[self.order_cols] = np.arange(cp.n_vars) - np.repeat(
+            self.col_bounds[:-1], np.diff(self.col_bounds))
+        self.order_rows = np.argsort(row_grp, kind="stable")  # zero-cone rows stay first in a group
+        self.row_bounds = np.searchsorted(row_grp[self.order_rows], np.arange(self.n + 1))
+
+    def columns(self, k: int) -> np.ndarray:
+        return self.order_cols[self.col_bounds[k]:self.col_bounds[k + 1]]
+
+    def rows(self, k: int) -> np.ndarray:
+        return self.order_rows[self.row_bounds[k]:self.row_bounds[k + 1]]
+
+    def sub(self, k: int) -> ConicProgram:
+        cols, rows = self.columns(k), self.rows(k)
+        n_zero = int(np.sum(rows < self.cp.n_zero))
+        return ConicProgram(sp.triu(_take(self.P, cols, self.newcol, len(cols)), format="csc"), self.cp.q[cols],
+                            _take(self.A, rows, self.newcol, len(cols)), self.cp.b[rows], n_zero,
+                            len(rows) - n_zero)
 
 
 _SHARED: dict = {}
 
 
 def _solve_range(bounds: tuple[int, int]) -> list[RawResult]:
-    parts, config = _SHARED["parts"], _SHARED["config"]
-    return [solve_conic(parts[k][2], config) for k in range(*bounds)]
+    part, config = _SHARED["part"], _SHARED["config"]
+    return [solve_conic(part.sub(k), config) for k in range(*bounds)]
 
 
 def _solve_split(cp: ConicProgram, config: SolverConfig) -> tuple[RawResult, int]:
     t0 = time.perf_counter()
-    parts, n_comp = _subproblems(cp, config.block_size)
+    part = Partition(cp, config.block_size)
     x = np.zeros(cp.n_vars)
     z = np.zeros(cp.A.shape[0])
-    workers = min(config.threads, len(parts))
+    workers = min(config.threads, part.n)
     if workers > 1:
         import multiprocessing as mp
 
-        # the forked workers inherit the sub-problems; only index ranges and results travel
-        _SHARED.update(parts=parts, config=config)
-        edges = np.linspace(0, len(parts), 4 * workers + 1).astype(int)
+        # forked workers inherit the partition and build their own sub-problems;
+        # only index ranges and results travel
+        _SHARED.update(part=part, config=config)
+        edges = np.linspace(0, part.n, 4 * workers + 1).astype(int)
         ranges = [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
         try:
             with mp.get_context("fork").Pool(workers) as pool:
@@ -106,15 +122,15 @@ def _solve_split(cp: ConicProgram, config: SolverConfig) -> tuple[RawResult, int
         finally:
             _SHARED.clear()
     else:
-        results = [solve_conic(sub, config) for _, _, sub in parts]
+        results = (solve_conic(part.sub(k), config) for k in range(part.n))
     iters, worst = 0, Status.OPTIMAL
-    for (cols, rows, _), res in zip(parts, results):
-        x[cols] = res.x
-        z[rows] = res.z
+    for k, res in enumerate(results):
+        x[part.columns(k)] = res.x
+        z[part.rows(k)] = res.z
         iters = max(iters, res.iterations)
         if _STATUS_ORDER.index(res.status) > _STATUS_ORDER.index(worst):
             worst = res.status
-    return RawResult(worst, x, z, iters, time.perf_counter() - t0, worst.value), n_comp
+    return RawResult(worst, x, z, iters, time.perf_counter() - t0, worst.value), part.n_components
 
 
 def solve_lowered(prog: GroundProgram, cp: ConicProgram, inv: InverseData, weights: np.ndarray,

@@ -64,8 +64,12 @@ def _by_name() -> dict[str, Code]:
     return {c.name: c for c in registry().values()}
 
 
+@functools.lru_cache(maxsize=4096)
 def lookup(code_or_name: str) -> Code | None:
-    """Find a code by its code (``PSL201``) or its name (``singleton-variable``)."""
+    """Find a code by its code (``PSL201``) or its name (``singleton-variable``).
+
+    Memoised: every diagnostic looks up its code (the registry never changes).
+    """
     key = code_or_name.strip()
     return registry().get(key.upper()) or _by_name().get(key.lower())
 

@@ -82,11 +82,20 @@ class DataConfig(_Strict):
 class NetworkTrainConfig(_Strict):
     """ERFNet training (pslc.vision.train.TrainConfig; unlisted fields keep its defaults)."""
 
-    epochs: int = Field(40, ge=1, description="Planned epochs (the budget may stop earlier).")
+    epochs: int = Field(60, ge=1, description="Planned epochs (the budget may stop earlier).")
     batch_size: int = Field(8, ge=1)
-    lr: float = Field(5e-4, gt=0, description="Adam learning rate (the paper's recipe).")
+    lr: float = Field(2e-3, gt=0,
+                      description="Adam learning rate (the paper's recipe has 5e-4 for 200 "
+                                  "epochs; a few CPU minutes need a larger one).")
     input_size: tuple[int, int] = Field(
-        (128, 256), description="Network input (height, width), multiples of 8.")
+        (128, 256), description="Network input (height, width) in training, multiples of 8.")
+    crops: bool = Field(
+        True, description="Train on crops of `input_size` cut from the frames at their own "
+                          "resolution (half of them centred on a pedestrian, sign or signal) "
+                          "and predict at the frames' resolution; false: whole frames resized "
+                          "to `input_size` for training and prediction. ERFNet has no skip "
+                          "connections: at half resolution the small objects vanish.")
+    crops_per_frame: int = Field(2, ge=1, le=16, description="Crops cut from each frame.")
     width: float = Field(0.5, gt=0, le=1.0,
                          description="ERFNet channel multiplier (1.0 = the paper's network; "
                                      "0.5 learns much more within a CPU budget).")
@@ -94,6 +103,9 @@ class NetworkTrainConfig(_Strict):
         330.0, gt=0, description="Wall-clock budget of training (null: no limit).")
     poly_by: Literal["epoch", "budget"] = Field(
         "budget", description="Poly learning-rate decay over the epochs or over the budget.")
+    class_weight_c: float = Field(
+        1.02, gt=1.0, description="c of the class weights 1/ln(c + p_k) (ERFNet: 1.10); "
+                                  "smaller weighs the rare object classes more.")
     seed: int = 0
 
     def train_config(self, device: str, num_threads: int | None):
@@ -103,7 +115,8 @@ class NetworkTrainConfig(_Strict):
         return TrainConfig(epochs=self.epochs, batch_size=self.batch_size, lr=self.lr,
                            input_size=self.input_size, width=self.width,
                            max_seconds=self.max_seconds, poly_by=poly, seed=self.seed,
-                           device=device, num_threads=num_threads)
+                           class_weight_c=self.class_weight_c, device=device,
+                           num_threads=num_threads)
 
 
 class NetworkConfig(_Strict):
@@ -120,6 +133,17 @@ class NetworkConfig(_Strict):
                           "(source: predictions; see pslc.vision.predictions).")
     train: NetworkTrainConfig = Field(default_factory=NetworkTrainConfig)
     batch_size: int = Field(8, ge=1, description="Images per forward pass at prediction.")
+    predict_size: tuple[int, int] | None = Field(
+        None, description="Network input (height, width) at prediction, multiples of 8 "
+                          "(null: the frame's size for a network trained on crops, else the "
+                          "training input size).")
+
+    @field_validator("predict_size")
+    @classmethod
+    def _mult8(cls, value: tuple[int, int] | None) -> tuple[int, int] | None:
+        if value is not None and (value[0] < 8 or value[1] < 8 or value[0] % 8 or value[1] % 8):
+            raise ValueError("predict_size must be positive multiples of 8")
+        return value
 
     @model_validator(mode="after")
     def _paths(self) -> NetworkConfig:
@@ -236,14 +260,14 @@ class ExperimentConfig(_Strict):
 
 QUICK_OVERRIDES: dict[str, Any] = {
     "name": "quick",
-    "data": {"train": {"source": "generated", "count": 48, "seed": 0, "size": [128, 256]},
-             "test": {"source": "generated", "count": 8, "seed": 1, "size": [128, 256]}},
-    "network": {"train": {"epochs": 12, "batch_size": 8, "input_size": [64, 128],
-                          "width": 0.25, "max_seconds": 25.0}},
+    "data": {"train": {"source": "generated", "count": 40, "seed": 0, "size": [256, 512]},
+             "test": {"source": "generated", "count": 6, "seed": 1, "size": [256, 512]}},
+    "network": {"train": {"epochs": 30, "input_size": [128, 256], "width": 0.25,
+                          "max_seconds": 45.0}},
     "learn": {"method": "mle", "steps": 10},
 }
-"""What ``--quick`` changes: few small scenes, a quarter-width ERFNet at 64x128 for at
-most 25 s, 10 learning steps. All 4 corruptions x 5 severities still run."""
+"""What ``--quick`` changes: 40 training and 6 test scenes, a quarter-width ERFNet
+trained for at most 45 s, 10 learning steps. All 4 corruptions x 5 severities run."""
 
 
 def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -356,9 +380,33 @@ def load_config(path: str | Path | None = None, quick: bool = False) -> Experime
     return validate(merged, str(p))
 
 
-def dump_yaml(config: ExperimentConfig) -> str:
-    """The configuration as YAML (every key)."""
+def dump_yaml(config: ExperimentConfig, own_keys_only: bool = False) -> str:
+    """The configuration as YAML (every key).
+
+    ``own_keys_only`` writes ``learn`` and ``scenes`` (the settings of pslc.learn and
+    pslc.scenes, documented there) only where they differ from their defaults, as the
+    preset files in ``configs/`` do.
+    """
     import yaml
 
-    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False,
-                          default_flow_style=None, width=100)
+    data = config.model_dump(mode="json")
+    if own_keys_only:
+        from pslc.learn.config import LearnConfig
+
+        for key, default in (("learn", LearnConfig()), ("scenes", SceneConfig())):
+            data[key] = _diff(data[key], default.model_dump(mode="json"))
+        data["learn"].setdefault("method", config.learn.method)
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=False, width=100)
+
+
+def _diff(value: dict, default: dict) -> dict:
+    out = {}
+    for k, v in value.items():
+        d = default.get(k)
+        if isinstance(v, dict) and isinstance(d, dict):
+            sub = _diff(v, d)
+            if sub:
+                out[k] = sub
+        elif v != d:
+            out[k] = v
+    return out

@@ -69,7 +69,7 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
                  f"{html.escape(config.data.test.source)}); "
                  f"{sum(summary['objects_per_class'].values())} test objects "
                  f"({', '.join(f'{c}: {n}' for c, n in summary['objects_per_class'].items())})"
-                 f"; total {summary['timings_s'].get('total', 0):.0f} s so far.</p>")
+                 f"; {summary['timings_s'].get('total', 0):.0f} s to compute.</p>")
 
     # --- the paper's comparison
     parts.append("<h2>The paper's comparison</h2>"

@@ -143,39 +143,49 @@ def stage_network(ctx: Context):
 
     if cfg.runtime.num_threads:
         torch.set_num_threads(cfg.runtime.num_threads)
+    scale = None
     if net.source == "checkpoint":
         path = Path(net.checkpoint)
         key = content_hash("checkpoint", file_hash(path))
         model, meta = load_checkpoint(path, device="cpu")
         info = {"source": "checkpoint", "path": str(path), "meta": _meta_summary(meta)}
     else:
-        tc = net.train.train_config(_device(cfg), cfg.runtime.num_threads)
-        key = content_hash("network", ctx.train.identity(), tc.model_dump(mode="json",
-                                                                        exclude={"device",
-                                                                                 "num_threads"}))
+        tt = net.train
+        tc = tt.train_config(_device(cfg), cfg.runtime.num_threads)
+        key = content_hash("network", ctx.train.identity(), tt,
+                           tc.model_dump(mode="json", exclude={"device", "num_threads"}))
 
         def compute(folder: Path):
+            from pslc.experiment.network import training_crops
             from pslc.vision.train import train_segmenter
 
             frames = ctx.train.frames(ctx.progress)
             images = np.stack([f.rgb for f in frames])
             labels = np.stack([f.labels13 for f in frames])
+            if tt.crops:
+                images, labels = training_crops(images, labels, tt.input_size,
+                                                tt.crops_per_frame, tt.seed)
             bar = None if ctx.quiet else _train_bar(tc)
-            cb = bar.update if bar is not None else None
             try:
-                model, report = train_segmenter(images, labels, list(NAMES), tc, cb)
+                model, report = train_segmenter(images, labels, list(NAMES), tc,
+                                                bar.update if bar is not None else None)
             finally:
                 if bar is not None:
                     bar.close()
             save_checkpoint(folder / "erfnet.pt", model, list(NAMES), tuple(tc.input_size),
                             tc, report)
+            frame = frames[0].shape
+            s = 1.0 if tt.crops else tc.input_size[0] / frame[0]
+            (folder / "network.json").write_text(json.dumps({"predict_scale": s}) + "\n")
             return None
 
         ctx.cache.run("network", key, compute, lambda f: None)
-        model, meta = load_checkpoint(ctx.cache.folder("network", key) / "erfnet.pt",
-                                      device="cpu")
-        info = {"source": "train", "checkpoint": str(ctx.cache.folder("network", key) /
-                                                     "erfnet.pt"), "meta": _meta_summary(meta)}
+        folder = ctx.cache.folder("network", key)
+        model, meta = load_checkpoint(folder / "erfnet.pt", device="cpu")
+        scale = json.loads((folder / "network.json").read_text())["predict_scale"]
+        info = {"source": "train", "checkpoint": str(folder / "erfnet.pt"),
+                "meta": _meta_summary(meta), "crops": tt.crops}
+    from pslc.experiment.network import predict_input
     from pslc.vision.train import predict_proba, resolve_device
 
     dev = resolve_device(cfg.runtime.device)
@@ -187,14 +197,25 @@ def stage_network(ctx: Context):
         raise DataError(Diagnostic(
             "PSL611", f"the network's classes {model.class_names} are not the 13 group13 "
                       "classes the experiment needs", path=info.get("path")))
+    trained = tuple(meta.get("input_size") or ()) or None
+    info["predict_scale"] = scale
 
     def predict(cond: str, frames, rgbs):
-        sizes = {f.shape for f in frames}
-        if len(sizes) == 1:
-            return list(predict_proba(model, np.stack(rgbs), batch_size=net.batch_size,
-                                      device=dev))
-        return [predict_proba(model, r[None], device=dev)[0] for r in rgbs]
+        out = []
+        groups: dict = {}
+        for i, f in enumerate(frames):
+            groups.setdefault(f.shape, []).append(i)
+        res: dict = {}
+        for shape, idx in groups.items():
+            size = predict_input(shape, net.predict_size, scale, trained)
+            probs = predict_proba(model, np.stack([rgbs[i] for i in idx]),
+                                  batch_size=net.batch_size, device=dev, input_size=size)
+            for i, p in zip(idx, probs):
+                res[i] = p
+        out = [res[i] for i in range(len(frames))]
+        return out
 
+    info["predict_size"] = list(net.predict_size) if net.predict_size else None
     return predict, key, info
 
 
@@ -483,6 +504,7 @@ def run_experiment(config: ExperimentConfig, out: str | Path, *, resume: bool = 
     log(f"conditions: {len(conds)} (predict {t_pred:.1f} s, inference {t_inf:.1f} s)")
 
     t = time.perf_counter()
+    ctx.timings["total"] = t - t_start          # provisional: before the outputs
     info = {"network": net_info, "train_objects": train_counts, "weights": weights,
             "prior_weights": _nan_list(w_prior),
             "prior_rules": [m_prior.rule_text(r) for r in m_prior.rules],

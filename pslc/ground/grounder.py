@@ -230,6 +230,14 @@ class _Context:
             source=self.model.source, span=atom.span))
 
 
+def _may_be_same_atom(a: ir.RAtom, b: ir.RAtom) -> bool:
+    """Whether two atoms of a rule can ground to the same atom (same predicate, no clashing constants)."""
+    if a.predicate != b.predicate or a.is_special:
+        return False
+    return all(not (x.kind == ir.ArgKind.CONST and y.kind == ir.ArgKind.CONST and x.value != y.value)
+               for x, y in zip(a.args, b.args))
+
+
 def estimate(rels: list[Relation]) -> float:
     """Join size estimate: |R1| * prod |Ri| / distinct(shared vars in Ri) (uniformity)."""
     if not rels:
@@ -262,8 +270,24 @@ def _ground_logical(ctx: _Context, rule: ir.LogicalRule):
         return None
     for sa in n_spec:  # a true comparison in N satisfies the rule
         rel = rel.select(~ctx.special_true(sa, rel))
+    if len(rel) <= CHUNK:
+        return _logical_rows(ctx, rule, p_std, n_std, rel)
+    # bounded memory: the per-literal lookups of a large rule run over slices of its bindings
+    parts = [_logical_rows(ctx, rule, p_std, n_std, Relation(rel.vars, rel.data[i:i + CHUNK]))
+             for i in range(0, len(rel), CHUNK)]
+    parts = [p for p in parts if p is not None]
+    if not parts:
+        return None
+    return (sp.vstack([p[0] for p in parts], format="csr"), np.concatenate([p[1] for p in parts]),
+            np.concatenate([p[2] for p in parts]), parts[0][3])
+
+
+CHUNK = 1 << 16
+
+
+def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relation):
+    """Ground rows of a logical rule for the bindings in ``rel``."""
     nvars = len(rule.variables)
-    rel = Relation(rel.vars, rel.data)
     n = len(rel)
     keep = np.ones(n, dtype=bool)
     const = np.full(n, 1.0 - len(p_std))
@@ -299,36 +323,30 @@ def _ground_logical(ctx: _Context, rule: ir.LogicalRule):
                     for i in np.flatnonzero(miss)[:3]:
                         ctx.missing_target(rule, atom, args[i])
     keep &= ~unlisted
+    if n_lit >= 2:
+        # tautology: one free atom as a positive and a negative literal; only pairs of
+        # literals over the same predicate whose constants agree can be that atom
+        for atom_p, sign_p, kind_p, var_p, _, _ in entries:
+            if sign_p < 0:
+                continue
+            for atom_n, sign_n, kind_n, var_n, _, _ in entries:
+                if sign_n > 0 or not _may_be_same_atom(atom_p, atom_n):
+                    continue
+                keep &= ~((kind_p == AtomIndex.FREE) & (kind_n == AtomIndex.FREE) & (var_p == var_n))
     rows_idx = np.flatnonzero(keep)
     if len(rows_idx) == 0:
         return None
-    # COO of free atoms
+    # COO of the free atoms of the kept rows (rows renumbered 0..)
     r_list, c_list, v_list = [], [], []
+    m_rows = np.arange(len(rows_idx), dtype=np.int32)
     for atom, sign, kind, var, args, closed in entries:
-        f = keep & (kind == AtomIndex.FREE)
-        r_list.append(np.flatnonzero(f))
-        c_list.append(var[f])
+        f = kind[rows_idx] == AtomIndex.FREE
+        r_list.append(m_rows[f])
+        c_list.append(var[rows_idx][f].astype(np.int32))
         v_list.append(np.full(int(f.sum()), sign))
-    rr = np.concatenate(r_list)
-    cc = np.concatenate(c_list)
-    vv = np.concatenate(v_list)
-    if n_lit >= 2:
-        # tautology: the same free atom with both signs
-        key = rr.astype(np.int64) * (ctx.atoms.n + 1) + cc
-        order = np.argsort(key, kind="stable")
-        ks, vs = key[order], vv[order]
-        same = ks[1:] == ks[:-1]
-        opposite = same & (vs[1:] != vs[:-1])
-        if opposite.any():
-            bad_rows = np.unique(rr[order][1:][opposite])
-            keep[bad_rows] = False
-            sel = keep[rr]
-            rr, cc, vv = rr[sel], cc[sel], vv[sel]
-            rows_idx = np.flatnonzero(keep)
-    # renumber rows
-    new_id = np.full(n, -1, dtype=np.int64)
-    new_id[rows_idx] = np.arange(len(rows_idx))
-    mat = sp.csr_matrix((vv, (new_id[rr], cc)), shape=(len(rows_idx), ctx.atoms.n))
+    mat = sp.csr_matrix((np.concatenate(v_list), (np.concatenate(r_list), np.concatenate(c_list))),
+                        shape=(len(rows_idx), ctx.atoms.n))
+    del r_list, c_list, v_list
     mat.sum_duplicates()
     binding = np.empty((len(rows_idx), nvars), dtype=np.int32)
     for j, v in enumerate(rel.vars):
@@ -502,7 +520,7 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
             mat, const, binding, hinge = out
             bindings.append(binding)
             m = mat.shape[0]
-            b = np.arange(m)
+            b = np.arange(m, dtype=np.int32)
             if rule.is_hard:
                 cons.append((mat, -const, np.full(m, LE, np.int8), rule.index, b))
             else:
@@ -515,7 +533,7 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
             mat, rhs, binding = out
             bindings.append(binding)
             m = mat.shape[0]
-            b = np.arange(m)
+            b = np.arange(m, dtype=np.int32)
             cmp = rule.comparator
             if rule.is_hard:
                 if cmp == ">=":
@@ -534,7 +552,23 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
     empty = sp.csr_matrix((0, n))
 
     def stack(mats):
-        return sp.vstack(mats, format="csr") if mats else empty
+        """Stack CSR blocks, releasing each block's arrays as they are copied."""
+        if not mats:
+            return empty
+        nnz = [m.nnz for m in mats]
+        rows = [m.shape[0] for m in mats]
+        data = np.concatenate([m.data for m in mats])
+        for m in mats:
+            m.data = np.zeros(0)
+        indices = np.concatenate([m.indices.astype(np.int32, copy=False) for m in mats])
+        for m in mats:
+            m.indices = np.zeros(0, np.int32)
+        offsets = np.concatenate([[0], np.cumsum(nnz)[:-1]])
+        indptr = np.concatenate([np.asarray(m.indptr[:-1], np.int64) + off for m, off in zip(mats, offsets)]
+                                + [np.array([sum(nnz)], np.int64)])
+        idx_type = np.int32 if sum(nnz) < 2**31 else np.int64
+        out = sp.csr_matrix((data, indices, indptr.astype(idx_type)), shape=(sum(rows), n))
+        return out
 
     prog = GroundProgram(
         model=model, database=database, atoms=ctx.atoms,
@@ -543,12 +577,12 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
         pot_rule=np.concatenate([np.full(p[0].shape[0], p[2], np.int32) for p in pots]) if pots else np.zeros(0, np.int32),
         pot_power=np.concatenate([np.full(p[0].shape[0], p[3], np.int8) for p in pots]) if pots else np.zeros(0, np.int8),
         pot_hinge=np.concatenate([np.full(p[0].shape[0], p[4], bool) for p in pots]) if pots else np.zeros(0, bool),
-        pot_binding=np.concatenate([p[5] for p in pots]) if pots else np.zeros(0, np.int64),
+        pot_binding=np.concatenate([p[5] for p in pots]) if pots else np.zeros(0, np.int32),
         con_matrix=stack([c[0] for c in cons]),
         con_rhs=np.concatenate([c[1] for c in cons]) if cons else np.zeros(0),
         con_sense=np.concatenate([c[2] for c in cons]) if cons else np.zeros(0, np.int8),
         con_rule=np.concatenate([np.full(c[0].shape[0], c[3], np.int32) for c in cons]) if cons else np.zeros(0, np.int32),
-        con_binding=np.concatenate([c[4] for c in cons]) if cons else np.zeros(0, np.int64),
+        con_binding=np.concatenate([c[4] for c in cons]) if cons else np.zeros(0, np.int32),
         bindings=bindings,
         weights=np.array([np.nan if r.weight is None else r.weight for r in model.rules], dtype=np.float64),
     )

@@ -351,8 +351,11 @@ class FastMap:
         zp = self._zp(x)
         return _dot(self.wq, zp * zp) + _dot(self.g_lin, x) + self.f_lin0
 
-    def hessian(self, zp: np.ndarray) -> sp.csr_matrix:
+    def hessian(self, zp: np.ndarray, rows_mask: np.ndarray | None = None) -> sp.csr_matrix:
+        """``Σ 2 w a aᵀ`` over the active squared rows (those in ``rows_mask``)."""
         act = (zp > 0) | ~self.hq
+        if rows_mask is not None:
+            act &= rows_mask
         rows = np.flatnonzero(act & (self.wq > 0))
         Aa = self.Aq[rows]
         return (Aa.T @ sp.diags(2.0 * self.wq[rows]) @ Aa).tocsr()
@@ -391,7 +394,11 @@ class FastMap:
                 tol = max(tol, res)
                 break
             f_prev = f
-            H = self.hessian(zp)
+            rc = np.zeros(nc)
+            np.maximum.at(rc, comp, pg)
+            conv = rc <= tol
+            active = ~conv[comp]  # converged components stay put
+            H = self.hessian(zp, ~conv[self.comp_q])
             diagH = H.diagonal()
             scale = float(np.max(diagH)) if diagH.size and np.max(diagH) > 0 else 1.0
             s = 1.0 / scale
@@ -402,10 +409,6 @@ class FastMap:
             at_hi = (st.hi - x <= eps) & (st.hi - y <= eps)
             fixed = at_lo | at_hi | (st.hi - st.lo <= 1e-12)
             fc = self._per_comp(x, zp)
-            rc = np.zeros(nc)
-            np.maximum.at(rc, comp, pg)
-            conv = rc <= tol
-            active = ~conv[comp]  # converged components stay put
             d = self._newton_direction(H, g, x, y, active, fixed, scale)
             todo = ~conv
             a = self._line_min(x, g, d, todo)

@@ -23,10 +23,11 @@ block's simplex, ``max(10·|block|, 150)`` of them, redrawn each step from ``see
 **Integration.** Along a unit the energy is piecewise quadratic in ``t``: every
 potential touching the unit is ``w·max(0, z + s t)^p``, so the breakpoints
 ``t = -z/s`` cut the interval into pieces on which ``E(t) = α t² + β t + γ``. Each
-piece is integrated by 40-point Gauss–Legendre quadrature restricted to where
-``E ≤ min E + 40`` (outside, ``exp(-E)`` is below ``e^-40`` of the peak); the
-integrand there is an entire function whose exponent varies by at most 40, for which
-this rule is accurate to ~1e-13 relative. This gives each piece's mass and first two
+piece is integrated by 24-point Gauss–Legendre quadrature restricted to where
+``E ≤ min E + 36`` (outside, ``exp(-E)`` is below ``2e-16`` of the peak); the
+integrand there is an entire function whose exponent varies by at most 36, for which
+this rule is accurate to ~1e-13 relative (a test checks 1e-10 against adaptive
+quadrature). This gives each piece's mass and first two
 moments; ``E[Φ_i]`` for a potential is then a sum over the contiguous range of pieces
 on which it is active (prefix sums). The breakpoints, pieces and their order depend
 only on the truth, so they are built once; a learning step recomputes the
@@ -46,8 +47,8 @@ from pslc.learn.mle import voted_perceptron
 from pslc.learn.problem import LearningProblem
 from pslc.learn.result import Callback, LearnResult
 
-N_NODES = 40
-SUPPORT = 40.0  # integrate where E <= min E + SUPPORT
+N_NODES = 24
+SUPPORT = 36.0  # integrate where E <= min E + SUPPORT (exp(-36) = 2e-16)
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(N_NODES)
 
 
@@ -175,8 +176,23 @@ class PseudoLikelihood:
         # per pair: for events, the local event index; piece ranges for E[Phi]
         self.pair_event = np.full(len(pi), -1, dtype=np.int64)
         self.pair_event[ev] = np.arange(len(ev))
-        self.pair_pos = pos
         self.unit_last_piece = self.piece_start + n_pieces - 1
+        # what depends on the weights only through sums per (unit, rule): sparse U x R
+        nr = n_rules
+
+        def per_unit_rule(mask, vals):
+            idx = np.flatnonzero(mask)
+            return sp.csr_matrix((vals[idx], (pu[idx], self.pair_rule[idx])), shape=(nu, nr))
+
+        fixed = always & ~event
+        self.base_mats = [per_unit_rule(base, self.phi[:, c]) for c in range(3)]
+        self.fixed_mats = [per_unit_rule(fixed, self.phi[:, c]) for c in range(3)]
+        self.e0_mat = per_unit_rule(np.ones(len(pi), dtype=bool), self.phi0)
+        self.observed = np.bincount(self.pair_rule, weights=self.phi0, minlength=nr)
+        self.ev_phi = self.phi[ev]
+        self.ev_rule = self.pair_rule[ev]
+        self.ev_pos = pos[ev]
+        self.ev_first = self.piece_start[self.ev_unit] + self.ev_local + 1  # first piece after
 
     # -- one evaluation ----------------------------------------------------------------
     def expectations(self, w: np.ndarray):
@@ -186,14 +202,11 @@ class PseudoLikelihood:
         if nu == 0:
             z = np.zeros(nr)
             return z, z.copy(), 0.0
-        wp = np.nan_to_num(w)[self.pair_rule]
-        c = self.phi * wp[:, None]  # weighted coefficients per pair
-        # piece coefficients: unit base + cumulative events
-        base = np.zeros((nu, 3))
-        np.add.at(base, self.pair_unit[self.base], c[self.base])
+        wr = np.nan_to_num(np.asarray(w, dtype=np.float64))
+        base = np.stack([m @ wr for m in self.base_mats], axis=1)  # unit x 3
         delta = np.zeros((self.n_pieces, 3))
         if len(self.ev):
-            np.add.at(delta, self.ev_piece + 1, c[self.ev] * self.ev_sign[:, None])
+            delta[self.ev_first] = self.ev_phi * (wr[self.ev_rule] * np.where(self.ev_pos, 1.0, -1.0))[:, None]
         coef = np.cumsum(delta, axis=0)
         # subtract the cumulative sum carried over from earlier units
         start_cum = coef[self.piece_start] - delta[self.piece_start]
@@ -254,20 +267,16 @@ class PseudoLikelihood:
         start_cm = CM[self.piece_start] - M[self.piece_start]
         CM = CM - start_cm[self.piece_unit]  # prefix sums within each unit
         total = CM[self.unit_last_piece]  # per unit
-        # active moment sums per pair
-        act = total[self.pair_unit].copy()
-        pe = self.pair_event
-        has = pe >= 0
-        if has.any():
-            idx = np.flatnonzero(has)
-            before = CM[self.ev_piece[pe[idx]]]  # pieces up to the event
-            act[idx] = np.where(self.pair_pos[idx][:, None], total[self.pair_unit[idx]] - before, before)
-        never = ~self.base & ~has
-        act[never] = 0.0
-        ephi = np.sum(self.phi * act, axis=1)
-        expected = np.bincount(self.pair_rule, weights=ephi, minlength=nr)
-        observed = np.bincount(self.pair_rule, weights=self.phi0, minlength=nr)
-        e0 = np.bincount(self.pair_unit, weights=wp * self.phi0, minlength=nu)
+        # E[Phi]: fixed pairs see the whole interval; an event pair a prefix or a suffix of pieces
+        expected = np.zeros(nr)
+        for c in range(3):
+            expected += self.fixed_mats[c].T @ total[:, c]
+        if len(self.ev):
+            before = CM[self.ev_first - 1]
+            act = np.where(self.ev_pos[:, None], total[self.ev_unit] - before, before)
+            expected += np.bincount(self.ev_rule, weights=np.sum(self.ev_phi * act, axis=1), minlength=nr)
+        observed = self.observed
+        e0 = self.e0_mat @ wr
         nll = float(np.sum(e0 + logz)) / nu
         return expected, observed, nll
 

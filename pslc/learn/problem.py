@@ -67,10 +67,11 @@ class LearningProblem:
         n = prog.n_atoms
         src = model.source
         if n == 0:
+            used = sorted({p.name for p in model.predicates})
             raise DataError(Diagnostic(
-                "PSL701", "nothing to learn from: the model has no target atoms over this data",
-                source=src, span=model.rules[0].span if model.rules else None,
-                help="weight learning needs open predicates with targets (`<pred>_targets.tsv`) "
+                "PSL701", "nothing to learn from: the data gives no target atoms for the model's "
+                f"predicates ({', '.join(used)})", path=src.name,
+                help="weight learning needs an open predicate with targets (`<pred>_targets.tsv`) "
                      "and their truth (`<pred>_truth.tsv`)"))
         truth = prog.atoms.truth if prog.atoms.truth is not None else np.full(n, np.nan)
         self.truth = np.asarray(truth, dtype=np.float64)
@@ -79,7 +80,6 @@ class LearningProblem:
             names = ", ".join(nm for nm, a in zip(prog.atoms.names, prog.atoms.args) if len(a))
             raise DataError(Diagnostic(
                 "PSL702", f"no target atom has a truth value (targets of {names})",
-                source=src, span=model.rules[0].span if model.rules else None,
                 help="give the truth of the targets (`<pred>_truth.tsv`, or `truth` in the config's "
                      "learn split); learning fits the weights to it"))
         bad = self.labelled & ((self.truth < 0) | (self.truth > 1))
@@ -111,8 +111,7 @@ class LearningProblem:
                 help="give the rules to learn a weight (`1.0: body >> head ^2`)"))
         if not (self.counts[self.learnable] > 0).any():
             raise DataError(Diagnostic(
-                "PSL705", "no weighted rule has a ground rule over this data",
-                source=src, span=model.rules[0].span if model.rules else None,
+                "PSL705", "no weighted rule has a ground rule over this data", path=src.name,
                 help="check that the data's constants reach the rules (learning has no signal)"))
         n_latent = int((~self.labelled).sum())
         if n_latent:
@@ -171,9 +170,12 @@ class LearningProblem:
         if self.fast is not None:
             res = self.fast.solve(wf, x0, tol=self.config.map_tolerance)
             self.stats.newton_iterations += res.iterations
+            x = res.x
             if not res.converged:
                 self.stats.unconverged += 1
-            x = res.x
+                if res.residual > 1e3 * self.config.map_tolerance:  # a safety net: solve exactly
+                    self.stats.clarabel_solves += 1
+                    x = self.compiled.with_weights(wr).solve().values
         else:
             self.stats.clarabel_solves += 1
             sol = self.compiled.with_weights(wr).solve()

@@ -1,4 +1,10 @@
-"""What a check sees: the model, the configuration, the schema and shared analyses."""
+"""What a check sees: the model, the configuration, the schema and shared analyses.
+
+The analyses that several checks need (variable counts, types and spans per rule,
+argument-position types, how predicates are used) are computed once per
+:class:`LintContext` and shared, so a large file is walked a few times in all
+rather than once per check.
+"""
 
 from __future__ import annotations
 
@@ -7,11 +13,16 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from pslc.config import LintConfig
-from pslc.diagnostics import Diagnostic, Label
+from pslc.diagnostics import Diagnostic, Label, make_diagnostic
 from pslc.model import ir
 from pslc.model.schema import Schema
 from pslc.source import Span
 from pslc.syntax import ast
+
+_LogicalIR = ir.LogicalRule
+_LogicalAST = ast.LogicalRule
+_Variable = ast.Variable
+_SpecialAtom = ast.SpecialAtom
 
 
 @dataclass
@@ -43,9 +54,18 @@ class LintContext:
     def _by_name(self) -> dict[str, ir.Predicate]:
         return {p.name: p for p in self.model.predicates}
 
+    @functools.cached_property
+    def _by_spelling(self) -> dict[str, ir.Predicate | None]:
+        return {}
+
     def lookup(self, name: str) -> ir.Predicate | None:
         """The predicate of a name as written (case-insensitive)."""
-        return self._by_name.get(name.upper())
+        memo = self._by_spelling
+        try:
+            return memo[name]
+        except KeyError:
+            found = memo[name] = self._by_name.get(name.upper())
+            return found
 
     def line(self, span: Span) -> int:
         return self.source.line_col(span.start)[0]
@@ -53,8 +73,8 @@ class LintContext:
     def diag(self, code: str, message: str, span: Span, *, label: str = "",
              labels: tuple[Label, ...] = (), help: str | None = None,
              notes: tuple[str, ...] = ()) -> Diagnostic:
-        return Diagnostic(code, message, source=self.source, span=span, label=label,
-                          labels=labels, help=help, notes=notes)
+        return make_diagnostic(code, message, self.model.program.source, span, label, labels,
+                               help, notes)
 
     def rules(self) -> list[ir.Rule]:
         """One IR rule per source rule (a split arithmetic rule is given once)."""
@@ -78,10 +98,44 @@ class LintContext:
         Two positions have the same type when one variable fills both in some
         rule, or two variables filling them are compared with ``==``/``!=``/``%``.
         """
+        preds = self.model.predicates
+        table = self._slot_table
+        return {(p.id, i): table[p.id][i] for p in preds for i in range(p.arity)}
+
+    @functools.cached_property
+    def _slot_table(self) -> list[list[int]]:
+        """:attr:`slot_types` as ``table[predicate id][index]``."""
         offset, n = [], 0
         for p in self.model.predicates:
             offset.append(n)
             n += p.arity
+        # The positions each rule joins, collected once (rules repeat the same joins),
+        # then merged with a union-find.
+        joins: set[tuple[int, int]] = set()
+        add = joins.add
+        for rule in self.rules():
+            first: dict[int, int] = {}
+            compared = None
+            for atom in rule_atoms(rule):
+                p = atom.predicate
+                if p < 0:
+                    if compared is None:
+                        compared = [atom]
+                    else:
+                        compared.append(atom)
+                    continue
+                slot = offset[p]
+                for arg in atom.args:
+                    if arg.kind != _CONST:
+                        seen = first.setdefault(arg.var, slot)
+                        if seen != slot:
+                            add((slot, seen))
+                    slot += 1
+            if compared is not None:
+                for atom in compared:
+                    a, b = atom.args
+                    if a.var in first and b.var in first and a.kind != _CONST and b.kind != _CONST:
+                        add((first[a.var], first[b.var]))
         parent = list(range(n))
 
         def find(x: int) -> int:
@@ -90,35 +144,28 @@ class LintContext:
                 x = parent[x]
             return x
 
-        for rule in self.rules():
-            first: dict[int, int] = {}
-            compared = []
-            for atom in rule_atoms(rule):
-                if atom.is_special:
-                    compared.append(atom)
-                    continue
-                base = offset[atom.predicate]
-                for i, arg in enumerate(atom.args):
-                    if arg.kind == ir.ArgKind.CONST:
-                        continue
-                    slot = base + i
-                    seen = first.setdefault(arg.var, slot)
-                    if seen != slot:
-                        parent[find(slot)] = find(seen)
-            for atom in compared:
-                a, b = atom.args
-                if a.var in first and b.var in first and ir.ArgKind.CONST not in (a.kind, b.kind):
-                    parent[find(first[a.var])] = find(first[b.var])
-        return {(p.id, i): find(offset[p.id] + i) for p in self.model.predicates for i in range(p.arity)}
+        for a, b in sorted(joins):
+            ra, rb = find(a), find(b)
+            if ra != rb:
+                parent[ra] = rb
+        return [[find(offset[p.id] + i) for i in range(p.arity)] for p in self.model.predicates]
+
+    @functools.cached_property
+    def _facts_cache(self) -> dict[int, RuleFacts]:
+        return {}
 
     def facts(self, rule: ir.Rule) -> RuleFacts:
         """Variable counts, types and pairings of one rule (computed once)."""
-        cache = self.__dict__.setdefault("_facts", {})
+        cache = self._facts_cache
         key = id(rule.node)
         found = cache.get(key)
         if found is None:
-            found = cache[key] = _facts(rule, self.slot_types)
+            found = cache[key] = _facts(rule, self._slot_table)
         return found
+
+    @functools.cached_property
+    def _counts_cache(self) -> dict[int, dict[int, int]]:
+        return {}
 
     def variable_types(self, rule: ir.Rule) -> dict[int, int]:
         """Each variable of a rule mapped to the type of the positions it fills."""
@@ -126,15 +173,28 @@ class LintContext:
 
     def variable_counts(self, rule: ir.Rule) -> dict[int, int]:
         """How often each plain (non-summation) variable occurs in a rule's atoms."""
-        return self.facts(rule).counts
+        found = self._facts_cache.get(id(rule.node))
+        if found is not None:
+            return found.counts
+        cache = self._counts_cache
+        key = id(rule.node)
+        counts = cache.get(key)
+        if counts is None:
+            counts = cache[key] = _counts(rule)
+        return counts
+
+    @functools.cached_property
+    def _spans_cache(self) -> dict[int, dict[str, list[Span]]]:
+        return {}
 
     def variable_spans(self, rule: ir.Rule) -> dict[str, list[Span]]:
         """Spans of each plain variable's occurrences in a rule's source (cached)."""
-        cache = self.__dict__.setdefault("_spans", {})
+        cache = self._spans_cache
         key = id(rule.node)
-        if key not in cache:
-            cache[key] = variable_spans(rule.node)
-        return cache[key]
+        found = cache.get(key)
+        if found is None:
+            found = cache[key] = variable_spans(rule.node)
+        return found
 
 
 @dataclass
@@ -150,27 +210,31 @@ class RuleFacts:
 
 
 _VAR, _CONST = ir.ArgKind.VAR, ir.ArgKind.CONST
+_NO_SUMS: frozenset[int] = frozenset()
 
 
-def _facts(rule: ir.Rule, slot_types: dict[tuple[int, int], int]) -> RuleFacts:
-    sums = getattr(rule, "sum_variables", frozenset())
+def _facts(rule: ir.Rule, table: list[list[int]]) -> RuleFacts:
+    sums = getattr(rule, "sum_variables", _NO_SUMS)
     counts: dict[int, int] = {}
     types: dict[int, int] = {}
     together: set[tuple[int, int]] = set()
     apart: set[tuple[int, int]] = set()
     for atom in rule_atoms(rule):
+        p = atom.predicate
+        row = table[p] if p >= 0 else None
         vs = []
         for i, arg in enumerate(atom.args):
-            if arg.kind is _CONST:
+            kind = arg.kind
+            if kind is _CONST:
                 continue
             v = arg.var
             vs.append(v)
-            if arg.kind is _VAR and v not in sums:
+            if kind is _VAR and v not in sums:
                 counts[v] = counts.get(v, 0) + 1
-            if atom.predicate >= 0 and v not in types:
-                types[v] = slot_types[(atom.predicate, i)]
+            if row is not None and v not in types:
+                types[v] = row[i]
         if len(vs) > 1:
-            pairs = together if atom.predicate >= 0 else apart
+            pairs = together if p >= 0 else apart
             for j, a in enumerate(vs):
                 for b in vs[j + 1:]:
                     if a != b:
@@ -178,9 +242,23 @@ def _facts(rule: ir.Rule, slot_types: dict[tuple[int, int], int]) -> RuleFacts:
     return RuleFacts(counts, types, together, apart)
 
 
+def _counts(rule: ir.Rule) -> dict[int, int]:
+    """``_facts(rule).counts`` alone (it needs no types)."""
+    sums = getattr(rule, "sum_variables", _NO_SUMS)
+    counts: dict[int, int] = {}
+    get = counts.get
+    for atom in rule_atoms(rule):
+        for arg in atom.args:
+            if arg.kind is _VAR:
+                v = arg.var
+                if v not in sums:
+                    counts[v] = get(v, 0) + 1
+    return counts
+
+
 def rule_atoms(rule: ir.Rule) -> list[ir.RAtom]:
     """Every atom of a rule: literals, or terms and filter atoms."""
-    if isinstance(rule, ir.LogicalRule):
+    if type(rule) is _LogicalIR or isinstance(rule, ir.LogicalRule):
         return list(rule.positive) + list(rule.negative)
     atoms = [t.atom for t in rule.terms]
     for _, lits in rule.filters:
@@ -190,7 +268,7 @@ def rule_atoms(rule: ir.Rule) -> list[ir.RAtom]:
 
 def ast_atoms(node: ast.Rule) -> list[ast.AnyAtom]:
     """Every atom of a source rule, in source order."""
-    if isinstance(node, ast.LogicalRule):
+    if type(node) is _LogicalAST or isinstance(node, ast.LogicalRule):
         return [lit.atom for lit in node.body + node.head]
     atoms = [s.atom for s in node.lhs + node.rhs if s.atom is not None]
     for f in node.filters:
@@ -218,7 +296,12 @@ def variable_spans(node: ast.Rule) -> dict[str, list[Span]]:
     """Spans of each plain variable's occurrences in a source rule."""
     out: dict[str, list[Span]] = {}
     for atom in ast_atoms(node):
-        for t in atom_terms(atom):
-            if isinstance(t, ast.Variable):
-                out.setdefault(t.name, []).append(t.span)
+        terms = (atom.left, atom.right) if type(atom) is _SpecialAtom else atom_terms(atom)
+        for t in terms:
+            if type(t) is _Variable or isinstance(t, ast.Variable):
+                spans = out.get(t.name)
+                if spans is None:
+                    out[t.name] = [t.span]
+                else:
+                    spans.append(t.span)
     return out

@@ -8,6 +8,7 @@ rejects the rule) are always reported.
 
 from __future__ import annotations
 
+import bisect
 import fnmatch
 import re
 from collections.abc import Callable, Iterable
@@ -122,6 +123,7 @@ def _per_file(table: dict[str, list[str]], path: str, root: Path | None) -> list
 
 # ----------------------------------------------------------------- noqa ----
 _NOQA = re.compile(r"(?:#|//)\s*noqa(?::\s*(?P<codes>[\w-]+(?:[\s,]+[\w-]+)*))?", re.IGNORECASE)
+_CODE_SEP = re.compile(r"[\s,]+")
 
 
 @dataclass(frozen=True)
@@ -145,26 +147,46 @@ def _rule_lines(program: ast.Program) -> list[tuple[int, int]]:
             for r in program.rules]
 
 
+def _rule_range(ranges: list[tuple[int, int]], lasts: list[int] | None, line: int) -> tuple[int, int]:
+    """The first rule line range holding ``line``, else ``(line, line)``. ``lasts`` (the
+    ranges' last lines, when both ends never decrease) allows a binary search."""
+    if lasts is None:
+        return next(((a, b) for a, b in ranges if a <= line <= b), (line, line))
+    # the ranges holding `line` are consecutive: the first is the first ending at or after it
+    i = bisect.bisect_left(lasts, line)
+    if i < len(ranges) and ranges[i][0] <= line:
+        return ranges[i]
+    return (line, line)
+
+
+def _sorted_lasts(ranges: list[tuple[int, int]]) -> list[int] | None:
+    for (a0, b0), (a1, b1) in zip(ranges, ranges[1:]):
+        if a1 < a0 or b1 < b0:
+            return None
+    return [b for _, b in ranges]
+
+
 def parse_noqa(program: ast.Program) -> list[Noqa]:
     """Find ``# noqa`` / ``// noqa`` / ``# noqa: PSL201, singleton-variable`` comments."""
     from pslc.codes import lookup
 
     out = []
     src = program.source
-    ranges = None
+    ranges = lasts = None
     for c in program.comments:
         m = _NOQA.search(c.text)
         if m is None:
             continue
         if ranges is None:
             ranges = _rule_lines(program)
+            lasts = _sorted_lasts(ranges)
         line = src.line_col(c.span.start)[0]
-        first, last = next(((a, b) for a, b in ranges if a <= line <= b), (line, line))
+        first, last = _rule_range(ranges, lasts, line)
         if not m.group("codes"):
             out.append(Noqa(first, last, None, c.span))
             continue
         known, unknown = set(), []
-        for tok in re.split(r"[\s,]+", m.group("codes").strip()):
+        for tok in _CODE_SEP.split(m.group("codes").strip()):
             code = lookup(tok)
             if code is None:
                 unknown.append(tok)
@@ -197,14 +219,53 @@ def suppressed(d: Diagnostic, noqas: list[Noqa]) -> bool:
     return False
 
 
+class _NoqaIndex:
+    """:func:`suppressed` for many diagnostics: the ``noqa`` comments by line."""
+
+    _SPAN_LINES = 64  # a diagnostic over more lines than this checks every comment
+
+    def __init__(self, noqas: list[Noqa]):
+        self.noqas = noqas
+        self.by_line: dict[int, list[Noqa]] = {}
+        for n in noqas:
+            if n.last - n.first > 10_000:  # pragma: no cover - a comment covers rule lines
+                self.by_line = None
+                return
+            for line in range(n.first, n.last + 1):
+                self.by_line.setdefault(line, []).append(n)
+
+    def suppressed(self, d: Diagnostic) -> bool:
+        if d.severity is Severity.ERROR or d.source is None or d.span is None:
+            return False
+        by_line = self.by_line
+        source, span = d.source, d.span
+        line0 = source.line_col(span.start)[0]
+        line1 = source.line_col(span.end)[0]
+        if by_line is None or line1 - line0 > self._SPAN_LINES:
+            return suppressed(d, self.noqas)
+        code = d.code
+        for line in range(line0, line1 + 1):
+            for n in by_line.get(line, ()):
+                if n.codes is None or code in n.codes:
+                    return True
+        return False
+
+
 def filter_diagnostics(diags: Iterable[Diagnostic], selection: Selection,
                        noqas: list[Noqa]) -> list[Diagnostic]:
     """Drop the warnings and notes that the selection or a ``# noqa`` turns off."""
     out = []
+    enabled: dict[str, bool] = {}  # selection.enabled by code
+    index = _NoqaIndex(noqas) if noqas else None
+    error = Severity.ERROR
     for d in diags:
-        if d.severity is not Severity.ERROR and not selection.enabled(d.code):
-            continue
-        if suppressed(d, noqas):
-            continue
+        if d.severity is not error:
+            on = enabled.get(d.code)
+            if on is None:
+                on = enabled[d.code] = selection.enabled(d.code)
+            if not on:
+                continue
+            if index is not None and index.suppressed(d):
+                continue
         out.append(d)
     return out

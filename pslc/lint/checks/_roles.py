@@ -31,20 +31,40 @@ def _directions(comparator: str, value: float | None) -> tuple[bool, bool]:
 
 
 def predicate_roles(ctx: LintContext) -> dict[int, Roles]:
-    """Roles of every predicate of the model, keyed by predicate id."""
+    """Roles of every predicate of the model, keyed by predicate id (computed once per
+    context: several checks read them)."""
+    found = ctx.__dict__.get("_predicate_roles")
+    if found is None:
+        found = ctx.__dict__["_predicate_roles"] = _predicate_roles(ctx)
+    return found
+
+
+def _predicate_roles(ctx: LintContext) -> dict[int, Roles]:
     out: dict[int, Roles] = {p.id: Roles() for p in ctx.model.predicates}
+    lookup = ctx.lookup
+    of_name: dict[str, Roles | None] = {}  # roles by predicate name as written
+
+    def roles_of(name: str) -> Roles | None:
+        p = lookup(name)
+        r = of_name[name] = out[p.id] if p is not None else None
+        return r
+
+    Atom = ast.Atom
     for rule in ctx.rules():
+        node = rule.node
         if isinstance(rule, ir.LogicalRule):
             for atom in rule.negative:
-                if not atom.is_special:
+                if atom.predicate >= 0:
                     out[atom.predicate].up = True
             for atom in rule.positive:
-                if not atom.is_special:
+                if atom.predicate >= 0:
                     out[atom.predicate].down = True
-            for lit in rule.node.head:
-                p = ctx.lookup(lit.atom.predicate) if isinstance(lit.atom, ast.Atom) else None
-                if p is not None:
-                    out[p.id].inferred = True
+            for lit in node.head:
+                a = lit.atom
+                if isinstance(a, Atom):
+                    roles = of_name[a.predicate] if a.predicate in of_name else roles_of(a.predicate)
+                    if roles is not None:
+                        roles.inferred = True
         else:
             for t in rule.terms:
                 if t.atom.is_special:
@@ -54,12 +74,15 @@ def predicate_roles(ctx: LintContext) -> dict[int, Roles]:
                 roles.up |= up
                 roles.down |= down
                 roles.inferred = True
-        for atom in ast_atoms(rule.node):
-            p = ctx.lookup(atom.predicate) if isinstance(atom, ast.Atom) else None
-            if p is not None:
-                roles = out[p.id]
-                if roles.first is None:
-                    roles.first = atom.name_span
-                if not roles.rules or roles.rules[-1] != rule.index:
-                    roles.rules.append(rule.index)
+        index = rule.index
+        for atom in ast_atoms(node):
+            if isinstance(atom, Atom):
+                name = atom.predicate
+                roles = of_name[name] if name in of_name else roles_of(name)
+                if roles is not None:
+                    if roles.first is None:
+                        roles.first = atom.name_span
+                    rl = roles.rules
+                    if not rl or rl[-1] != index:
+                        rl.append(index)
     return out

@@ -14,12 +14,16 @@ def negligible_weight(ctx: LintContext):
     if top is None:
         return
     ratio = ctx.config.weight_ratio
+    limit = ratio * top.weight
+    below = f"is below {ratio * 100:g} % of the largest weight `{top.node.weight.text}`"
+    notes = None  # the same for every hit
     for r in rules:
-        if 0 < r.weight < ratio * top.weight:
+        if 0 < r.weight < limit:
             w = r.node.weight
+            if notes is None:
+                notes = (f"the largest weight is on line {ctx.line(top.span)}",)
             yield ctx.diag(
-                "PSL205", f"weight `{w.text}` is below {ratio * 100:g} % of the largest weight "
-                          f"`{top.node.weight.text}`", w.span,
+                "PSL205", f"weight `{w.text}` {below}", w.span,
                 label=f"{100 * r.weight / top.weight:.2g} % of the largest",
                 help="the rule has no effect in practice: remove it, or raise its weight if it matters",
-                notes=(f"the largest weight is on line {ctx.line(top.span)}",))
+                notes=notes)

@@ -10,18 +10,22 @@ from pslc.syntax import ast
 def _atom_count(node: ast.Rule) -> int:
     if isinstance(node, ast.ArithmeticRule):  # filters restrict a sum; they are not terms
         return sum(s.atom is not None for s in node.lhs + node.rhs)
+    if isinstance(node, ast.LogicalRule):  # one atom per literal
+        return len(node.body) + len(node.head)
     return len(ast_atoms(node))
 
 
 @check("PSL201")
 def singleton_variable(ctx: LintContext):
     """Variables used once in a rule with at least two atoms (priors are exempt)."""
+    counts_of = ctx.variable_counts
     for rule in ctx.rules():
         if _atom_count(rule.node) < 2:
             continue
-        singles = [rule.variables[v] for v, n in ctx.variable_counts(rule).items() if n == 1]
-        if not singles:
+        counts = counts_of(rule)
+        if 1 not in counts.values():
             continue
+        singles = [rule.variables[v] for v, n in counts.items() if n == 1]
         spans = ctx.variable_spans(rule)
         for name in singles:
             if len(spans.get(name, ())) == 1:
