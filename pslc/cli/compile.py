@@ -21,7 +21,8 @@ from pslc.errors import ConfigError
 @click.option("-o", "--output", "output", required=True, help="output file")
 @click.option("--force", is_flag=True, help="overwrite an existing output file")
 @click.option("-q", "--quiet", is_flag=True)
-def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, fmt, output, force, quiet):
+def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, time_limit, tolerance,
+            fmt, output, force, quiet):
     """Compile MODEL over DATA into the convex program Clarabel solves.
 
     The program is min ½zᵀPz + qᵀz s.t. Az + s = b, s ∈ {0}ᵉ × R₊ᵏ; the first
@@ -36,7 +37,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
             raise ConfigError(Diagnostic("PSL402", f"`{t}` exists", path=str(t),
                                          help="choose another name, or pass --force to overwrite it"))
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
-    compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets)
+    compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
+                                    tolerance=tolerance, time_limit=time_limit)
     args = (compiled.program, compiled.conic, compiled.inverse)
     out.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "npz":

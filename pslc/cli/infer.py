@@ -11,6 +11,10 @@ from pslc.cli._inputs import load_inputs, prepare_output_dir, stage, write_atomi
 
 
 def solver_options(f):
+    f = click.option("--tolerance", type=click.FloatRange(min=1e-14, max=1e-2), default=1e-8, show_default=True,
+                     help="the solver's gap and feasibility tolerance")(f)
+    f = click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
+                     help="seconds the solver may take (per block when solving blocks)")(f)
     f = click.option("--max-ground-rules", type=int, default=50_000_000, show_default=True,
                      help="refuse a rule estimated to ground to more than this")(f)
     f = click.option("--blocks", type=click.Choice(["auto", "whole", "split"]), default="auto",
@@ -25,7 +29,8 @@ def solver_options(f):
     return f
 
 
-def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, database=None):
+def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, database=None,
+                         tolerance: float = 1e-8, time_limit: float | None = None):
     from pslc.backend.clarabel_backend import SolverConfig
     from pslc.ground.grounder import GroundConfig
     from pslc.pipeline import compile as compile_program
@@ -34,7 +39,8 @@ def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, data
     return compile_program(inputs.model, db,
                            ground_config=GroundConfig(max_ground_rules=max_ground_rules,
                                                       missing_targets=missing_targets),
-                           solver=SolverConfig(blocks=blocks))
+                           solver=SolverConfig(blocks=blocks, tol_gap_abs=tolerance, tol_gap_rel=tolerance,
+                                               tol_feas=tolerance, time_limit=time_limit or float("inf")))
 
 
 def summary(inputs, compiled, sol, timings: dict) -> dict:
@@ -90,8 +96,8 @@ def write_predictions(out: Path, sol) -> list[str]:
 @click.option("--eval", "evaluate", is_flag=True, help="compare with the truth in the data and report metrics")
 @click.option("--category", default=None, help="categorical accuracy over PRED:ARG (e.g. ISTYPE:1)")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, output, force,
-            evaluate, category, quiet):
+def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, time_limit, tolerance,
+            output, force, evaluate, category, quiet):
     """Infer the MAP state of MODEL over DATA and write it to OUTPUT.
 
     MODEL is a rule file with --data, or a PSL 2.4 runtime config (JSON/YAML)
@@ -102,7 +108,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     stage(quiet, f"loading {model}" + (f" and {data}" if data else ""))
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
-    compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets)
+    compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
+                                    tolerance=tolerance, time_limit=time_limit)
     prog = compiled.program
     stage(quiet, f"solving: {prog.n_atoms:,} atoms, {prog.n_potentials:,} potentials, "
                  f"{prog.n_constraints:,} constraints")
