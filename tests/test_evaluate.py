@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import pslc
-import pslc.pipeline as pipeline
+from pslc import pipeline
 from pslc.cli import main
 from pslc.data.database import ObjectDatabase
 from pslc.errors import ConfigError, DataError

@@ -22,8 +22,8 @@ pytest.importorskip("torch", reason="the experiment needs torch (the [vision] ex
 pytest.importorskip("cv2", reason="the experiment needs opencv (the [vision] extra)")
 pytest.importorskip("matplotlib", reason="the figures need matplotlib (the [vision] extra)")
 
-from pslc.cli import main  # noqa: E402
-from pslc.experiment.config import ExperimentConfig, load_config  # noqa: E402
+from pslc.cli import main
+from pslc.experiment.config import ExperimentConfig, load_config
 
 ROOT = Path(__file__).resolve().parents[1]
 CLASSES = ("ped", "tr_sign", "tr_signal")

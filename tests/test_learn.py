@@ -3,12 +3,22 @@ the warm-started MAP solver against Clarabel, and clear errors."""
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
 import pytest
+from helpers_learn import (
+    KNOWN_WEIGHTS,
+    known_database,
+    known_rules,
+    paper_data,
+    paper_rules_file,
+    spearman,
+)
 from pydantic import ValidationError
 
 import pslc
-import pslc.pipeline as pipeline
+from pslc import pipeline
 from pslc.api import load
 from pslc.data.database import ObjectDatabase
 from pslc.data.load import load_database
@@ -19,8 +29,6 @@ from pslc.learn.mapsolve import FastMap, Projector, Structure
 from pslc.learn.mple import PseudoLikelihood
 from pslc.learn.problem import LearningProblem
 from pslc.learn.rewrite import format_weight
-
-from helpers_learn import KNOWN_WEIGHTS, known_database, known_rules, paper_data, paper_rules_file, spearman
 
 METHODS = ["mle", "mple", "perceptron", "bilevel-mse", "bilevel-bce"]
 
@@ -136,7 +144,7 @@ def test_bilevel_loss_never_increases(paper, kind):
     res = learn(compiled, config=LearnConfig(method=kind, steps=15))
     losses = res.losses
     assert len(losses) >= 2
-    assert all(b <= a + 1e-12 for a, b in zip(losses, losses[1:]))
+    assert all(b <= a + 1e-12 for a, b in pairwise(losses))
     first = LearningProblem(compiled, LearnConfig(method=kind).resolved())
     x0 = first.map_state(first.initial_params())
     y = np.nan_to_num(first.truth)
@@ -195,7 +203,8 @@ def test_mple_integration_is_exact():
 
     z = quad(lambda t: np.exp(-energy(t)), 0, 1, points=[0.3, 0.8], epsabs=1e-14, epsrel=1e-13)[0]
     for r, f in enumerate(phis):
-        e = quad(lambda t: f(t) * np.exp(-energy(t)), 0, 1, points=[0.3, 0.8], epsabs=1e-14, epsrel=1e-13)[0] / z
+        e = quad(lambda t, f=f: f(t) * np.exp(-energy(t)), 0, 1, points=[0.3, 0.8], epsabs=1e-14,
+                 epsrel=1e-13)[0] / z
         assert abs(expected[r] - e) < 1e-10, (r, expected[r], e)
         assert abs(observed[r] - f(0.6)) < 1e-12
 
@@ -352,7 +361,7 @@ def test_linear_hinges_fall_back_to_clarabel():
     res = learn(model, db, LearnConfig(method="mle", steps=5))
     assert res.solver.startswith("clarabel") and res.stats["clarabel_solves"] == 5
     res = learn(model, db, LearnConfig(method="bilevel-mse", steps=5))
-    assert all(b <= a + 1e-12 for a, b in zip(res.losses, res.losses[1:]))
+    assert all(b <= a + 1e-12 for a, b in pairwise(res.losses))
 
 
 def test_rules_split_from_one_written_rule_share_their_weight(tmp_path):
@@ -378,7 +387,7 @@ def test_rules_split_from_one_written_rule_share_their_weight(tmp_path):
 def test_sampled_pseudo_likelihood_is_seeded_and_agrees_with_the_exact_one():
     model = pslc.load_model_text(known_rules(1.0))
     db = known_database(40, 0)
-    cfg = dict(method="mple", steps=10, step_size=2.0)
+    cfg = {"method": "mple", "steps": 10, "step_size": 2.0}
     a = learn(model, db, LearnConfig(mple_blocks="sampled", seed=3, **cfg))
     b = learn(model, db, LearnConfig(mple_blocks="sampled", seed=3, **cfg))
     exact = learn(model, db, LearnConfig(**cfg))
@@ -387,3 +396,44 @@ def test_sampled_pseudo_likelihood_is_seeded_and_agrees_with_the_exact_one():
     d_s, d_e = a.weights - 1.0, exact.weights - 1.0
     assert np.all(np.sign(d_s) == np.sign(d_e))
     assert np.allclose(a.weights, exact.weights, atol=0.15)
+
+
+def test_implicit_gradient_with_a_sum_constraint():
+    model = pslc.load_model_text("1.0: A(X) >> T(X, 'x') ^2\n1.5: B(X) >> T(X, 'y') ^2\n"
+                                 "0.7: C(X) >> T(X, 'z') ^2\n0.4: ~T(X, K) ^2\nT(X, +K) = 1 .\n")
+    db = ObjectDatabase()
+    ents = [("a",), ("b",), ("c",)]
+    db.add_observations("A", ents, [0.9, 0.3, 0.5])
+    db.add_observations("B", ents, [0.2, 0.8, 0.4])
+    db.add_observations("C", ents, [0.4, 0.1, 0.6])
+    rows = [(e[0], k) for e in ents for k in ("x", "y", "z")]
+    db.add_targets("T", rows)
+    db.add_truth("T", rows, [1, 0, 0, 0, 1, 0, 0, 0, 1])
+    compiled = pipeline.compile(model, db)
+    w = np.array([1.0, 1.5, 0.7, 0.4, np.nan])
+    y = np.array([1, 0, 0, 0, 1, 0, 0, 0, 1], float)
+    mask = np.ones(9, dtype=bool)
+    fm = FastMap.build(compiled.program)
+
+    def loss(wv):
+        x = fm.solve(np.nan_to_num(wv), tol=1e-12).x
+        return x, supervised_loss(x, y, mask, "bce")
+
+    x, (_, dldx) = loss(w)
+    g = map_gradient(compiled.program, w, x, dldx)
+    eps = 1e-6
+    fd = []
+    for k in range(4):
+        e = np.zeros(5)
+        e[k] = eps
+        fd.append((loss(w + e)[1][0] - loss(w - e)[1][0]) / (2 * eps))
+    assert np.allclose(g[:4], fd, rtol=1e-4, atol=1e-7), (g, fd)
+    assert abs(float(np.nansum(g * w))) < 1e-7 and g[4] == 0.0
+
+
+def test_docstring_examples():
+    import doctest
+
+    import pslc.learn.weights
+
+    assert doctest.testmod(pslc.learn.weights).failed == 0

@@ -9,11 +9,10 @@ import shutil
 from pathlib import Path
 
 import pytest
+from helpers_learn import paper_data, paper_rules_file
 
 from pslc.api import load
 from pslc.cli import main
-
-from helpers_learn import paper_data, paper_rules_file
 
 NUMBER = re.compile(r"[0-9]+(\.[0-9]+)?([eE]-?[0-9]+)?")
 
@@ -51,7 +50,7 @@ def strip_weights(path: Path) -> str:
 
 
 def test_learned_file_differs_only_in_weights(setup, capsys, tmp_path):
-    tmp, rules, data = setup
+    _, rules, data = setup
     src = tmp_path / "model.psl"
     # comments, blank lines, odd spacing and a CRLF line end must all survive
     text = "# the paper's rules\n" + rules.read_text(encoding="utf-8").replace(
@@ -88,7 +87,7 @@ def test_learned_file_differs_only_in_weights(setup, capsys, tmp_path):
 
 @pytest.mark.parametrize("method", ["mle", "mple", "perceptron", "bilevel-bce"])
 def test_every_method_from_the_command_line(setup, capsys, tmp_path, method):
-    tmp, rules, data = setup
+    _, rules, data = setup
     out = tmp_path / f"{method}.psl"
     rc, _, err = run(["learn", rules, "--data", data, "-o", out, "--method", method, "--steps", "3", "-q"],
                      capsys)
@@ -97,7 +96,7 @@ def test_every_method_from_the_command_line(setup, capsys, tmp_path, method):
 
 
 def test_never_overwrites_by_accident(setup, capsys, tmp_path):
-    tmp, rules, data = setup
+    _, rules, data = setup
     src = tmp_path / "m.psl"
     shutil.copy(rules, src)
     before = src.read_bytes()
@@ -123,7 +122,7 @@ def test_never_overwrites_by_accident(setup, capsys, tmp_path):
 
 
 def test_bad_data_is_a_clear_error(setup, capsys, tmp_path):
-    tmp, rules, data = setup
+    _, rules, data = setup
     bad = tmp_path / "bad"
     shutil.copytree(data, bad)
     (bad / "hascolor_obs.tsv").write_text("o00\twhite\timg0000\tnot-a-number\n")
@@ -134,7 +133,7 @@ def test_bad_data_is_a_clear_error(setup, capsys, tmp_path):
 
 
 def test_data_without_truth_is_a_clear_error(setup, capsys, tmp_path):
-    tmp, rules, data = setup
+    _, rules, data = setup
     nt = tmp_path / "notruth"
     shutil.copytree(data, nt)
     (nt / "istype_truth.tsv").unlink()
@@ -145,7 +144,7 @@ def test_data_without_truth_is_a_clear_error(setup, capsys, tmp_path):
 
 
 def test_model_without_targets_is_a_clear_error(setup, capsys, tmp_path):
-    tmp, rules, data = setup
+    _, _, data = setup
     nt = tmp_path / "notargets"
     nt.mkdir()
     for name in ("hascolor_obs.tsv", "intersectionbehind_obs.tsv"):

@@ -26,7 +26,7 @@ _EXPORTS = {
     "ExperimentResult": "pslc.experiment.run:ExperimentResult",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = ["ExperimentConfig", "ExperimentResult", "load_config", "run_experiment"]
 
 
 def __getattr__(name: str):

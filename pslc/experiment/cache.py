@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 """Bumped when a stage's stored format or meaning changes (invalidates every key)."""
 
 

@@ -164,12 +164,13 @@ class RulesConfig(_Strict):
     learn: bool = Field(True, description="Learn the rule weights on the training split (with "
                                           "ground-truth observations); false keeps the file's.")
     prior_weight: float = Field(
-        1.0, ge=0, description="Weight of the two rules that tie PRIOR to ISTYPE (they are not "
-                               "learned: the training split has no unseen-image network "
-                               "outputs). The paper's rules keep their learned weights.")
-    prior_method: Literal["mean", "fraction"] = Field(
-        "mean", description="PRIOR(o, c) = the network's mean probability of class c inside "
-                            "the object (mean) or the fraction of its pixels predicted as c.")
+        1.0, ge=0, description="Weight of the rule PRIOR(O, C, I) >> ISTYPE(O, C, I) (not "
+                               "learned: the training split has no network outputs on "
+                               "unseen images). The paper's rules keep their learned weights.")
+    prior_method: Literal["fraction", "mean"] = Field(
+        "fraction", description="PRIOR(o, c) = the fraction of the object's pixels the "
+                                "network predicts as c (its network score, as the paper) or "
+                                "its mean predicted probability of c.")
 
 
 class ConditionsConfig(_Strict):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -148,7 +149,7 @@ class Rows:
         return db
 
     # TSV files of a PSL data directory (the layout of pslc extract)
-    FILES = {"under": "intersectionunder_obs", "behind": "intersectionbehind_obs",
+    FILES: ClassVar[dict[str, str]] = {"under": "intersectionunder_obs", "behind": "intersectionbehind_obs",
              "colour": "hascolor_obs", "distance": "distance_obs", "targets": "istype_targets",
              "truth": "istype_truth", "prior": "prior_obs"}
 
@@ -161,7 +162,7 @@ class Rows:
             with open(folder / f"{stem}.tsv", "w", encoding="utf-8", newline="\n") as fh:
                 for r in rows:
                     *args, v = r if attr != "targets" else (*r, None)
-                    fh.write("\t".join(args) + ("" if v is None else "\t%.4f" % v) + "\n")
+                    fh.write("\t".join(args) + ("" if v is None else f"\t{v:.4f}") + "\n")
 
     @classmethod
     def read(cls, folder: Path) -> Rows:

@@ -59,9 +59,9 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
 
     info = summary["info"]
     by = {(r["condition"], r["class"]): r for r in summary["summary"]}
-    parts = [f"<!doctype html><html><head><meta charset='utf-8'>"
-             f"<title>pslc experiment: {html.escape(config.name)}</title>"
-             f"<style>{CSS}</style></head><body>"]
+    parts = [(f"<!doctype html><html><head><meta charset='utf-8'>"
+              f"<title>pslc experiment: {html.escape(config.name)}</title>"
+              f"<style>{CSS}</style></head><body>")]
     parts.append(f"<h1>Plants don't walk on the street: rules vs network under corruptions"
                  f"</h1><p class='small'>pslc experiment <b>{html.escape(config.name)}</b>; "
                  f"{info['train_frames']} training and {info['test_frames']} test frames "

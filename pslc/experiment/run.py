@@ -123,7 +123,7 @@ def stage_network(ctx: Context):
         root = Path(net.predictions)
         key = content_hash("predictions", str(root.resolve()))
 
-        def predict_dir(cond: str, frames):
+        def predict_dir(cond: str, frames, rgbs):
             src = PredictionSource(root / cond, list(NAMES), resize=True)
             missing = src.missing([f.id for f in frames])
             if missing:
@@ -142,7 +142,7 @@ def stage_network(ctx: Context):
     from pslc.vision.checkpoint import load_checkpoint, save_checkpoint
 
     if cfg.runtime.num_threads:
-        torch.set_num_threads(cfg.runtime.num_threads)
+        torch.set_num_threads(cfg.runtime.num_threads)      # restored by run_experiment
     scale = None
     if net.source == "checkpoint":
         path = Path(net.checkpoint)
@@ -177,7 +177,6 @@ def stage_network(ctx: Context):
             frame = frames[0].shape
             s = 1.0 if tt.crops else tc.input_size[0] / frame[0]
             (folder / "network.json").write_text(json.dumps({"predict_scale": s}) + "\n")
-            return None
 
         ctx.cache.run("network", key, compute, lambda f: None)
         folder = ctx.cache.folder("network", key)
@@ -195,7 +194,7 @@ def stage_network(ctx: Context):
         from pslc.errors import DataError
 
         raise DataError(Diagnostic(
-            "PSL611", f"the network's classes {model.class_names} are not the 13 group13 "
+            "PSL751", f"the network's classes {model.class_names} are not the 13 group13 "
                       "classes the experiment needs", path=info.get("path")))
     trained = tuple(meta.get("input_size") or ()) or None
     info["predict_scale"] = scale
@@ -378,7 +377,6 @@ def stage_predict(ctx: Context, cond: str, predict, net_key: str):
                 seg = segmentation_from_probs(p)
                 conf += confusion(of.frame.labels13, seg.labels)
                 feats = features(of, rgb, seg, cfg.scenes)
-                prior = {}
                 for obj in of.objects:
                     s = object_scores(obj, seg.labels, seg.probs)
                     rec = {"image": of.frame.id, "object": obj.id, "true_class": obj.cls,
@@ -386,10 +384,8 @@ def stage_predict(ctx: Context, cond: str, predict, net_key: str):
                     for c in PSL_CLASSES:
                         rec[f"network_{c}"] = round(s["fraction"][c], 6)
                         rec[f"prob_{c}"] = round(s["mean"][c], 6)
-                    prior[obj.id] = s["mean"] if cfg.rules.prior_method == "mean" \
-                        else s["fraction"]
                     records.append(rec)
-                rows.add_frame(of.frame.id, of.objects, feats, prior)
+                rows.add_frame(of.frame.id, of.objects, feats)
         rows.write(folder / "data")
         np.save(folder / "confusion.npy", conf)
         (folder / "objects.json").write_text(json.dumps(records) + "\n")
@@ -404,17 +400,31 @@ def stage_predict(ctx: Context, cond: str, predict, net_key: str):
     return rows, records, conf, key
 
 
-def stage_infer(ctx: Context, cond: str, rows, pred_key: str, models, weights_key: str):
+def prior_rows(records: list[dict], method: str) -> list[tuple[str, str, str, float]]:
+    """PRIOR(object, class, image) atoms from the network's scores of each object:
+    ``fraction``: the fraction of its pixels predicted as the class (the network score);
+    ``mean``: its mean predicted probability of the class."""
+    from pslc.experiment.psl import _clip
+
+    col = "network" if method == "fraction" else "prob"
+    return [(r["object"], c, r["image"], _clip(r[f"{col}_{c}"])) for r in records
+            for c in PSL_CLASSES]
+
+
+def stage_infer(ctx: Context, cond: str, rows, records, pred_key: str, models,
+                weights_key: str):
     """MAP values of ISTYPE: rules alone and rules + prior."""
     from pslc.experiment.psl import solve
 
     cfg = ctx.config
     (m_rules, w_rules), (m_prior, w_prior) = models
     key = content_hash("infer", pred_key, weights_key, _rules_hash(cfg.rules.rules),
-                       _rules_hash(cfg.rules.prior_rules), cfg.rules.prior_weight)
+                       _rules_hash(cfg.rules.prior_rules), cfg.rules.prior_weight,
+                       cfg.rules.prior_method)
 
     def compute(folder: Path):
         out = {}
+        rows.prior = prior_rows(records, cfg.rules.prior_method)
         if rows.targets:
             r = solve(m_rules, rows.database(), w_rules)
             p = solve(m_prior, rows.database(prior=True), w_prior)
@@ -447,6 +457,19 @@ def run_experiment(config: ExperimentConfig, out: str | Path, *, resume: bool = 
                    force: bool = False, quiet: bool = False,
                    log: Callable[[str], None] | None = None) -> ExperimentResult:
     """Run the whole experiment into ``out`` (see the module doc for the stages)."""
+    torch = None
+    if config.network.source != "predictions":
+        import torch  # needed anyway; its thread count is restored below
+    threads = torch.get_num_threads() if torch is not None else None
+    try:
+        return _run(config, out, resume, force, quiet, log)
+    finally:
+        if torch is not None:
+            torch.set_num_threads(threads)
+
+
+def _run(config: ExperimentConfig, out: str | Path, resume: bool, force: bool, quiet: bool,
+         log: Callable[[str], None] | None) -> ExperimentResult:
     from pslc.experiment import outputs
 
     t_start = time.perf_counter()
@@ -491,7 +514,7 @@ def run_experiment(config: ExperimentConfig, out: str | Path, *, resume: bool = 
         crows, recs, conf, pred_key = stage_predict(ctx, cond, predict, net_key)
         t_pred += time.perf_counter() - t
         t = time.perf_counter()
-        mapv = stage_infer(ctx, cond, crows, pred_key, models, weights_key)
+        mapv = stage_infer(ctx, cond, crows, recs, pred_key, models, weights_key)
         t_inf += time.perf_counter() - t
         corr, sev = parse_condition(cond)
         for rec in recs:

@@ -33,7 +33,22 @@ _EXPORTS = {
     "rewrite_file_text": "pslc.learn.rewrite",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "METHODS",
+    "Iteration",
+    "LearnConfig",
+    "LearnResult",
+    "LearningProblem",
+    "evaluate_arrays",
+    "evaluate_predictions",
+    "evaluate_solution",
+    "learn",
+    "report",
+    "rewrite_file_text",
+    "rewrite_text",
+    "run",
+    "weight_table",
+]
 
 
 def __getattr__(name: str):

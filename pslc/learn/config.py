@@ -32,14 +32,15 @@ METHODS: tuple[str, ...] = ("mle", "mple", "perceptron", "bilevel-mse", "bilevel
 
 # per-method defaults for the fields left unset
 _DEFAULTS: dict[str, dict] = {
-    "mle": dict(steps=25, step_size=0.2, scale_step=True, scale_gradient=True, tolerance=1e-4, patience=1),
-    "mple": dict(steps=25, step_size=0.2, scale_step=True, scale_gradient=True, tolerance=1e-4, patience=1),
-    "perceptron": dict(steps=500, step_size=0.1, scale_step=True, scale_gradient=False, tolerance=1e-3,
-                       patience=1),
-    "bilevel-mse": dict(steps=100, step_size=2.0, scale_step=False, scale_gradient=False, tolerance=5e-3,
-                        patience=2),
-    "bilevel-bce": dict(steps=100, step_size=2.0, scale_step=False, scale_gradient=False, tolerance=5e-3,
-                        patience=2),
+    m: {"steps": steps, "step_size": eta, "scale_step": sched, "scale_gradient": per_rule,
+        "tolerance": tol, "patience": pat}
+    for m, steps, eta, sched, per_rule, tol, pat in (
+        ("mle", 25, 0.2, True, True, 1e-4, 1),
+        ("mple", 25, 0.2, True, True, 1e-4, 1),
+        ("perceptron", 500, 0.1, True, False, 1e-3, 1),
+        ("bilevel-mse", 100, 2.0, False, False, 5e-3, 2),
+        ("bilevel-bce", 100, 2.0, False, False, 5e-3, 2),
+    )
 }
 
 
@@ -47,7 +48,8 @@ class LearnConfig(BaseModel):
     """Settings for :func:`pslc.learn.learn`.
 
     Attributes:
-        method: ``mle``, ``mple``, ``perceptron``, ``bilevel-mse`` or ``bilevel-bce``.
+        method: ``mle`` (the default here, the reference 2.x default), ``mple``,
+            ``perceptron``, ``bilevel-mse`` (the default of ``pslc learn``) or ``bilevel-bce``.
         steps: the most learning steps (method default when unset).
         step_size: the base step size ``η`` (method default when unset).
         scale_step: divide the step by ``step + 1`` (the reference's ``scalestepsize``).
@@ -107,13 +109,13 @@ class LearnConfig(BaseModel):
     discard_ratio: float = Field(1e-3, ge=0, lt=1)
 
     @model_validator(mode="after")
-    def _check(self) -> "LearnConfig":
+    def _check(self) -> LearnConfig:
         if not self.clip_negative:
             raise ValueError("clip_negative=False would allow negative weights, which make MAP "
                              "inference non-convex; PSL weights must stay >= 0")
         return self
 
-    def resolved(self) -> "LearnConfig":
+    def resolved(self) -> LearnConfig:
         """A copy with every unset field set to the method's default."""
         d = _DEFAULTS[self.method]
         upd = {k: v for k, v in d.items() if getattr(self, k) is None}

@@ -25,9 +25,9 @@ When a denominator is 0 the metric is 0.0, as in the reference.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -122,7 +122,7 @@ def categorical(groups: np.ndarray, categories: Sequence[str], pred: np.ndarray,
     if n == 0:
         return {"categorical_accuracy": 0.0, "categorical_groups": 0, "categorical_hits": 0}
     cats = np.asarray(categories, dtype=object)
-    uniq, cat_rank = np.unique(cats.astype(str), return_inverse=True)
+    _, cat_rank = np.unique(cats.astype(str), return_inverse=True)
     gid = np.unique(groups, return_inverse=True)[1].reshape(-1)
     ng = int(gid.max()) + 1
 
@@ -166,7 +166,7 @@ class Category:
     index: int
 
     @classmethod
-    def parse(cls, spec: str) -> "Category":
+    def parse(cls, spec: str) -> Category:
         """``PRED:ARG`` (ARG 0-based; negative counts from the end)."""
         name, sep, idx = str(spec).rpartition(":")
         try:

@@ -3,8 +3,8 @@
 Learning solves the same ground program for a sequence of nearby weight vectors. The
 exact interior-point solve (Clarabel, :mod:`pslc.backend`) starts from scratch each time
 and works in the lifted space of one slack per hinge; this solver works on the atoms
-only and starts from the previous MAP state, so a learning step usually costs one or
-two sparse factorisations.
+only and starts from the previous MAP state, so a learning step usually costs two or
+three sparse factorisations.
 
 It applies when the program has the shape the reference's constraint blocker requires
 (``ConstraintBlockerTermGenerator``), which covers the paper's model:
@@ -16,16 +16,25 @@ It applies when the program has the shape the reference's constraint blocker req
   with equal coefficients over a set ``S``, and no atom is in two sums.
 
 The feasible set is then a product of boxes and capped simplices, whose Euclidean
-projection is cheap (one shift per block, found by bisection and made exact). The
-method is a projected Newton method (Bertsekas 1982, with the block structure):
+projection is cheap and exact (one shift per block, from its sorted breakpoints). The
+method is a projected Newton method (Bertsekas 1982) on each connected component of
+the atoms (the energy is a sum over them, so each takes its own steps):
 
-1. ``y = P(x - s∇f)`` identifies the face: atoms on a bound that the projected
-   gradient keeps on it are fixed; a sum that stays tight stays an equality.
+1. The face: atoms on a bound that both a short (``1/max curvature``) and a unit
+   projected-gradient step keep on it are fixed; a sum that stays tight stays an
+   equality.
 2. The Newton direction on the face solves the KKT system of the piecewise quadratic
-   model (the active hinges' curvature), ``[H_FF + δI, E_Fᵀ; E_F, 0]``, with
-   ``scipy.sparse``; ``δ`` is a tiny proximal term for the flat directions.
-3. An Armijo search along the projection arc ``P(x + αd)``; if it fails, a projected
-   gradient step with Armijo backtracking (which always descends).
+   model (the active hinges' curvature), ``[H_FF + δ, E_Fᵀ; E_F, 0]``, with
+   ``scipy.sparse`` (``δ``: a 1e-10 relative ridge for flat directions). Free atoms
+   whose step crosses a bound are moved onto it and the rest re-solved.
+3. An exact line search: along a line the energy is piecewise quadratic, so a bracketed
+   Newton iteration on its piecewise-linear derivative finds the minimiser over the
+   feasible segment. If the direction is not a descent direction (by an angle test),
+   the plain face Newton step is tried, then the projected-gradient chord
+   ``P(x - ∇f) - x`` (which always descends).
+
+A component that meets the tolerance is left alone; later iterations work on the
+components still moving only.
 
 It stops when the projected-gradient residual ``‖x - P(x - ∇f)‖∞`` is below ``tol``.
 Anything else (linear hinges with a kink, general hard rules) is solved exactly by
@@ -35,7 +44,7 @@ Clarabel through :meth:`pslc.pipeline.Compiled.with_weights`.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -149,7 +158,6 @@ LAST_REASON = [""]
 
 def _unsupported(reason: str) -> None:
     LAST_REASON[0] = reason
-    return None
 
 
 class Projector:
@@ -295,7 +303,7 @@ class FastMap:
         self._w = None
 
     @classmethod
-    def build(cls, prog: GroundProgram) -> "FastMap | None":
+    def build(cls, prog: GroundProgram) -> FastMap | None:
         st = block_structure(prog)
         if st is None:
             cls.reason = LAST_REASON[0]
@@ -321,12 +329,6 @@ class FastMap:
             self.block_comp = np.zeros(st.n_blocks, dtype=np.int64)
             inb = np.flatnonzero(st.block >= 0)
             self.block_comp[st.block[inb]] = self.comp[inb]
-
-    def _per_comp(self, x: np.ndarray, zp: np.ndarray) -> np.ndarray:
-        fc = np.bincount(self.comp_q, weights=self.wq * zp * zp, minlength=self.n_comp)
-        if len(self.l_rows):
-            fc += np.bincount(self.comp, weights=self.g_lin * x, minlength=self.n_comp)
-        return fc
 
     # -- objective --------------------------------------------------------------------
     def set_weights(self, w: np.ndarray) -> None:
@@ -368,7 +370,10 @@ class FastMap:
     def solve(self, weights: np.ndarray, x0: np.ndarray | None = None, *, tol: float = 1e-9,
               max_iter: int = 100) -> MapResult:
         """Minimise the energy for ``weights``, starting from ``x0`` (the targets'
-        initial values, else 0.5, when ``None``)."""
+        initial values, else 0.5, when ``None``).
+
+        Components are independent; once one meets the tolerance it is left alone, and
+        every later iteration works on the components still moving only."""
         t0 = time.perf_counter()
         self.set_weights(weights)
         if not hasattr(self, "comp"):
@@ -381,48 +386,88 @@ class FastMap:
             x0 = np.where(np.isfinite(init), init, 0.5) if init is not None and len(init) == self.n \
                 else np.full(self.n, 0.5)
         x = P(np.asarray(x0, dtype=np.float64))
-        f, g, zp = self.value_grad(x)
-        res = np.inf
+        _, g, zp = self.value_grad(x)
+        live = np.ones(nc, dtype=bool)  # components not yet converged
+        rc = np.zeros(nc)
         it = 0
         method = "newton"
-        f_prev = np.inf
+        has_blocks = st.n_blocks > 0
         for it in range(1, max_iter + 1):
-            pg = np.abs(x - P(x - g))
-            res = float(pg.max()) if self.n else 0.0
-            if res <= tol or (res <= 1e3 * tol and f_prev - f <= 1e-15 * max(1.0, abs(f))):
-                it -= 1  # converged, or stalled within rounding of the optimum
-                tol = max(tol, res)
+            atoms = np.flatnonzero(live[comp])
+            rows = np.flatnonzero(live[self.comp_q])
+            blocks = np.flatnonzero(live[self.block_comp]) if has_blocks else np.zeros(0, np.int64)
+            # residual ||x - P(x - g)|| on the live components
+            pgx = self._project_subset(x - g, x, atoms, blocks)
+            rc_live = np.zeros(nc)
+            np.maximum.at(rc_live, comp[atoms], np.abs(x[atoms] - pgx[atoms]))
+            rc[live] = rc_live[live]
+            done = live & (rc <= tol)
+            live &= ~done
+            if not live.any():
+                it -= 1
                 break
-            f_prev = f
-            rc = np.zeros(nc)
-            np.maximum.at(rc, comp, pg)
-            conv = rc <= tol
-            active = ~conv[comp]  # converged components stay put
-            H = self.hessian(zp, ~conv[self.comp_q])
+            if done.any():
+                atoms = np.flatnonzero(live[comp])
+                rows = np.flatnonzero(live[self.comp_q])
+                blocks = np.flatnonzero(live[self.block_comp]) if has_blocks else np.zeros(0, np.int64)
+            H = self.hessian(zp, live[self.comp_q])
             diagH = H.diagonal()
             scale = float(np.max(diagH)) if diagH.size and np.max(diagH) > 0 else 1.0
             s = 1.0 / scale
             # the face: atoms on a bound that a short projected-gradient step keeps there
-            y = P(x - s * g)
-            eps = min(1e-6, res)
-            at_lo = (x - st.lo <= eps) & (y - st.lo <= eps)
-            at_hi = (st.hi - x <= eps) & (st.hi - y <= eps)
+            y = self._project_subset(x - s * g, x, atoms, blocks)
+            eps = min(1e-6, float(rc[live].max()))
+            # (an atom stays fixed only if neither a short nor a unit step moves it off)
+            at_lo = (x - st.lo <= eps) & (y - st.lo <= eps) & (pgx - st.lo <= eps)
+            at_hi = (st.hi - x <= eps) & (st.hi - y <= eps) & (st.hi - pgx <= eps)
             fixed = at_lo | at_hi | (st.hi - st.lo <= 1e-12)
-            fc = self._per_comp(x, zp)
-            d = self._newton_direction(H, g, x, y, active, fixed, scale)
-            todo = ~conv
-            a = self._line_min(x, g, d, todo)
-            xn, ok = self._step(x, g, fc, d, a, todo)
-            rest = todo & ~ok
+            fc = self._per_comp_rows(x, zp, rows, atoms)
+            active = live[comp]
+            d, d0 = self._newton_direction(H, g, x, y, active, fixed, scale)
+            a = self._line_min(x, g, d, live)
+            xn, ok = self._step(x, g, fc, d, a, live)
+            rest = live & ~ok
+            if rest.any() and d0 is not None:  # the plain face Newton step, cut at the first bound
+                a = self._line_min(x, g, d0, rest)
+                x0n, ok0 = self._step(x, g, fc, d0, a, rest)
+                xn = np.where(ok0[comp], x0n, xn)
+                ok |= ok0
+                rest &= ~ok0
             if rest.any():  # a projected-gradient chord where Newton did not descend
                 method = "newton+gradient"
-                dg = np.where(rest[comp], P(x - g) - x, 0.0)
+                dg = np.where(rest[comp], pgx - x, 0.0)
                 a = self._line_min(x, g, dg, rest, amax_cap=1.0)
                 xg, ok2 = self._step(x, g, fc, dg, a, rest)
                 xn = np.where(ok2[comp], xg, xn)
+                ok |= ok2
+                rest &= ~ok2
+            live &= ~rest | (rc > 1e3 * tol)  # stalled within rounding of the optimum
             x = xn
-            f, g, zp = self.value_grad(x)
-        return MapResult(x, f, it, res, res <= tol, time.perf_counter() - t0, method)
+            # update the energy terms of the components that moved
+            if len(rows):
+                z = self.Aq[rows] @ x + self.cq[rows]
+                zp[rows] = np.where(self.hq[rows], np.maximum(z, 0.0), z)
+            if len(atoms):
+                g[atoms] = self.AqT[atoms] @ (2.0 * self.wq * zp) + self.g_lin[atoms]
+        f = self.value(x)
+        res = float(rc.max()) if nc else 0.0
+        return MapResult(x, f, it, res, not live.any() or res <= tol, time.perf_counter() - t0, method)
+
+    def _project_subset(self, y: np.ndarray, x: np.ndarray, atoms: np.ndarray, blocks: np.ndarray) -> np.ndarray:
+        """``x`` with the atoms of the live components replaced by the projection of ``y``."""
+        out = x.copy()
+        if len(atoms):
+            out[atoms] = np.clip(y[atoms], self.st.lo[atoms], self.st.hi[atoms])
+        if len(blocks):
+            self.proj.project_blocks(y, out, blocks)
+        return out
+
+    def _per_comp_rows(self, x, zp, rows, atoms) -> np.ndarray:
+        nc = self.n_comp
+        fc = np.bincount(self.comp_q[rows], weights=self.wq[rows] * zp[rows] * zp[rows], minlength=nc)
+        if len(self.l_rows) and len(atoms):
+            fc += np.bincount(self.comp[atoms], weights=self.g_lin[atoms] * x[atoms], minlength=nc)
+        return fc
 
     def _line_min(self, x, g, d, comps, amax_cap=np.inf):
         """Exact minimisation of the energy along ``x + α d``, per component in
@@ -440,7 +485,10 @@ class FastMap:
         ca = comp[atoms]
         da, xa = d[atoms], x[atoms]
         slope0 = np.bincount(ca, weights=g[atoms] * da, minlength=nc)
-        desc = comps & (slope0 < 0)
+        # a descent direction, and not one (numerically) orthogonal to the gradient
+        gn = np.sqrt(np.bincount(ca, weights=g[atoms] ** 2, minlength=nc))
+        dn = np.sqrt(np.bincount(ca, weights=da ** 2, minlength=nc))
+        desc = comps & (slope0 < -1e-10 * gn * dn)
         if not desc.any():
             return alpha
         # the largest feasible step: bounds, and <= sums that are not tight
@@ -530,10 +578,11 @@ class FastMap:
         xn = np.where(good[comp], xt, x)
         return xn, good
 
-    def _newton_direction(self, H, g, x, y, active, fixed, scale, rounds: int = 4) -> np.ndarray:
+    def _newton_direction(self, H, g, x, y, active, fixed, scale, rounds: int = 4):
         """Newton direction on the face; free atoms whose step crosses a bound are
         moved onto it and the rest re-solved (up to ``rounds`` times), so that the
-        step rarely needs the projection (which would bend it)."""
+        step rarely needs the projection (which would bend it). Returns that direction
+        and the first round's (the plain face Newton step), or ``None`` when equal."""
         st = self.st
         n = self.n
         d = np.zeros(n)
@@ -543,6 +592,7 @@ class FastMap:
         if st.n_blocks:
             tight = st.eq | ((self.E @ x >= st.rhs - 1e-9) & (self.E @ y >= st.rhs - 1e-9))
         Hc = H.tocsr()
+        first = None
         for _ in range(rounds):
             free = np.flatnonzero(active & ~fixed)
             nf = len(free)
@@ -568,12 +618,14 @@ class FastMap:
                 rhs = rhs_x
             try:
                 sol = spla.spsolve(K, rhs)
-            except Exception:  # singular: a gradient step instead
+            except Exception:  # noqa: BLE001 - singular: a gradient step instead
                 sol = None
             if sol is None or not np.all(np.isfinite(sol)):
                 d[free] = -g[free] / scale
                 break
             d[free] = sol[:nf]
+            if first is None:
+                first = d.copy()
             xn = x[free] + d[free]
             over = xn > st.hi[free] + 1e-12
             under = xn < st.lo[free] - 1e-12
@@ -583,4 +635,6 @@ class FastMap:
             j = free[cross]
             d[j] = np.clip(xn[cross], st.lo[j], st.hi[j]) - x[j]
             fixed[j] = True
-        return d
+        if first is not None and np.array_equal(first, d):
+            first = None
+        return d, first

@@ -15,7 +15,7 @@ the latent-inference state (labelled targets fixed to their truth, the rest infe
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -55,7 +55,6 @@ _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(N_NODES)
 def _units(st, x0: np.ndarray, labelled: np.ndarray, max_full: int = 8):
     """Unit directions (as (atom_plus, atom_minus) pairs, minus = -1 for a single
     atom) with their intervals [L, U]."""
-    n = len(x0)
     plus, minus, L, U = [], [], [], []
     lo, hi = st.lo, st.hi
     single = np.flatnonzero((st.block < 0) & labelled & (hi - lo > 1e-12))
@@ -288,7 +287,6 @@ class SampledPseudoLikelihood:
     def __init__(self, prog, st, x0, labelled, n_rules, samples: int, seed: int):
         self.prog, self.x0, self.n_rules = prog, x0, n_rules
         self.rng = np.random.default_rng(seed)
-        n = prog.n_atoms
         blocks = []
         single = np.flatnonzero((st.block < 0) & labelled & (st.hi - st.lo > 1e-12))
         for j in single:

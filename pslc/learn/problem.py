@@ -199,6 +199,10 @@ class LearningProblem:
             res = fm.solve(wf, x0, tol=self.config.map_tolerance)
             self.stats.newton_iterations += res.iterations
             x = res.x
+            if not res.converged and res.residual > 1e3 * self.config.map_tolerance:
+                self.stats.unconverged += 1
+                self.stats.clarabel_solves += 1
+                x = self._clarabel_clamped(wr)
         else:
             self.stats.clarabel_solves += 1
             x = self._clarabel_clamped(wr)

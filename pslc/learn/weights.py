@@ -60,7 +60,8 @@ def learn(model, data=None, config: LearnConfig | None = None, *, callback: Call
     Raises:
         DataError: no targets, no truth, or nothing to learn (PSL701-PSL705).
     """
-    from pslc.pipeline import Compiled, compile as compile_program
+    from pslc.pipeline import Compiled
+    from pslc.pipeline import compile as compile_program
 
     cfg = (config or LearnConfig(**settings)) if not (config and settings) else \
         config.model_copy(update=settings)
@@ -145,7 +146,7 @@ def report(model, result: LearnResult, /, **extra) -> dict:
 def format_table(model, result: LearnResult) -> str:
     """The weights table as text, for the terminal."""
     rows = weight_table(model, result)
-    out = [f"{'line':>5}  {'weight':>10}  {'learned':>10}  rule"]
+    cells = []
     for r in rows:
         if r["hard"]:
             w, l = "hard", "hard"
@@ -153,5 +154,10 @@ def format_table(model, result: LearnResult) -> str:
             w, l = f"{r['weight']:.6g}", f"{r['learned']:.6g}"
         mark = "  [discarded by the data]" if r["discarded"] else ""
         text = r["text"] if len(r["text"]) <= 70 else r["text"][:67] + "..."
-        out.append(f"{r['line']:>5}  {w:>10}  {l:>10}  {text}{mark}")
+        cells.append((str(r["line"]), w, l, text + mark))
+    ww = max([len("weight")] + [len(c[1]) for c in cells])
+    wl = max([len("learned")] + [len(c[2]) for c in cells])
+    wn = max([len("line")] + [len(c[0]) for c in cells])
+    out = [f"{'line':>{wn}}  {'weight':>{ww}}  {'learned':>{wl}}  rule"]
+    out += [f"{a:>{wn}}  {b:>{ww}}  {c:>{wl}}  {d}" for a, b, c, d in cells]
     return "\n".join(out)

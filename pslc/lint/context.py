@@ -105,37 +105,8 @@ class LintContext:
     @functools.cached_property
     def _slot_table(self) -> list[list[int]]:
         """:attr:`slot_types` as ``table[predicate id][index]``."""
-        offset, n = [], 0
-        for p in self.model.predicates:
-            offset.append(n)
-            n += p.arity
-        # The positions each rule joins, collected once (rules repeat the same joins),
-        # then merged with a union-find.
-        joins: set[tuple[int, int]] = set()
-        add = joins.add
-        for rule in self.rules():
-            first: dict[int, int] = {}
-            compared = None
-            for atom in rule_atoms(rule):
-                p = atom.predicate
-                if p < 0:
-                    if compared is None:
-                        compared = [atom]
-                    else:
-                        compared.append(atom)
-                    continue
-                slot = offset[p]
-                for arg in atom.args:
-                    if arg.kind != _CONST:
-                        seen = first.setdefault(arg.var, slot)
-                        if seen != slot:
-                            add((slot, seen))
-                    slot += 1
-            if compared is not None:
-                for atom in compared:
-                    a, b = atom.args
-                    if a.var in first and b.var in first and a.kind != _CONST and b.kind != _CONST:
-                        add((first[a.var], first[b.var]))
+        offset = self._offsets
+        n = offset[-1] + self.model.predicates[-1].arity if offset else 0
         parent = list(range(n))
 
         def find(x: int) -> int:
@@ -144,11 +115,69 @@ class LintContext:
                 x = parent[x]
             return x
 
-        for a, b in sorted(joins):
+        for a, b in sorted(self._index[1]):
             ra, rb = find(a), find(b)
             if ra != rb:
                 parent[ra] = rb
         return [[find(offset[p.id] + i) for i in range(p.arity)] for p in self.model.predicates]
+
+    @functools.cached_property
+    def _offsets(self) -> list[int]:
+        offset, n = [], 0
+        for p in self.model.predicates:
+            offset.append(n)
+            n += p.arity
+        return offset
+
+    @functools.cached_property
+    def _index(self) -> tuple[dict[int, dict[int, int]], set[tuple[int, int]]]:
+        """One pass over every rule's atoms: the variable counts of each rule (by
+        ``id(rule.node)``, see :meth:`variable_counts`) and the pairs of argument
+        positions that some rule joins (see :attr:`slot_types`; rules repeat the
+        same joins, so they are collected once and merged afterwards)."""
+        offset = self._offsets
+        counts_of: dict[int, dict[int, int]] = {}
+        joins: set[tuple[int, int]] = set()
+        add = joins.add
+        for rule in self.rules():
+            sums = getattr(rule, "sum_variables", _NO_SUMS)
+            counts: dict[int, int] = {}
+            get = counts.get
+            first: dict[int, int] = {}  # variable -> the first position it fills
+            compared = None
+            for atom in rule_atoms(rule):
+                p = atom.predicate
+                if p < 0:
+                    for arg in atom.args:
+                        if arg.kind is _VAR:
+                            v = arg.var
+                            if v not in sums:
+                                counts[v] = get(v, 0) + 1
+                    if compared is None:
+                        compared = [atom]
+                    else:
+                        compared.append(atom)
+                    continue
+                slot = offset[p]
+                for arg in atom.args:
+                    kind = arg.kind
+                    if kind is not _CONST:
+                        v = arg.var
+                        if kind is _VAR and v not in sums:
+                            counts[v] = get(v, 0) + 1
+                        seen = first.get(v)
+                        if seen is None:
+                            first[v] = slot
+                        elif seen != slot:
+                            add((slot, seen))
+                    slot += 1
+            if compared is not None:
+                for atom in compared:
+                    a, b = atom.args
+                    if a.var in first and b.var in first and a.kind != _CONST and b.kind != _CONST:
+                        add((first[a.var], first[b.var]))
+            counts_of[id(rule.node)] = counts
+        return counts_of, joins
 
     @functools.cached_property
     def _facts_cache(self) -> dict[int, RuleFacts]:
@@ -163,25 +192,16 @@ class LintContext:
             found = cache[key] = _facts(rule, self._slot_table)
         return found
 
-    @functools.cached_property
-    def _counts_cache(self) -> dict[int, dict[int, int]]:
-        return {}
-
     def variable_types(self, rule: ir.Rule) -> dict[int, int]:
         """Each variable of a rule mapped to the type of the positions it fills."""
         return self.facts(rule).types
 
     def variable_counts(self, rule: ir.Rule) -> dict[int, int]:
         """How often each plain (non-summation) variable occurs in a rule's atoms."""
-        found = self._facts_cache.get(id(rule.node))
-        if found is not None:
-            return found.counts
-        cache = self._counts_cache
-        key = id(rule.node)
-        counts = cache.get(key)
-        if counts is None:
-            counts = cache[key] = _counts(rule)
-        return counts
+        found = self._index[0].get(id(rule.node))
+        if found is None:  # not a rule of the model
+            found = _counts(rule)
+        return found
 
     @functools.cached_property
     def _spans_cache(self) -> dict[int, dict[str, list[Span]]]:
@@ -219,20 +239,31 @@ def _facts(rule: ir.Rule, table: list[list[int]]) -> RuleFacts:
     types: dict[int, int] = {}
     together: set[tuple[int, int]] = set()
     apart: set[tuple[int, int]] = set()
+    get = counts.get
     for atom in rule_atoms(rule):
         p = atom.predicate
-        row = table[p] if p >= 0 else None
         vs = []
-        for i, arg in enumerate(atom.args):
-            kind = arg.kind
-            if kind is _CONST:
-                continue
-            v = arg.var
-            vs.append(v)
-            if kind is _VAR and v not in sums:
-                counts[v] = counts.get(v, 0) + 1
-            if row is not None and v not in types:
-                types[v] = row[i]
+        if p >= 0:
+            row = table[p]
+            i = 0
+            for arg in atom.args:
+                kind = arg.kind
+                if kind is not _CONST:
+                    v = arg.var
+                    vs.append(v)
+                    if kind is _VAR and v not in sums:
+                        counts[v] = get(v, 0) + 1
+                    if v not in types:
+                        types[v] = row[i]
+                i += 1
+        else:
+            for arg in atom.args:
+                kind = arg.kind
+                if kind is not _CONST:
+                    v = arg.var
+                    vs.append(v)
+                    if kind is _VAR and v not in sums:
+                        counts[v] = get(v, 0) + 1
         if len(vs) > 1:
             pairs = together if p >= 0 else apart
             for j, a in enumerate(vs):
@@ -295,11 +326,17 @@ def atom_terms(atom: ast.AnyAtom) -> tuple[ast.Term, ...]:
 def variable_spans(node: ast.Rule) -> dict[str, list[Span]]:
     """Spans of each plain variable's occurrences in a source rule."""
     out: dict[str, list[Span]] = {}
-    for atom in ast_atoms(node):
+    get = out.get
+    if type(node) is _LogicalAST:
+        atoms = [lit.atom for lit in node.body]
+        atoms += [lit.atom for lit in node.head]
+    else:
+        atoms = ast_atoms(node)
+    for atom in atoms:
         terms = (atom.left, atom.right) if type(atom) is _SpecialAtom else atom_terms(atom)
         for t in terms:
             if type(t) is _Variable or isinstance(t, ast.Variable):
-                spans = out.get(t.name)
+                spans = get(t.name)
                 if spans is None:
                     out[t.name] = [t.span]
                 else:

@@ -40,9 +40,13 @@ class _PredTable:
     def __post_init__(self):
         self.valid = set()
         self.by_id: dict[int, ir.Predicate] = {}
+        self.checked: dict[str, ir.Predicate] = {}  # the predicate of each spelling in `valid`
 
     def lookup(self, atom: ast.Atom) -> int:
         name = atom.predicate
+        pred = self.checked.get(name)
+        if pred is not None and len(atom.args) == pred.arity:
+            return pred.id
         upper = name.upper()
         pred = self.preds.get(upper)
         if pred is not None and len(atom.args) == pred.arity and name in self.valid:
@@ -72,6 +76,7 @@ class _PredTable:
             self.by_id[pred.id] = pred
         pred = self.preds[upper]
         self.valid.add(name)
+        self.checked[name] = pred
         if len(atom.args) != pred.arity:
             where = (f"declared as `{pred.signature()}` in {pred.declared_in}" if pred.declared
                      else "it is used with {} argument{} earlier".format(pred.arity, "" if pred.arity == 1 else "s"))
@@ -133,6 +138,7 @@ class _Resolver:
         terms = (atom.left, atom.right) if special else atom.args
         var_args = self.var_args
         var_keys = self.var_keys
+        n_args = len(var_args)
         for t in terms:
             tt = type(t)
             if tt is _Variable:
@@ -140,8 +146,10 @@ class _Resolver:
                 i = names.get(name)
                 if i is None:
                     i = self.var_index(name, t.span, names)
-                while i >= len(var_args):
-                    var_args.append(_mk_arg(_VAR, len(var_args), ""))
+                if i >= n_args:
+                    while i >= len(var_args):
+                        var_args.append(_mk_arg(_VAR, len(var_args), ""))
+                    n_args = len(var_args)
                 args.append(var_args[i])
                 k = var_keys.get(name)
                 if k is None:
@@ -172,7 +180,9 @@ class _Resolver:
             for lit in lits:
                 ra, akey = ratom_key(lit.atom, names)
                 negated = lit.negations % 2 == 1
-                key = (ra.predicate, ra.special, ra.args, negated)
+                # == (ra.predicate, ra.special, ra.args, negated): within a rule the
+                # key's variable names stand for the argument indices one to one
+                key = (akey, negated)
                 if key in seen:
                     # The reference builds `A & B & C` as ((A & B) & C), merging repeated
                     # literals at each step: a repetition in the first pair leaves one

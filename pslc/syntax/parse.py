@@ -75,6 +75,15 @@ _mk_literal = _maker(ast.Literal)
 _mk_number = _maker(ast.Number)
 _mk_logical = _maker(ast.LogicalRule)
 _mk_comment = _maker(ast.Comment)
+_mk_cardinality = _maker(ast.Cardinality)
+_mk_minmax = _maker(ast.MinMax)
+_mk_binarycoefficient = _maker(ast.BinaryCoefficient)
+_mk_summand = _maker(ast.Summand)
+_mk_filter = _maker(ast.Filter)
+_mk_filterand = _maker(ast.FilterAnd)
+_mk_filteror = _maker(ast.FilterOr)
+_mk_filternot = _maker(ast.FilterNot)
+_mk_arithmeticrule = _maker(ast.ArithmeticRule)
 
 
 # ------------------------------------------------------------------ lexing ----
@@ -161,11 +170,12 @@ class _LexSpec:
         alts = "|".join(f"(?P<{t.name}>{t.pattern.to_regexp()})" for t in terms)
         self.master = re.compile(f"{alts}|(?P<_ERROR>[\\s\\S])", _parser().lexer_conf.g_regex_flags)
         # fast path: re.split on all non-whitespace terminals as one group
-        inner = [_noncapturing(t.pattern.to_regexp()) for t in terms if t.name not in self.skip]
+        flags = _parser().lexer_conf.g_regex_flags
+        inner = [(str(t.name), _noncapturing(t.pattern.to_regexp()))
+                 for t in terms if t.name not in self.skip]
         self.splitter = None
-        if self.del_spaces is not None and all(x is not None for x in inner):
-            self.splitter = re.compile("(" + "|".join(f"(?:{x})" for x in inner) + ")",
-                                       _parser().lexer_conf.g_regex_flags)
+        if self.del_spaces is not None and all(x is not None for _, x in inner):
+            self.splitter = re.compile(_split_pattern(inner, flags), flags)
         self.classify_re = re.compile(
             "|".join(f"(?P<{t.name}>{t.pattern.to_regexp()})" for t in terms if t.name not in self.skip),
             _parser().lexer_conf.g_regex_flags)
@@ -183,6 +193,116 @@ class _LexSpec:
                 self.code_memo.clear()
             self.code_memo[value] = c
         return c
+
+
+# The terminals most frequent in rule text first: the splitter tries them in this order
+# where that cannot change which one matches (see _split_pattern).
+_FREQUENT = ("IDENT", "COMMA", "LPAR", "RPAR", "STRING", "AND", "NUMBER", "COLON", "THEN",
+             "EXPONENT", "NOT", "DOT", "LINE_COMMENT")
+
+
+def _split_pattern(inner: list[tuple[str, str]], flags: int) -> str:
+    """One capturing group of the alternatives ``inner`` (name, regex), tried in order.
+
+    Python's ``re`` tries the alternatives one after the other at each position, and
+    the first that matches wins. Two alternatives whose matches cannot begin with the
+    same character never compete, so they are reordered to try the frequent ones
+    first (keeping the order of any two that can compete), and a lookahead on the
+    characters a token can begin with lets the search skip whitespace quickly. Where
+    the first characters are not known for sure, the order is kept as it is.
+    """
+    plain = "(" + "|".join(f"(?:{x})" for _, x in inner) + ")"
+    firsts = [_first_chars(x, flags) for _, x in inner]
+    if any(f is None for f in firsts):
+        return plain
+    rank = {name: i for i, name in enumerate(_FREQUENT)}
+    n = len(inner)
+    # alternative j must stay after every earlier alternative i that can compete with it
+    before = [{i for i in range(j) if firsts[i] & firsts[j]} for j in range(n)]
+    order: list[int] = []
+    placed: set[int] = set()
+    while len(order) < n:
+        ready = [j for j in range(n) if j not in placed and before[j] <= placed]
+        j = min(ready, key=lambda k: (rank.get(inner[k][0], len(rank)), k))
+        order.append(j)
+        placed.add(j)
+    chars = sorted(set().union(*firsts))
+    cls = "".join("\\" + c if c in "\\]^-[" else c for c in chars)
+    return f"(?=[{cls}])(" + "|".join(f"(?:{inner[j][1]})" for j in order) + ")"
+
+
+def _first_chars(regex: str, flags: int) -> frozenset[str] | None:
+    """The characters a match of ``regex`` can begin with, or ``None`` when that is not
+    known for sure (a construct not handled here, case folding, or an empty match)."""
+    try:
+        import re._constants as c
+        import re._parser as sre
+        parsed = sre.parse(regex, flags)
+    except Exception:  # noqa: BLE001 - the optimisation is optional
+        return None
+    if flags & (re.IGNORECASE | re.LOCALE):
+        return None
+
+    def charset(items) -> set[str] | None:
+        out: set[str] = set()
+        for op, av in items:
+            if op is c.LITERAL:
+                out.add(chr(av))
+            elif op is c.RANGE and av[1] - av[0] < 1024:
+                out.update(chr(k) for k in range(av[0], av[1] + 1))
+            else:  # NEGATE, CATEGORY, large ranges
+                return None
+        return out
+
+    def first(seq) -> tuple[set[str] | None, bool]:
+        """(first characters, whether ``seq`` can match the empty string)."""
+        out: set[str] = set()
+        for op, av in seq:
+            if op is c.LITERAL:
+                out.add(chr(av))
+                return out, False
+            if op is c.IN:
+                cs = charset(av)
+                if cs is None:
+                    return None, False
+                return out | cs, False
+            if op is c.BRANCH:
+                nullable = False
+                for branch in av[1]:
+                    f, e = first(branch)
+                    if f is None:
+                        return None, False
+                    out |= f
+                    nullable |= e
+                if not nullable:
+                    return out, False
+            elif op is c.SUBPATTERN:
+                if av[1] & (re.IGNORECASE | re.LOCALE):
+                    return None, False
+                f, e = first(av[3])
+                if f is None:
+                    return None, False
+                out |= f
+                if not e:
+                    return out, False
+            elif op in (c.MAX_REPEAT, c.MIN_REPEAT):
+                f, e = first(av[2])
+                if f is None:
+                    return None, False
+                out |= f
+                if av[0] > 0 and not e:
+                    return out, False
+            else:  # ANY, NOT_LITERAL, AT, ASSERT, GROUPREF, ...
+                return None, False
+        return out, True
+
+    try:
+        chars, nullable = first(list(parsed))
+    except Exception:  # noqa: BLE001 - an unexpected parse tree: keep the plain order
+        return None
+    if chars is None or nullable or not chars:
+        return None
+    return frozenset(chars)
 
 
 def _space_chars(terms, skip) -> str | None:
@@ -824,6 +944,64 @@ def _plan_literal(node) -> tuple:
 
 
 # ------------------------------------------------------------- AST building ----
+# An atom with plain arguments is built by a function made for its token types (such as
+# `i(i,s,i)`, at most _ATOM_MAX_ARGS arguments): the same objects as _Builder.atom's loop,
+# with the slots written directly. Token spans never need Span's `end >= start` fix.
+_ATOM_MAX_ARGS = 12
+_ATOM_MAKERS: dict[str, object] = {}
+_MISSING = object()
+_ATOM_CODE = re.compile(r"i\([is](?:,[is])*\)")
+
+
+def _new_atom_maker(code: str):
+    """The function ``(V, S, E, t0) -> ast.Atom`` for atoms of token types ``code``, or
+    ``None`` when they are built by the generic loop (summation variables, many
+    arguments)."""
+    fn = None
+    n = (len(code) - 2) // 2
+    if n <= _ATOM_MAX_ARGS and _ATOM_CODE.fullmatch(code):
+        lines = ["def make(V, S, E, t0):"]
+        names = []
+        for k in range(n):
+            lines.append(f"    t = t0 + {2 + 2 * k}")
+            lines.append("    sp = _new(_Span); _ss(sp, S[t]); _se(sp, E[t])")
+            if code[2 + 2 * k] == "i":
+                lines.append(f"    a{k} = _new(_Var); _vn(a{k}, V[t]); _vs(a{k}, sp)")
+            else:
+                lines.append(f"    a{k} = _new(_Const); _cv(a{k}, _unquote(V[t])); _cs(a{k}, sp)")
+            names.append(f"a{k}")
+        lines += [
+            "    s0 = S[t0]",
+            f"    o = _new(_Atom); _ap(o, V[t0]); _aa(o, ({', '.join(names)},))",
+            f"    sp = _new(_Span); _ss(sp, s0); _se(sp, E[t0 + {len(code) - 1}]); _as(o, sp)",
+            "    sp = _new(_Span); _ss(sp, s0); _se(sp, E[t0]); _an(o, sp)",
+            "    return o",
+        ]
+        env = dict(_ATOM_ENV)
+        exec("\n".join(lines) + "\n", env)  # noqa: S102 - generated from the type codes above
+        fn = env["make"]
+    if len(_ATOM_MAKERS) < 10_000:
+        _ATOM_MAKERS[code] = fn
+    return fn
+
+
+def _slot_setter(cls: type, name: str):
+    return cls.__dict__[name].__set__
+
+
+_ATOM_ENV = {
+    "_new": object.__new__, "_unquote": None,  # set below, once _unquote is defined
+    "_Span": Span, "_ss": _slot_setter(Span, "start"), "_se": _slot_setter(Span, "end"),
+    "_Var": ast.Variable, "_vn": _slot_setter(ast.Variable, "name"),
+    "_vs": _slot_setter(ast.Variable, "span"),
+    "_Const": ast.Constant, "_cv": _slot_setter(ast.Constant, "value"),
+    "_cs": _slot_setter(ast.Constant, "span"),
+    "_Atom": ast.Atom, "_ap": _slot_setter(ast.Atom, "predicate"),
+    "_aa": _slot_setter(ast.Atom, "args"), "_as": _slot_setter(ast.Atom, "span"),
+    "_an": _slot_setter(ast.Atom, "name_span"),
+}
+
+
 class _Builder:
     """Turns rule skeletons into AST rules, raising :class:`_Failure`.
 
@@ -1038,6 +1216,12 @@ class _Builder:
         t0 = self.ks[b + node[1]]
         t1 = self.ke[b + node[2]]
         C, V, S, E = self.C, self.V, self.S, self.E
+        code = C[t0:t1 + 1]
+        make = _ATOM_MAKERS.get(code, _MISSING)
+        if make is _MISSING:
+            make = _new_atom_maker(code)
+        if make is not None:
+            return make(V, S, E, t0)
         args = []
         t = t0 + 2
         while t < t1:
@@ -1078,7 +1262,7 @@ class _Builder:
             raise _Failure("PSL011", "arithmetic rule without an atom", self.span(expr),
                            help="an arithmetic rule compares sums of atoms, such as `A(X) + B(X) <= 1`")
         built = tuple(self.filter(f) for f in filters)
-        return ast.ArithmeticRule(weight, lhs, self.value(rel), rhs, squared, built, span, exp_span)
+        return _mk_arithmeticrule(weight, lhs, self.value(rel), rhs, squared, built, span, exp_span)
 
     def linear(self, node) -> tuple[ast.Summand, ...]:
         flat: list[tuple[int, object, int, int]] = []
@@ -1094,7 +1278,7 @@ class _Builder:
             nonlocal open_
             if open_ is not None:
                 coef, atom, tspan, divisor, _ = open_
-                out.append(ast.Summand(ast.BinaryCoefficient("/", coef, divisor, tspan), atom, tspan))
+                out.append(_mk_summand(_mk_binarycoefficient("/", coef, divisor, tspan), atom, tspan))
                 open_ = None
 
         for sign, term, group, gsign in flat:
@@ -1102,14 +1286,14 @@ class _Builder:
             if atom is None:
                 if open_ is not None and open_[4] == group:
                     d = open_[3]
-                    open_[3] = ast.BinaryCoefficient("+" if sign == gsign else "-", d, coef,
-                                                     Span(d.span.start, coef.span.end))
-                    open_[2] = Span(open_[2].start, tspan.end)
+                    open_[3] = _mk_binarycoefficient("+" if sign == gsign else "-", d, coef,
+                                                     _mk_span(d.span.start, coef.span.end))
+                    open_[2] = _mk_span(open_[2].start, tspan.end)
                     continue
                 close()
                 if pending and group != pending_group:
                     for s, c, sp in pending:
-                        out.append(ast.Summand(c if s > 0 else _negate(c), None, sp))
+                        out.append(_mk_summand(c if s > 0 else _negate(c), None, sp))
                     pending = []
                 pending.append((sign, coef, tspan))
                 pending_group = group
@@ -1122,20 +1306,20 @@ class _Builder:
                 acc = None
                 for s, c, _ in pending:
                     c = c if s > 0 else _negate(c)
-                    acc = c if acc is None else ast.BinaryCoefficient("+", acc, c, Span(acc.span.start, c.span.end))
-                signed = ast.BinaryCoefficient("+", acc, signed, Span(acc.span.start, signed.span.end))
-                tspan = Span(pending[0][2].start, tspan.end)
+                    acc = c if acc is None else _mk_binarycoefficient("+", acc, c, _mk_span(acc.span.start, c.span.end))
+                signed = _mk_binarycoefficient("+", acc, signed, _mk_span(acc.span.start, signed.span.end))
+                tspan = _mk_span(pending[0][2].start, tspan.end)
                 pending = []
             for s, c, sp in pending:
-                out.append(ast.Summand(c if s > 0 else _negate(c), None, sp))
+                out.append(_mk_summand(c if s > 0 else _negate(c), None, sp))
             pending = []
             if divisor is not None:
                 open_ = [signed, atom, tspan, divisor, group]
             else:
-                out.append(ast.Summand(signed, atom, tspan))
+                out.append(_mk_summand(signed, atom, tspan))
         close()
         for s, c, sp in pending:
-            out.append(ast.Summand(c if s > 0 else _negate(c), None, sp))
+            out.append(_mk_summand(c if s > 0 else _negate(c), None, sp))
         return tuple(out)
 
     def _flatten_sum(self, node, sign: int, out: list, groups: list, group: int, gsign: int) -> None:
@@ -1175,8 +1359,8 @@ class _Builder:
                 op, right = chain[k - 1]
                 lc = self.coefficient(base)
                 for o, r in chain[:k - 1]:
-                    lc = ast.BinaryCoefficient(o, lc, self.coefficient(r),
-                                               Span(lc.span.start, self.span(r).end))
+                    lc = _mk_binarycoefficient(o, lc, self.coefficient(r),
+                                               _mk_span(lc.span.start, self.span(r).end))
                 if op == "/" and not (_kind(right) or "").startswith("coef_"):
                     raise _Failure("PSL011", "division by an atom", self.span(right),
                                    help="only coefficients can divide: `A(X) / 2`")
@@ -1184,11 +1368,11 @@ class _Builder:
                 if atom is None or divisor is not None:  # pragma: no cover - defensive
                     raise _Failure("PSL011", "invalid term", self.span(right))
                 prefixed = True
-                cspan = Span(span.start, self.span(right).end)
+                cspan = _mk_span(span.start, self.span(right).end)
                 if op == "*" and isinstance(rc, ast.Number) and rc.value == 1.0 and rc.span.start == rc.span.end:
                     coef = lc
                 else:
-                    coef = ast.BinaryCoefficient(op, lc, rc, cspan)
+                    coef = _mk_binarycoefficient(op, lc, rc, cspan)
             rest = chain[k:]
             if not rest:
                 return coef, atom, prefixed, span, None
@@ -1205,29 +1389,29 @@ class _Builder:
                                    help="write the coefficient first: `2 * A(X)` (or divide: `A(X) / 2`)")
             divisor = self.coefficient(right)
             for o, r in rest[1:]:
-                divisor = ast.BinaryCoefficient(o, divisor, self.coefficient(r),
-                                                Span(divisor.span.start, self.span(r).end))
+                divisor = _mk_binarycoefficient(o, divisor, self.coefficient(r),
+                                                _mk_span(divisor.span.start, self.span(r).end))
             return coef, atom, prefixed, span, divisor
         if kind and kind.startswith("coef_"):
             kids = node[3:]
             atom_node = kids[-1]
-            head_span = Span(span.start, self.span(atom_node).start)
+            head_span = _mk_span(span.start, self.span(atom_node).start)
             if kind == "coef_number":
                 coef = self.number(kids[0])
             elif kind == "coef_negative":
                 coef = self.number(kids[1], negative=kids[0])
             elif kind == "coef_cardinality":
-                coef = ast.Cardinality(self.value(kids[1]),
-                                       Span(self.span(kids[0]).start, self.span(kids[2]).end))
+                coef = _mk_cardinality(self.value(kids[1]),
+                                       _mk_span(self.span(kids[0]).start, self.span(kids[2]).end))
             elif kind == "coef_min_max":
-                coef = ast.MinMax(self.value(kids[0]), self.coefficient(kids[1]),
+                coef = _mk_minmax(self.value(kids[0]), self.coefficient(kids[1]),
                                   self.coefficient(kids[2]), head_span)
             else:  # coef_paren
                 coef = self.coefficient(kids[0])
             atom = self.operand_atom(atom_node)
             return coef, atom, True, span, None
         if kind in ("atom", "special_atom", "paren") and _has_atom(node):
-            return (ast.Number(1.0, "1", Span(span.start, span.start)), self.operand_atom(node), False,
+            return (_mk_number(1.0, "1", _mk_span(span.start, span.start)), self.operand_atom(node), False,
                     span, None)
         if kind == "negation":
             raise _Failure("PSL011", "negation in an arithmetic rule", span,
@@ -1252,7 +1436,7 @@ class _Builder:
         value = float(text)
         if negative is not None:
             value, text = -value, "-" + text
-        return ast.Number(value, text, Span(start, end))
+        return _mk_number(value, text, _mk_span(start, end))
 
     def coefficient(self, node) -> ast.Coefficient:
         kind = _kind(node)
@@ -1262,16 +1446,16 @@ class _Builder:
                 return self.number(node[3])
             return self.number(node[4], negative=node[3])
         if kind == "cardinality":
-            return ast.Cardinality(self.value(node[4]), span)
+            return _mk_cardinality(self.value(node[4]), span)
         if kind == "min_max":
             kids = node[3:]
-            return ast.MinMax(self.value(kids[0]), self.coefficient(kids[1]),
+            return _mk_minmax(self.value(kids[0]), self.coefficient(kids[1]),
                               self.coefficient(kids[2]), span)
         if kind == "paren":
             return self.coefficient(node[3])
         if kind in ("plus", "minus", "times", "divide"):
             op = {"plus": "+", "minus": "-", "times": "*", "divide": "/"}[kind]
-            return ast.BinaryCoefficient(op, self.coefficient(node[3]), self.coefficient(node[5]), span)
+            return _mk_binarycoefficient(op, self.coefficient(node[3]), self.coefficient(node[5]), span)
         if kind in ("atom", "special_atom"):
             raise _Failure("PSL011", "atom where a coefficient is expected", span,
                            help="coefficients are numbers, `|X|`, `@Max[a, b]`, `@Min[a, b]`")
@@ -1282,15 +1466,15 @@ class _Builder:
     def filter(self, node) -> ast.Filter:
         var = node[3]
         formula = self.filter_formula(node[4])
-        return ast.Filter(self.value(var), self.span(var), formula, self.span(node))
+        return _mk_filter(self.value(var), self.span(var), formula, self.span(node))
 
     def filter_formula(self, node) -> ast.FilterFormula:
         kind = _kind(node)
         span = self.span(node)
         if kind == "and_":
-            return ast.FilterAnd((self.filter_formula(node[3]), self.filter_formula(node[5])), span)
+            return _mk_filterand((self.filter_formula(node[3]), self.filter_formula(node[5])), span)
         if kind == "or_":
-            return ast.FilterOr((self.filter_formula(node[3]), self.filter_formula(node[5])), span)
+            return _mk_filteror((self.filter_formula(node[3]), self.filter_formula(node[5])), span)
         if kind == "negation":
             inner = node[4]
             while _kind(inner) == "paren":
@@ -1298,7 +1482,7 @@ class _Builder:
             if _kind(inner) in ("and_", "or_"):
                 raise _Failure("PSL010", "negation of a compound formula", span,
                                help="negate single atoms in a filter: `~(A & B)` is `~A | ~B`")
-            return ast.FilterNot(self.filter_formula(node[4]), span)
+            return _mk_filternot(self.filter_formula(node[4]), span)
         if kind == "paren":
             return self.filter_formula(node[3])
         if kind == ATOM_KIND:
@@ -1315,8 +1499,8 @@ _SPECIAL_OPS = {"==": "==", "!=": "!=", "~=": "!=", "-": "!=", "%": "%", "^": "%
 def _negate(c: ast.Coefficient) -> ast.Coefficient:
     if isinstance(c, ast.Number):
         text = c.text[1:] if c.text.startswith("-") else "-" + c.text
-        return ast.Number(-c.value, text, c.span)
-    return ast.BinaryCoefficient("*", ast.Number(-1.0, "-1", c.span), c, c.span)
+        return _mk_number(-c.value, text, c.span)
+    return _mk_binarycoefficient("*", _mk_number(-1.0, "-1", c.span), c, c.span)
 
 
 _ESCAPES = {"\\": "\\", "'": "'", '"': '"', "t": "\t", "n": "\n", "r": "\r"}
@@ -1340,6 +1524,9 @@ def _unquote(text: str) -> str:
             out.append(ch)
             i += 1
     return "".join(out)
+
+
+_ATOM_ENV["_unquote"] = _unquote
 
 
 # -------------------------------------------------------------------- entry ----

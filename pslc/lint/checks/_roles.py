@@ -42,47 +42,67 @@ def predicate_roles(ctx: LintContext) -> dict[int, Roles]:
 def _predicate_roles(ctx: LintContext) -> dict[int, Roles]:
     out: dict[int, Roles] = {p.id: Roles() for p in ctx.model.predicates}
     lookup = ctx.lookup
-    of_name: dict[str, Roles | None] = {}  # roles by predicate name as written
-
-    def roles_of(name: str) -> Roles | None:
-        p = lookup(name)
-        r = of_name[name] = out[p.id] if p is not None else None
-        return r
-
+    by_id = out
+    if list(out) == list(range(len(out))):
+        by_id = list(out.values())  # ids are positions: index a list
     Atom = ast.Atom
-    for rule in ctx.rules():
-        node = rule.node
-        if isinstance(rule, ir.LogicalRule):
-            for atom in rule.negative:
-                if atom.predicate >= 0:
-                    out[atom.predicate].up = True
-            for atom in rule.positive:
-                if atom.predicate >= 0:
-                    out[atom.predicate].down = True
-            for lit in node.head:
-                a = lit.atom
-                if isinstance(a, Atom):
-                    roles = of_name[a.predicate] if a.predicate in of_name else roles_of(a.predicate)
-                    if roles is not None:
-                        roles.inferred = True
-        else:
-            for t in rule.terms:
-                if t.atom.is_special:
-                    continue
-                roles = out[t.atom.predicate]
-                up, down = _directions(rule.comparator, t.value)
-                roles.up |= up
-                roles.down |= down
-                roles.inferred = True
-        index = rule.index
+
+    def first_use(node: ast.Rule, pid: int) -> Span | None:
         for atom in ast_atoms(node):
             if isinstance(atom, Atom):
-                name = atom.predicate
-                roles = of_name[name] if name in of_name else roles_of(name)
-                if roles is not None:
-                    if roles.first is None:
-                        roles.first = atom.name_span
+                p = lookup(atom.predicate)
+                if p is not None and p.id == pid:
+                    return atom.name_span
+        return None  # pragma: no cover - every predicate of a rule is named in its source
+
+    for rule in ctx.rules():
+        node = rule.node
+        index = rule.index
+        if isinstance(rule, ir.LogicalRule):
+            # the predicates of a logical rule's atoms are those named in its source
+            # (repeated literals are merged, special atoms have none)
+            for atom in rule.negative:
+                p = atom.predicate
+                if p >= 0:
+                    roles = by_id[p]
+                    roles.up = True
                     rl = roles.rules
                     if not rl or rl[-1] != index:
+                        if roles.first is None:
+                            roles.first = first_use(node, p)
                         rl.append(index)
+            for atom in rule.positive:
+                p = atom.predicate
+                if p >= 0:
+                    roles = by_id[p]
+                    roles.down = True
+                    rl = roles.rules
+                    if not rl or rl[-1] != index:
+                        if roles.first is None:
+                            roles.first = first_use(node, p)
+                        rl.append(index)
+            for lit in node.head:
+                a = lit.atom
+                p = lookup(a.predicate) if isinstance(a, Atom) else None
+                if p is not None:
+                    out[p.id].inferred = True
+            continue
+        for t in rule.terms:
+            if t.atom.is_special:
+                continue
+            roles = out[t.atom.predicate]
+            up, down = _directions(rule.comparator, t.value)
+            roles.up |= up
+            roles.down |= down
+            roles.inferred = True
+        # a split rule's filters hold one clause only: read the atoms from the source
+        for atom in ast_atoms(node):
+            p = lookup(atom.predicate) if isinstance(atom, Atom) else None
+            if p is not None:
+                roles = out[p.id]
+                if roles.first is None:
+                    roles.first = atom.name_span
+                rl = roles.rules
+                if not rl or rl[-1] != index:
+                    rl.append(index)
     return out

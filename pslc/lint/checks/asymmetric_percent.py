@@ -8,7 +8,7 @@ from pslc.diagnostics import Label
 from pslc.lint.context import LintContext
 from pslc.lint.registry import check
 from pslc.model import ir
-from pslc.model.resolve import rule_key
+from pslc.model.resolve import _atom_key, rule_key
 from pslc.source import Span
 
 
@@ -21,6 +21,17 @@ def _without(rule: ir.Rule, atom: ir.RAtom) -> ir.Rule:
 
 def symmetric(rule: ir.Rule, a: int, b: int, drop: ir.RAtom | None = None) -> bool:
     """Whether swapping variables ``a`` and ``b`` gives the same rule (ignoring ``drop``)."""
+    if type(rule) is ir.LogicalRule:
+        # rule_key of a logical rule: its kind, weight and exponent (unchanged by the
+        # swap) and the sets of its positive and negative atom keys
+        names = rule.variables
+        swapped = list(names)
+        swapped[a], swapped[b] = swapped[b], swapped[a]
+        for atoms in (rule.positive, rule.negative):
+            atoms = [x for x in atoms if x is not drop]
+            if {_atom_key(x, names) for x in atoms} != {_atom_key(x, swapped) for x in atoms}:
+                return False
+        return True
     base = _without(rule, drop) if drop is not None else rule
     names = list(base.variables)
     names[a], names[b] = names[b], names[a]

@@ -17,13 +17,22 @@ def negligible_weight(ctx: LintContext):
     limit = ratio * top.weight
     below = f"is below {ratio * 100:g} % of the largest weight `{top.node.weight.text}`"
     notes = None  # the same for every hit
+    messages: dict[str, str] = {}  # by weight as written
+    labels: dict[float, str] = {}  # by weight
+    top_weight = top.weight
     for r in rules:
-        if 0 < r.weight < limit:
+        weight = r.weight
+        if 0 < weight < limit:
             w = r.node.weight
             if notes is None:
                 notes = (f"the largest weight is on line {ctx.line(top.span)}",)
+            message = messages.get(w.text)
+            if message is None:
+                message = messages[w.text] = f"weight `{w.text}` {below}"
+            label = labels.get(weight)
+            if label is None:
+                label = labels[weight] = f"{100 * weight / top_weight:.2g} % of the largest"
             yield ctx.diag(
-                "PSL205", f"weight `{w.text}` {below}", w.span,
-                label=f"{100 * r.weight / top.weight:.2g} % of the largest",
+                "PSL205", message, w.span, label=label,
                 help="the rule has no effect in practice: remove it, or raise its weight if it matters",
                 notes=notes)

@@ -19,6 +19,7 @@ def _atom_count(node: ast.Rule) -> int:
 def singleton_variable(ctx: LintContext):
     """Variables used once in a rule with at least two atoms (priors are exempt)."""
     counts_of = ctx.variable_counts
+    texts: dict[str, tuple[str, str]] = {}  # message and help by variable name
     for rule in ctx.rules():
         if _atom_count(rule.node) < 2:
             continue
@@ -29,8 +30,11 @@ def singleton_variable(ctx: LintContext):
         spans = ctx.variable_spans(rule)
         for name in singles:
             if len(spans.get(name, ())) == 1:
-                yield ctx.diag(
-                    "PSL201", f"variable `{name}` appears only once in its rule", spans[name][0],
-                    label="used only here",
-                    help=f"use `{name}` again to join two atoms, or replace it by a constant; "
-                         f"as written the rule is grounded once per value of `{name}`")
+                text = texts.get(name)
+                if text is None:
+                    text = texts[name] = (
+                        f"variable `{name}` appears only once in its rule",
+                        f"use `{name}` again to join two atoms, or replace it by a constant; "
+                        f"as written the rule is grounded once per value of `{name}`")
+                yield ctx.diag("PSL201", text[0], spans[name][0], label="used only here",
+                               help=text[1])
