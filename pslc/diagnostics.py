@@ -144,6 +144,9 @@ def make_diagnostic(code: str, message: str, source: SourceFile | None, span: Sp
     """``Diagnostic(code, message, source=source, span=span, label=..., labels=..., help=...,
     notes=...)``: the same object, built without the frozen dataclass's per-field
     ``__setattr__`` calls (the linter makes tens of thousands)."""
+    if not _PLAIN_FIELDS:  # pragma: no cover - only if the fields change
+        return Diagnostic(code, message, source=source, span=span, label=label, labels=labels,
+                          help=help, notes=notes)
     d = _new_object(Diagnostic)
     d.__dict__.update({"code": code, "message": message, "severity": _severity_of(code),
                        "source": source, "span": span, "label": label, "labels": labels,
@@ -152,11 +155,9 @@ def make_diagnostic(code: str, message: str, source: SourceFile | None, span: Sp
 
 
 _new_object = object.__new__
-if tuple(f.name for f in fields(Diagnostic)) != _FIELDS or "__slots__" in Diagnostic.__dict__:
-    def make_diagnostic(code, message, source, span, label="", labels=(), help=None,  # noqa: F811
-                        notes=()):  # pragma: no cover - only if the fields change
-        return Diagnostic(code, message, source=source, span=span, label=label, labels=labels,
-                          help=help, notes=notes)
+# make_diagnostic writes the instance dict: the fields must be these, and not slots
+_PLAIN_FIELDS = (tuple(f.name for f in fields(Diagnostic)) == _FIELDS
+                 and "__slots__" not in Diagnostic.__dict__)
 
 
 # -- renderers ------------------------------------------------------------------

@@ -36,6 +36,7 @@ pytestmark = pytest.mark.vision
 
 # ------------------------------------------------------------------ configuration ----
 def test_config_files_are_the_presets():
+    # stale? run: python -m pslc.experiment.config configs/
     assert load_config(ROOT / "configs" / "experiment.yaml") == ExperimentConfig()
     assert load_config(ROOT / "configs" / "experiment-quick.yaml") == ExperimentConfig.quick()
     q = ExperimentConfig.quick()
@@ -83,6 +84,38 @@ def test_refuses_a_foreign_non_empty_folder(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["thesis.tex"]
 
 
+# ------------------------------------------------------------------ the cache ----
+def test_cache_keys_and_interrupted_stages(tmp_path):
+    from pslc.experiment.cache import Cache, content_hash
+
+    assert content_hash({"a": 1, "b": (2, 3)}) == content_hash({"b": [2, 3], "a": 1})
+    assert content_hash(np.zeros(3)) != content_hash(np.ones(3))
+    cache = Cache(tmp_path / "c", reuse=True)
+    calls = []
+
+    def compute(folder):
+        calls.append(1)
+        (folder / "x.txt").write_text("42")
+        return 42
+
+    def load(folder):
+        return int((folder / "x.txt").read_text())
+
+    assert cache.run("s", "k1", compute, load) == 42
+    assert cache.run("s", "k1", compute, load) == 42 and len(calls) == 1
+    assert [r.cached for r in cache.records] == [False, True]
+
+    def broken(folder):
+        (folder / "x.txt").write_text("half")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        cache.run("s", "k2", broken, load)
+    assert not cache.has("s", "k2") and not list((tmp_path / "c").glob(".*tmp*"))
+    assert Cache(tmp_path / "c", reuse=False).run("s", "k1", compute, load) == 42
+    assert len(calls) == 2                                   # no --resume: recomputed
+
+
 # ------------------------------------------------------------------ network scores ----
 def test_object_scores_on_a_hand_made_mask():
     from pslc.experiment.measure import object_scores
@@ -107,6 +140,58 @@ def test_object_scores_on_a_hand_made_mask():
     full = obj.full_mask(pred.shape)
     assert s["fraction"]["ped"] == pytest.approx(network_score(full, 6, labels=pred))
     assert s["fraction"]["tr_sign"] == pytest.approx(network_score(full, 7, labels=pred))
+
+
+# ------------------------------------------------------------------ the prior ----
+def _one_object(prior: dict[str, float]):
+    from pslc.experiment.psl import Rows
+
+    rows = Rows.empty()
+    img, o = "img", "o00"
+    rows.under = [(o, r, img, 0.2) for r in ("r", "pw", "gr")]
+    rows.behind = [(o, "bckgr", img, 0.5)]
+    rows.colour = [(o, c, img, 0.0) for c in ("white", "blue", "yellow", "red")]
+    rows.targets = [(o, c, img) for c in CLASSES]
+    rows.prior = [(o, c, img, prior[c]) for c in CLASSES]
+    return rows
+
+
+def test_prior_schema_is_the_paper_schema_plus_prior():
+    from pslc.api import lint_file
+    from pslc.model.schema import load_schema_file
+
+    street = ROOT / "rules" / "street"
+    paper = load_schema_file(street / "paper.schema.toml")
+    prior = load_schema_file(street / "prior-schema.toml")
+    assert set(prior.predicates) == set(paper.predicates) | {"PRIOR"}
+    for name, decl in paper.predicates.items():
+        assert prior.predicates[name] == decl
+    diags = lint_file(street / "prior.psl", schema=street / "prior-schema.toml")
+    assert not [d for d in diags if d.severity.value == "error"]
+
+
+def test_prior_lifts_istype_towards_the_network_and_is_neutral_without_it():
+    from pslc.experiment.psl import load_model, solve, transfer_weights
+
+    rules = load_model("paper")
+    prior = load_model("prior", prior=True)
+    assert len(prior.rules) == len(rules.rules) + 1
+    w = np.array([np.nan if r.weight is None else r.weight for r in rules.rules])
+    wp = transfer_weights(rules, w, prior, 5.0)
+    assert wp[-2] == 5.0 and np.isnan(wp[-1])
+    assert np.allclose(np.nan_to_num(wp[:-2]), np.nan_to_num(w[:-1]))
+
+    def values(model, weights, rows, with_prior):
+        out = solve(model, rows.database(prior=with_prior), weights)
+        return {c: out[("o00", c, "img")] for c in CLASSES}
+
+    seen = _one_object({"ped": 0.0, "tr_sign": 0.0, "tr_signal": 0.9})
+    alone = values(rules, w, seen, False)
+    both = values(prior, wp, seen, True)
+    assert both["tr_signal"] > alone["tr_signal"] + 0.3
+    assert sum(both.values()) == pytest.approx(1.0, abs=1e-5)
+    unseen = _one_object({c: 0.0 for c in CLASSES})     # the network saw nothing
+    assert values(prior, wp, unseen, True) == pytest.approx(alone, abs=1e-5)
 
 
 # ------------------------------------------------------------------ the quick run ----
@@ -237,7 +322,10 @@ def test_weights_are_learned_and_reported(quick):
     initial = [_f(r["initial"]) for r in rows[:-1]]
     assert all(w >= 0 for w in learned) and learned != initial
     text = (quick / "learned.psl").read_text(encoding="utf-8")
-    assert text.count(">>") == 21                       # the paper's rules, layout kept
+    paper = (ROOT / "rules" / "street" / "paper.psl").read_text(encoding="utf-8")
+    # the paper's rule file with only the weights changed
+    strip = re.compile(r"^[0-9.eE+-]+:", re.M)
+    assert strip.sub("W:", text) == strip.sub("W:", paper)
 
 
 def test_resume_reuses_every_stage(quick):
@@ -255,11 +343,8 @@ def test_changed_prior_weight_recomputes_only_inference(quick, tmp_path):
     marker = json.loads((quick / "experiment.json").read_text())
     computed = sorted({s["stage"].split("-")[0] for s in marker["stages"] if not s["cached"]})
     assert computed == ["infer"] and marker["stages_computed"] == N_CONDITIONS
-    objs = _csv(quick / "objects.csv")
-    # a stronger prior pulls rules + prior towards the network's probabilities
-    gap = np.mean([abs(_f(o["combined_ped"]) - _f(o["prob_ped"])) for o in objs])
-    gap_rules = np.mean([abs(_f(o["rules_ped"]) - _f(o["prob_ped"])) for o in objs])
-    assert gap < gap_rules
+    assert "prior_weight: 5.0" in (quick / "config.yaml").read_text(encoding="utf-8")
+    assert "(weight 5)" in (quick / "report.html").read_text(encoding="utf-8")
 
 
 # ------------------------------------------------------------------ real frames ----

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 """Bumped when a stage's stored format or meaning changes (invalidates every key)."""
 
 
@@ -73,6 +73,37 @@ def tree_signature(root: str | Path, patterns: tuple[str, ...] = ("*",)) -> list
                 st = p.stat()
                 out.append([str(p.relative_to(r)), st.st_size, int(st.st_mtime)])
     return out
+
+
+_CODE_HASHES: dict[tuple[str, ...], str] = {}
+
+
+def code_hash(*modules: str) -> str:
+    """sha256 of the source files of the given packages or modules (``pslc.scenes``,
+    ``pslc.pipeline``): part of a stage's key, so that a changed implementation is not
+    mistaken for a cached result."""
+    key = tuple(sorted(modules))
+    if key in _CODE_HASHES:
+        return _CODE_HASHES[key]
+    import importlib.util
+
+    h = hashlib.sha256()
+    for name in key:
+        spec = importlib.util.find_spec(name)
+        if spec is None or spec.origin is None:
+            h.update(f"missing:{name}".encode())
+            continue
+        origin = Path(spec.origin)
+        if origin.name == "__init__.py":         # a package: its modules and data tables
+            files = sorted(p for p in origin.parent.rglob("*")
+                           if p.suffix in (".py", ".json") and "__pycache__" not in p.parts)
+        else:
+            files = [origin]
+        for f in files:
+            h.update(str(f.relative_to(origin.parent)).encode())
+            h.update(f.read_bytes())
+    _CODE_HASHES[key] = h.hexdigest()[:16]
+    return _CODE_HASHES[key]
 
 
 @dataclass

@@ -103,7 +103,7 @@ def plot_histogram(data: dict, path: Path, dpi: int) -> None:
         ax.set_xlabel("score")
         ax.set_ylabel("count")
         ax.set_xlim(0, 1)
-        ax.legend(fontsize=7, loc="upper center")
+        ax.legend(fontsize=7, loc="best")
     fig.suptitle(f"{data['condition']}: {data['objects']} {CLASS_NAMES[data['class']]} "
                  f"object(s)", fontsize=11)
     fig.tight_layout()

@@ -17,12 +17,13 @@ from pslc.scenes.classes import PEDESTRIAN, TRAFFIC_SIGN, TRAFFIC_SIGNAL
 OBJECT_IDS = (PEDESTRIAN, TRAFFIC_SIGN, TRAFFIC_SIGNAL)
 
 
-def training_crops(images: np.ndarray, labels: np.ndarray, size: tuple[int, int],
+def training_crops(images, labels, size: tuple[int, int],
                    per_frame: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """``per_frame`` crops of ``size`` from each frame: even-numbered ones centred near
-    an object pixel (when the frame has one: a class drawn uniformly among the object
-    classes present, so that small traffic signals are seen as often as pedestrians,
-    then one of its pixels), the others uniform. Frames smaller than
+    a random pixel of a pedestrian, traffic sign or traffic signal (when the frame has
+    one), the others uniform. (Drawing the class first, uniformly, so that the small
+    signals are seen as often as pedestrians, was tried: pedestrian IoU fell from 0.28
+    to 0.12 while signals rose only from 0.00 to 0.03.) Frames smaller than
     ``size`` are padded (image 0, label 255 = void)."""
     ch, cw = int(size[0]), int(size[1])
     rng = np.random.default_rng(seed)
@@ -34,13 +35,10 @@ def training_crops(images: np.ndarray, labels: np.ndarray, size: tuple[int, int]
             img = np.pad(img, ((0, ph), (0, pw), (0, 0)))
             lab = np.pad(lab, ((0, ph), (0, pw)), constant_values=255)
             h, w = lab.shape
-        sub = lab[::2, ::2]
-        pixels = [np.argwhere(sub == g) * 2 for g in OBJECT_IDS]
-        pixels = [p for p in pixels if len(p)]
+        obj = np.argwhere(np.isin(lab[::2, ::2], OBJECT_IDS)) * 2
         for k in range(per_frame):
-            if k % 2 == 0 and pixels:
-                pts = pixels[int(rng.integers(len(pixels)))]   # a class, then a pixel of it
-                y, x = pts[rng.integers(len(pts))]
+            if k % 2 == 0 and len(obj):
+                y, x = obj[rng.integers(len(obj))]
                 y0 = y - ch // 2 + int(rng.integers(-ch // 3, ch // 3 + 1))
                 x0 = x - cw // 2 + int(rng.integers(-cw // 3, cw // 3 + 1))
             else:

@@ -77,8 +77,12 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
                  "the object's pixels the network predicts as its class. <b>Rules</b>: the MAP "
                  "value of ISTYPE(object, class) with the learned rules alone, on features "
                  "measured from the network's prediction of the (corrupted) image. "
-                 "<b>Rules + prior</b>: the same with PRIOR(object, class) = the network's mean "
-                 "class probability inside the object tied to ISTYPE.</p>")
+                 "<b>Rules + prior</b>: the same with the rule PRIOR(O, C, I) &gt;&gt; "
+                 "ISTYPE(O, C, I) added, PRIOR being "
+                 + ("the fraction of the object's pixels the network predicts as the class"
+                    if config.rules.prior_method == "fraction" else
+                    "the network's mean probability of the class inside the object")
+                 + f" (weight {config.rules.prior_weight:g}).</p>")
     rows = []
     for cls in (*PSL_CLASSES, "all"):
         row = [html.escape(cls)]

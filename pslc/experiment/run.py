@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pslc.experiment.cache import Cache, content_hash, file_hash
+from pslc.experiment.cache import Cache, code_hash, content_hash, file_hash
 from pslc.experiment.config import ExperimentConfig, dump_yaml
 from pslc.experiment.data import Split
 from pslc.scenes.classes import NAMES, PSL_CLASSES
@@ -36,6 +36,20 @@ from pslc.scenes.classes import NAMES, PSL_CLASSES
 MARKER = "experiment.json"
 FORMAT = "pslc-experiment"
 OUTPUT_CODE = "PSL608"
+
+# the code each stage's result depends on (hashed into its key)
+_SOLVE = ("pslc.ground", "pslc.backend", "pslc.model", "pslc.data", "pslc.pipeline",
+          "pslc.experiment.psl")
+CODE = {
+    "network": ("pslc.vision", "pslc.scenes.generator", "pslc.experiment.network",
+                "pslc.experiment.data"),
+    "train-data": ("pslc.scenes", "pslc.experiment.measure", "pslc.experiment.data",
+                   "pslc.experiment.psl"),
+    "weights": ("pslc.learn", *_SOLVE),
+    "predict": ("pslc.vision", "pslc.scenes", "pslc.experiment.measure",
+                "pslc.experiment.network"),
+    "infer": _SOLVE,
+}
 
 
 def parse_condition(name: str) -> tuple[str, int]:
@@ -152,7 +166,7 @@ def stage_network(ctx: Context):
     else:
         tt = net.train
         tc = tt.train_config(_device(cfg), cfg.runtime.num_threads)
-        key = content_hash("network", ctx.train.identity(), tt,
+        key = content_hash("network", code_hash(*CODE["network"]), ctx.train.identity(), tt,
                            tc.model_dump(mode="json", exclude={"device", "num_threads"}))
 
         def compute(folder: Path):
@@ -160,11 +174,19 @@ def stage_network(ctx: Context):
             from pslc.vision.train import train_segmenter
 
             frames = ctx.train.frames(ctx.progress)
-            images = np.stack([f.rgb for f in frames])
-            labels = np.stack([f.labels13 for f in frames])
+            images = [f.rgb for f in frames]
+            labels = [f.labels13 for f in frames]
             if tt.crops:
                 images, labels = training_crops(images, labels, tt.input_size,
                                                 tt.crops_per_frame, tt.seed)
+            else:                       # frames of several sizes: all to the input size
+                from pslc.experiment.data import resize_frame
+
+                if len({f.shape for f in frames}) > 1:
+                    small = [resize_frame(f, tt.input_size) for f in frames]
+                    images = [f.rgb for f in small]
+                    labels = [f.labels13 for f in small]
+                images, labels = np.stack(images), np.stack(labels)
             bar = None if ctx.quiet else _train_bar(tc)
             try:
                 model, report = train_segmenter(images, labels, list(NAMES), tc,
@@ -200,7 +222,6 @@ def stage_network(ctx: Context):
     info["predict_scale"] = scale
 
     def predict(cond: str, frames, rgbs):
-        out = []
         groups: dict = {}
         for i, f in enumerate(frames):
             groups.setdefault(f.shape, []).append(i)
@@ -211,8 +232,7 @@ def stage_network(ctx: Context):
                                   batch_size=net.batch_size, device=dev, input_size=size)
             for i, p in zip(idx, probs):
                 res[i] = p
-        out = [res[i] for i in range(len(frames))]
-        return out
+        return [res[i] for i in range(len(frames))]
 
     info["predict_size"] = list(net.predict_size) if net.predict_size else None
     return predict, key, info
@@ -265,7 +285,8 @@ def stage_train_data(ctx: Context):
     from pslc.scenes.segmentation import ground_truth
 
     cfg = ctx.config
-    key = content_hash("train-data", ctx.train.identity(), cfg.scenes)
+    key = content_hash("train-data", code_hash(*CODE["train-data"]), ctx.train.identity(),
+                       cfg.scenes)
 
     def compute(folder: Path):
         rows = Rows.empty()
@@ -303,8 +324,8 @@ def stage_weights(ctx: Context, rows, train_key: str):
 
     cfg = ctx.config
     model = load_model(cfg.rules.rules)
-    key = content_hash("weights", train_key, _rules_hash(cfg.rules.rules), cfg.learn,
-                       cfg.rules.learn)
+    key = content_hash("weights", code_hash(*CODE["weights"]), train_key,
+                       _rules_hash(cfg.rules.rules), cfg.learn, cfg.rules.learn)
 
     def compute(folder: Path):
         initial = [np.nan if r.weight is None else float(r.weight) for r in model.rules]
@@ -357,7 +378,8 @@ def stage_predict(ctx: Context, cond: str, predict, net_key: str):
     from pslc.experiment.psl import Rows
 
     cfg = ctx.config
-    key = content_hash("predict", net_key, ctx.test.identity(), cfg.scenes, cond,
+    key = content_hash("predict", code_hash(*CODE["predict"]), net_key, ctx.test.identity(),
+                       cfg.scenes, cond,
                        cfg.conditions.seed, cfg.conditions.frost_dir)
 
     def compute(folder: Path):
@@ -418,7 +440,8 @@ def stage_infer(ctx: Context, cond: str, rows, records, pred_key: str, models,
 
     cfg = ctx.config
     (m_rules, w_rules), (m_prior, w_prior) = models
-    key = content_hash("infer", pred_key, weights_key, _rules_hash(cfg.rules.rules),
+    key = content_hash("infer", code_hash(*CODE["infer"]), pred_key, weights_key,
+                       _rules_hash(cfg.rules.rules),
                        _rules_hash(cfg.rules.prior_rules), cfg.rules.prior_weight,
                        cfg.rules.prior_method)
 

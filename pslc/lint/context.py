@@ -245,8 +245,7 @@ def _facts(rule: ir.Rule, table: list[list[int]]) -> RuleFacts:
         vs = []
         if p >= 0:
             row = table[p]
-            i = 0
-            for arg in atom.args:
+            for i, arg in enumerate(atom.args):
                 kind = arg.kind
                 if kind is not _CONST:
                     v = arg.var
@@ -255,7 +254,6 @@ def _facts(rule: ir.Rule, table: list[list[int]]) -> RuleFacts:
                         counts[v] = get(v, 0) + 1
                     if v not in types:
                         types[v] = row[i]
-                i += 1
         else:
             for arg in atom.args:
                 kind = arg.kind

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import bisect
 import fnmatch
+import itertools
 import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -160,7 +161,7 @@ def _rule_range(ranges: list[tuple[int, int]], lasts: list[int] | None, line: in
 
 
 def _sorted_lasts(ranges: list[tuple[int, int]]) -> list[int] | None:
-    for (a0, b0), (a1, b1) in zip(ranges, ranges[1:]):
+    for (a0, b0), (a1, b1) in itertools.pairwise(ranges):
         if a1 < a0 or b1 < b0:
             return None
     return [b for _, b in ranges]

@@ -19,8 +19,14 @@ _PRED_NAME = re.compile(r"^\w+$")
 _mk_ratom = _maker(ir.RAtom)
 _mk_arg = _maker(ir.Arg)
 _mk_logical = _maker(ir.LogicalRule)
+_mk_term = _maker(ir.LinearTerm)
+_mk_arithmetic = _maker(ir.ArithmeticRule)
+_mk_filter_literal = _maker(ir.FilterLiteral)
+_mk_binary = _maker(ast.BinaryCoefficient)
+_mk_number = _maker(ast.Number)
 _VAR, _CONST, _SUM = ir.ArgKind.VAR, ir.ArgKind.CONST, ir.ArgKind.SUM
 _Variable, _SumVariable, _SpecialAtom = ast.Variable, ast.SumVariable, ast.SpecialAtom
+_Number = ast.Number
 
 
 class _RuleError(Exception):
@@ -97,6 +103,7 @@ class _Resolver:
         self.program = program
         self.source = program.source
         self.table = _PredTable(schema, self.source, {}, {}, [])
+        self.checked = self.table.checked
         self.diags: list[Diagnostic] = []
         self.valid_vars: set[str] = set()
         self.args: dict = {}
@@ -166,7 +173,11 @@ class _Resolver:
                 parts.append((_CONST, t.value))
         if special:
             return _mk_ratom(-1, tuple(args), atom.span, atom.op), (-1, atom.op, tuple(parts))
-        pid = self.table.lookup(atom)
+        pred = self.checked.get(atom.predicate)  # _PredTable.lookup's first test, inline
+        if pred is not None and len(terms) == pred.arity:
+            pid = pred.id
+        else:
+            pid = self.table.lookup(atom)
         return _mk_ratom(pid, tuple(args), atom.span, ""), (pid, "", tuple(parts))
 
     # -- logical -----------------------------------------------------------
@@ -182,8 +193,9 @@ class _Resolver:
                 negated = lit.negations % 2 == 1
                 # == (ra.predicate, ra.special, ra.args, negated): within a rule the
                 # key's variable names stand for the argument indices one to one
-                key = (akey, negated)
-                if key in seen:
+                n_seen = len(seen)
+                seen.add((akey, negated))
+                if len(seen) == n_seen:  # seen before
                     # The reference builds `A & B & C` as ((A & B) & C), merging repeated
                     # literals at each step: a repetition in the first pair leaves one
                     # formula where it needs two ("Must provide at least two formulas").
@@ -194,7 +206,6 @@ class _Resolver:
                                  "literal where it needs two; remove the repetition",
                             label="repeats an earlier literal")
                     continue
-                seen.add(key)
                 if in_body != negated:
                     pos.append(ra)
                     pos_keys.append(akey)
@@ -247,9 +258,9 @@ class _Resolver:
                     elif isinstance(t, ast.Variable):
                         plain.setdefault(t.name, t.span)
                 ra = self.ratom(s.atom, names, allow_sum=True)
-                coef = s.coefficient if sign > 0 else ast.BinaryCoefficient(
-                    "*", ast.Number(-1.0, "-1", s.span), s.coefficient, s.coefficient.span)
-                terms.append(ir.LinearTerm(coef, self.fold(coef, sum_vars), ra))
+                coef = s.coefficient if sign > 0 else _mk_binary(
+                    "*", _mk_number(-1.0, "-1", s.span), s.coefficient, s.coefficient.span)
+                terms.append(_mk_term(coef, self.fold(coef, sum_vars), ra))
         if len(terms) > 1 and len({(t.atom.predicate, t.atom.special, t.atom.args) for t in terms}) == 1:
             raise self.err("PSL114", "the same atom in every term", rule.span,
                            help="the reference cannot ground this rule (its grounding query merges the "
@@ -262,10 +273,10 @@ class _Resolver:
             self.check_cardinality(c, sum_vars)
         constant = None
         for sign, c in const_parts:
-            c = c if sign > 0 else ast.BinaryCoefficient("*", ast.Number(-1.0, "-1", c.span), c, c.span)
-            constant = c if constant is None else ast.BinaryCoefficient("+", constant, c, c.span)
+            c = c if sign > 0 else _mk_binary("*", _mk_number(-1.0, "-1", c.span), c, c.span)
+            constant = c if constant is None else _mk_binary("+", constant, c, c.span)
         if constant is None:
-            constant = ast.Number(0.0, "0", rule.span)
+            constant = _mk_number(0.0, "0", rule.span)
         constant_value = self.fold(constant, sum_vars)
         # filters
         clauses_per_filter = []
@@ -291,7 +302,7 @@ class _Resolver:
                         p = self.table.preds_by_id(ra.predicate)
                         raise self.err("PSL113", f"open predicate `{p.name}` in a filter", atom.span,
                                        help="filters are evaluated on observed data; use a closed predicate")
-                    lits.append(ir.FilterLiteral(ra, negated))
+                    lits.append(_mk_filter_literal(ra, negated))
                 clauses.append((names[f.variable], tuple(lits)))
             clauses_per_filter.append(clauses)
         variables = tuple(names)
@@ -302,12 +313,14 @@ class _Resolver:
             combos = [c + [cl] for c in combos for cl in clauses]
         out = []
         for combo in combos:
-            out.append(ir.ArithmeticRule(index, weight, rule.squared, variables, sv, tuple(terms),
+            out.append(_mk_arithmetic(index, weight, rule.squared, variables, sv, tuple(terms),
                                          rule.relation, constant, constant_value, tuple(combo),
                                          rule.span, rule, split_of=index if len(combos) > 1 else None))
         return out
 
     def check_cardinality(self, c: ast.Coefficient, sum_vars) -> None:
+        if type(c) is _Number:  # the common case: nothing to check
+            return
         for node in _coef_nodes(c):
             if isinstance(node, ast.Cardinality) and node.variable not in sum_vars:
                 raise self.err("PSL109", f"`|{node.variable}|` of a variable that is not summed", node.span,
@@ -315,6 +328,8 @@ class _Resolver:
 
     def fold(self, c: ast.Coefficient, sum_vars) -> float | None:
         """Evaluate a coefficient without cardinalities; ``None`` if it needs ``|X|``."""
+        if type(c) is _Number:  # the common case
+            return c.value
         self.check_cardinality(c, sum_vars)
         try:
             return evaluate_coefficient(c, None)

@@ -12,8 +12,9 @@ Parsing runs in four steps:
 3. parse each chunk with the LALR parser. LALR parsing depends only on the
    token *types*, and an atom ``Name(arg, ...)`` always parses the same way
    wherever it occurs, so a chunk's *shape* is its type sequence with each
-   atom folded into one symbol. The first chunk of each shape is parsed by
-   lark; its tree becomes a *skeleton* (nested tuples whose leaves are
+   atom folded into one symbol. The first chunk of each shape is parsed over
+   lark's LALR table (:class:`_Driver`, resuming from the longest shape prefix
+   parsed before); the result is a *skeleton* (nested tuples whose leaves are
    positions in the shape) that every later chunk of that shape reuses with
    its own tokens. Only successful parses are cached: a chunk that does not
    parse always goes through lark, so diagnostics are exactly lark's;
@@ -812,6 +813,98 @@ class _Driver:
                 return tuple(values[-1][3:])
 
 
+    def run_shape(self, key: str, prefixes: dict):
+        """:meth:`run` over a chunk's *shape*: each folded atom ``A`` is fed as the
+        tokens of a one-argument atom, the others as their own token.
+
+        An atom parses the same way whatever its arguments (its value is
+        ``("atom", first, last)``, one shape position), so the skeleton is the one
+        the chunk's own tokens give. The parser state after each shape position
+        depends only on the shape up to it: ``prefixes`` keeps it for every prefix
+        parsed so far (the first ``_PREFIX_MAX`` positions), and a shape resumes
+        from its longest known prefix.
+        """
+        rows = self.rows
+        end = self.end
+        end_code = self.end_code
+        n = len(key)
+        k0 = min(n, _PREFIX_MAX)
+        while k0 > 0:
+            snap = prefixes.get(key[:k0])
+            if snap is not None:
+                states, values = list(snap[0]), list(snap[1])
+                break
+            k0 -= 1
+        else:
+            states, values = [self.start], []
+        types: list[str] = []
+        positions: list[int] = []
+        marks: list[int] = []  # after shifting this token, shape position k is complete
+        for k in range(k0, n):
+            c = key[k]
+            if c == "A":
+                types += _ATOM_TOKENS
+                positions += (k, k, k, k)
+                marks += (-1, -1, -1, k)
+            else:
+                types.append(c)
+                positions.append(k)
+                marks.append(k)
+        keep = len(prefixes) < _CACHE_LIMIT
+        m = len(types)
+        i = 0
+        while True:
+            typ = types[i] if i < m else end_code
+            act = rows[states[-1]].get(typ)
+            if act is None:
+                return None
+            shift, arg = act
+            if shift:
+                if i >= m:  # pragma: no cover - lark never shifts $END
+                    return None
+                states.append(arg)
+                values.append(positions[i])
+                k = marks[i]
+                i += 1
+                if keep and 0 <= k < _PREFIX_MAX:
+                    p = key[:k + 1]
+                    if p not in prefixes:
+                        prefixes[p] = (tuple(states), tuple(values))
+                continue
+            origin, size, include, expand1, name, is_atom = arg
+            s = values[-size:]
+            del states[-size:]
+            del values[-size:]
+            first, last = s[0], s[-1]
+            lo = first if type(first) is int else first[1]
+            hi = last if type(last) is int else last[2]
+            if is_atom:
+                value = (ATOM_KIND, lo, hi)
+            else:
+                kids: list = []
+                for j, expand in include:
+                    c = s[j]
+                    if expand:
+                        kids.extend(c[3:])
+                    else:
+                        kids.append(c)
+                if expand1 and len(kids) == 1:
+                    value = kids[0]
+                else:
+                    value = (name, lo, hi, *kids)
+            goto = rows[states[-1]].get(origin)
+            if goto is None:  # pragma: no cover - a well-formed table always has it
+                return None
+            states.append(goto[1])
+            values.append(value)
+            if i >= m and states[-1] == end:
+                return tuple(values[-1][3:])
+
+
+_ATOM_TOKENS = tuple("i(i)")  # a folded atom, as the driver reads it (see _Driver.run_shape)
+_PREFIX_MAX = 256
+
+
 @functools.cache
 def _driver() -> _Driver:
     return _Driver()
@@ -819,11 +912,13 @@ def _driver() -> _Driver:
 
 _CACHE: dict[str, tuple] = {}
 _CACHE_LIMIT = 100_000
+_PREFIXES: dict[str, tuple] = {}  # shape prefix -> driver stacks after it (see run_shape)
 
 
 def clear_cache() -> None:
     """Forget the parsed chunk shapes (for benchmarks and tests)."""
     _CACHE.clear()
+    _PREFIXES.clear()
 
 
 def _kind(node) -> str | None:
@@ -959,7 +1054,7 @@ def _new_atom_maker(code: str):
     arguments)."""
     fn = None
     n = (len(code) - 2) // 2
-    if n <= _ATOM_MAX_ARGS and _ATOM_CODE.fullmatch(code):
+    if _ATOM_ENV is not None and n <= _ATOM_MAX_ARGS and _ATOM_CODE.fullmatch(code):
         lines = ["def make(V, S, E, t0):"]
         names = []
         for k in range(n):
@@ -989,7 +1084,7 @@ def _slot_setter(cls: type, name: str):
     return cls.__dict__[name].__set__
 
 
-_ATOM_ENV = {
+_ATOM_ENV: dict | None = {
     "_new": object.__new__, "_unquote": None,  # set below, once _unquote is defined
     "_Span": Span, "_ss": _slot_setter(Span, "start"), "_se": _slot_setter(Span, "end"),
     "_Var": ast.Variable, "_vn": _slot_setter(ast.Variable, "name"),
@@ -999,7 +1094,7 @@ _ATOM_ENV = {
     "_Atom": ast.Atom, "_ap": _slot_setter(ast.Atom, "predicate"),
     "_aa": _slot_setter(ast.Atom, "args"), "_as": _slot_setter(ast.Atom, "span"),
     "_an": _slot_setter(ast.Atom, "name_span"),
-}
+} if all("__slots__" in c.__dict__ for c in (Span, ast.Variable, ast.Constant, ast.Atom)) else None
 
 
 class _Builder:
@@ -1063,13 +1158,20 @@ class _Builder:
 
     def _planned_literals(self, plans) -> tuple[ast.Literal, ...]:
         out = []
+        b, ks, ke, C, V, S, E = self.base, self.ks, self.ke, self.C, self.V, self.S, self.E
+        makers = _ATOM_MAKERS
         for is_atom, x, negations, lo in plans:
-            atom = self.atom((ATOM_KIND, x, x), False) if is_atom else self.special(x)
-            if negations == 0 and is_atom and lo == x:
-                out.append(_mk_literal(atom, 0, atom.span))
+            if is_atom:  # self.atom((ATOM_KIND, x, x), False), its common case inline
+                t0 = ks[b + x]
+                make = makers.get(C[t0:ke[b + x] + 1])
+                atom = make(V, S, E, t0) if make is not None else self.atom((ATOM_KIND, x, x), False)
+                if negations == 0 and lo == x:
+                    out.append(_mk_literal(atom, 0, atom.span))
+                    continue
             else:
-                start = self.S[self.ks[self.base + lo]]
-                out.append(_mk_literal(atom, negations, _mk_span(start, atom.span.end)))
+                atom = self.special(x)
+            start = S[ks[b + lo]]
+            out.append(_mk_literal(atom, negations, _mk_span(start, atom.span.end)))
         return tuple(out)
 
     def rule(self, node) -> ast.Rule:
@@ -1526,7 +1628,8 @@ def _unquote(text: str) -> str:
     return "".join(out)
 
 
-_ATOM_ENV["_unquote"] = _unquote
+if _ATOM_ENV is not None:
+    _ATOM_ENV["_unquote"] = _unquote
 
 
 # -------------------------------------------------------------------- entry ----
@@ -1591,6 +1694,11 @@ def _parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
 def _parse_shape(shape: str, a: int, b: int, ks, ke, toks: _Tokens):
     """Parse the tokens of shape positions ``a:b`` with the driver; the skeleton uses
     shape positions relative to ``a``."""
+    return _driver().run_shape(shape[a:b], _PREFIXES)
+
+
+def _parse_tokens(shape: str, a: int, b: int, ks, ke, toks: _Tokens):
+    """:func:`_parse_shape` by running the driver over the chunk's tokens."""
     positions: list[int] = []
     for k in range(a, b):
         lo, hi = ks[k], ke[k]

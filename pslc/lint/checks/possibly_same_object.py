@@ -40,8 +40,7 @@ def possibly_same_object(ctx: LintContext):
             p = atom.predicate
             if p >= 0:
                 row = table[p]
-                i = 0
-                for arg in atom.args:
+                for i, arg in enumerate(atom.args):
                     if arg.kind is not _CONST:
                         v = arg.var
                         if v in types:
@@ -49,7 +48,6 @@ def possibly_same_object(ctx: LintContext):
                         else:
                             types[v] = row[i]
                             masks[v] = bit
-                    i += 1
                 bit <<= 1
             else:
                 vs = [arg.var for arg in atom.args if arg.kind is not _CONST]
@@ -74,6 +72,7 @@ def possibly_same_object(ctx: LintContext):
             if text is None:
                 text = texts[(va, vb)] = (
                     f"`{va}` and `{vb}` can be the same constant", f"`{vb}` may equal `{va}`",
-                    f"`{va}` is bound here", f"if they must be different objects, add `({va} != {vb})` to the body")
+                    f"`{va}` is bound here",
+                    f"if they must be different objects, add `({va} != {vb})` to the body")
             yield ctx.diag("PSL204", text[0], spans[vb][0], label=text[1],
                            labels=(_mk_label(spans[va][0], text[2]),), help=text[3])

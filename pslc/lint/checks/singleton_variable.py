@@ -34,7 +34,7 @@ def singleton_variable(ctx: LintContext):
                 if text is None:
                     text = texts[name] = (
                         f"variable `{name}` appears only once in its rule",
-                        f"use `{name}` again to join two atoms, or replace it by a constant; "
-                        f"as written the rule is grounded once per value of `{name}`")
+                        (f"use `{name}` again to join two atoms, or replace it by a constant; "
+                         f"as written the rule is grounded once per value of `{name}`"))
                 yield ctx.diag("PSL201", text[0], spans[name][0], label="used only here",
                                help=text[1])
