@@ -11,12 +11,11 @@ Example:
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import os
 from collections.abc import Iterable
 from pathlib import Path
 
+from pslc._gc import gc_paused
 from pslc.config import LintConfig, PslcConfig, load_config
 from pslc.diagnostics import Diagnostic, Severity
 from pslc.errors import ConfigError, ParseError
@@ -92,23 +91,7 @@ def _inferred_note(name: str) -> Diagnostic:
 
 
 # ---------------------------------------------------------------- models ----
-@contextlib.contextmanager
-def _gc_paused():
-    """Pause the cyclic garbage collector over a whole front-end run.
-
-    Parsing, resolving and linting build a large acyclic structure (the AST, the
-    model, the checks' indexes) that reference counting frees when the run ends;
-    a collection in between would only rescan it. Pausing over the whole run,
-    not phase by phase, keeps the collections that a phase's allocations would
-    trigger in the next phase from happening at all.
-    """
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
+_gc_paused = gc_paused  # over a whole front-end run: parse, resolve and lint
 
 
 def _front(source: SourceFile, schema: SchemaArg, rules_path: str | None):

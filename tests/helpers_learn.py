@@ -10,69 +10,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_PSL = ROOT / "rules" / "street" / "paper.psl"
 
-# The appendix rule set of the paper, verbatim (used when rules/street/paper.psl is absent).
-PAPER_RULES = """\
-0.768: INTERSECTIONUNDER(O1, 'r', I) >> ISTYPE(O1, 'ped', I) ^2
-
-0.957: INTERSECTIONUNDER(O1, 'pw', I) >> ISTYPE(O1, 'ped', I) ^2
-
-0.789: INTERSECTIONUNDER(O1, 'gr', I) >> ISTYPE(O1, 'ped', I) ^2
-
-3.2E-5: INTERSECTIONBEHIND(O1, 'bckgr', I) >> ISTYPE(O1, 'ped', I) ^2
-
-0.234: ~INTERSECTIONBEHIND(O1, 'bckgr', I) & ~INTERSECTIONUNDER(O1, 'pw', I)
-& ~INTERSECTIONUNDER(O1, 'gr', I) & ~INTERSECTIONUNDER(O1, 'r', I)
->> ~ISTYPE(O1, 'ped', I) ^2
-
-0.372: (O1 % O2) & DISTANCE(O1, O2, I) & ISTYPE(O2, 'ped', I)
->> ISTYPE(O1, 'ped', I) ^2
-
-0.278: (O1 % O2) & DISTANCE(O1, O2, I) & ISTYPE(O2, 'ped', I) & DISTANCE(O2, O3, I)
-& ISTYPE(O3, 'tr_sign', I) >> ISTYPE(O1, 'ped', I) ^2
-
-0.002: (O1 % O2) & DISTANCE(O1, O2, I) & ISTYPE(O2, 'ped', I)
-& ISTYPE(O4, 'tr_signal', I) & DISTANCE(O2, O4, I) >> ISTYPE(O1, 'ped', I) ^2
-
-0.899: ISTYPE(O3, 'tr_signal', I) & DISTANCE(O1, O3, I) & INTERSECTIONUNDER(O1, 'r', I)
->> ISTYPE(O1, 'ped', I) ^2
-
-0.246: ISTYPE(O3, 'tr_signal', I) & DISTANCE(O1, O3, I) & INTERSECTIONUNDER(O1, 'pw', I)
->> ISTYPE(O1, 'ped', I) ^2
-
-0.512: INTERSECTIONUNDER(O1, 'gr', I) & ISTYPE(O3, 'tr_signal', I) & DISTANCE(O1, O3, I)
->> ISTYPE(O1, 'ped', I) ^2
-
-0.213: ISTYPE(O3, 'tr_signal', I) & DISTANCE(O1, O3, I)
-& INTERSECTIONBEHIND(O1, 'bckgr', I) >> ISTYPE(O1, 'ped', I) ^2
-
-1.4E-4: DISTANCE(O1, O3, I) & ISTYPE(O3, 'tr_sign', I) >> ISTYPE(O1, 'ped', I) ^2
-
-0.317: ISTYPE(O4, 'tr_signal', I) & DISTANCE(O1, O4, I) >> ISTYPE(O1, 'ped', I) ^2
-
-0.542: HASCOLOR(O3, 'white', I) & HASCOLOR(O3, 'blue', I) >> ISTYPE(O3, 'tr_sign', I) ^2
-
-0.561: HASCOLOR(O3, 'yellow', I) >> ISTYPE(O3, 'tr_sign', I) ^2
-
-0.841: HASCOLOR(O3, 'white', I) & HASCOLOR(O3, 'blue', I) >> ISTYPE(O3, 'tr_sign', I) ^2
-
-0.181: HASCOLOR(O3, 'red', I) & HASCOLOR(O3, 'white', I) >> ISTYPE(O3, 'tr_sign', I) ^2
-
-0.709: ~HASCOLOR(O3, 'white', I) & ~HASCOLOR(O3, 'blue', I)
-& ~HASCOLOR(O3, 'yellow', I) & ~HASCOLOR(O3, 'red', I) >> ~ISTYPE(O3, 'tr_sign', I) ^2
-
-0.476: ~INTERSECTIONBEHIND(O3, 'bckgr', I) >> ~ISTYPE(O3, 'tr_sign', I) ^2
-
-1.0 * ISTYPE(O, +Type, I) = 1.0 .
-"""
-
-
 def paper_rules_file(tmp: Path) -> Path:
-    """The paper's rule file: the repository's copy, else written from the string."""
-    if PAPER_PSL.is_file():
-        return PAPER_PSL
-    p = Path(tmp) / "paper.psl"
-    p.write_text(PAPER_RULES, encoding="utf-8")
-    return p
+    """The paper's rule file (``rules/street/paper.psl``; ``tmp`` is kept for callers)."""
+    return PAPER_PSL
 
 
 def paper_data(out: Path, images: int = 12, objects: int = 6, seed: int = 0) -> Path:

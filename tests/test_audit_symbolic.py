@@ -17,7 +17,7 @@ from pslc.model.load import model_from_text
 from pslc.model.schema import Schema
 
 FIX = Path(__file__).parent / "fixtures" / "audit"
-PAPER = FIX / "paper" / "paper.psl"
+PAPER = Path(__file__).resolve().parents[1] / "rules" / "street" / "paper.psl"
 CONFLICT = FIX / "conflict" / "conflict.psl"
 
 

@@ -24,7 +24,7 @@ from pslc.model.load import model_from_text
 from pslc.pipeline import compile as compile_program
 
 FIX = Path(__file__).parent / "fixtures" / "audit"
-PAPER = FIX / "paper" / "paper.psl"
+PAPER = Path(__file__).resolve().parents[1] / "rules" / "street" / "paper.psl"
 
 
 @pytest.fixture(scope="module")

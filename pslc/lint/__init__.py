@@ -10,12 +10,11 @@ Example:
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import sys
 import types
 from collections.abc import Iterable
 
+from pslc._gc import gc_paused
 from pslc.config import LintConfig, PslcConfig
 from pslc.diagnostics import Diagnostic, Severity, sort_key
 from pslc.lint.context import LintContext
@@ -62,17 +61,7 @@ def lint_model(model: ir.Model, diagnostics: Iterable[Diagnostic] = (),
         return _lint_model(model, list(diagnostics), config, schema)
 
 
-@contextlib.contextmanager
-def _gc_paused():
-    """Pause the cyclic garbage collector: the checks allocate many small, acyclic
-    objects next to a large model, and collections would dominate the run time."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
+_gc_paused = gc_paused
 
 
 def _lint_model(model, diagnostics, config, schema) -> list[Diagnostic]:

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import gc
 import re
 from dataclasses import dataclass
 
+from pslc._gc import gc_paused
 from pslc.diagnostics import Diagnostic, Label
 from pslc.model import ir
 from pslc.model.schema import Schema
@@ -268,7 +268,7 @@ class _Resolver:
         for name in sum_vars:
             if name in plain:
                 raise self.err("PSL108", f"summation variable `+{name}` also used as `{name}`", plain[name],
-                               help=f"a summation variable cannot be a normal variable; rename one of them")
+                               help="a summation variable cannot be a normal variable; rename one of them")
         for sign, c in const_parts:
             self.check_cardinality(c, sum_vars)
         constant = None
@@ -536,10 +536,5 @@ def resolve(program: ast.Program, schema: Schema | None = None) -> tuple[ir.Mode
         >>> [p.name for p in model.predicates], diags
         (['KNOWS'], [])
     """
-    enabled = gc.isenabled()
-    gc.disable()  # the model is a large acyclic structure
-    try:
+    with gc_paused():  # the model is a large acyclic structure
         return _Resolver(program, schema).run()
-    finally:
-        if enabled:
-            gc.enable()

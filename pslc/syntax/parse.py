@@ -27,11 +27,11 @@ Only this module knows lark trees.
 from __future__ import annotations
 
 import functools
-import gc
 import itertools
 import re
 
 from pslc import codes as _codes  # noqa: F401  (registry must be importable)
+from pslc._gc import gc_paused
 from pslc.diagnostics import Diagnostic
 from pslc.errors import ParseError
 from pslc.source import SourceFile, Span
@@ -1635,14 +1635,8 @@ if _ATOM_ENV is not None:
 # -------------------------------------------------------------------- entry ----
 def parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
     """Parse a source file; returns the program (good rules only) and all diagnostics."""
-    # The AST is a large acyclic structure: the cyclic collector would only rescan it.
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():  # the AST is a large acyclic structure
         return _parse_source(source)
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def _parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
