@@ -112,3 +112,25 @@ CODES = (
              "predicate (`pslc infer` writes them so).",
          example="ISTYPE.tsv: o00\tped\timg0000", instead="ISTYPE.tsv: o00\tped\timg0000\t0.83"),
 )
+
+# pslc experiment (re-exported by pslc.experiment.codes)
+EXPERIMENT_CODES = (
+    Code("PSL750", "invalid-experiment-config", E,
+         "an experiment configuration file is unreadable, not YAML, or has a bad key or value",
+         what="`pslc experiment CONFIG.yaml` validates the file against the experiment's "
+              "configuration (docs/experiment.md); the message names the first offending "
+              "key, the notes the others.",
+         example="error[PSL750]: invalid experiment configuration: network.train.widht: "
+                 "unknown key\n  --> configs/mine.yaml",
+         instead="network:\n  train:\n    width: 0.5"),
+    Code("PSL751", "network-classes-mismatch", E,
+         "the network's classes are not the 13 grouped classes the experiment reads",
+         what="A checkpoint given as `network.checkpoint` must predict the 13 group13 classes "
+              "(pslc.scenes.classes.NAMES) in that order: the network scores and features "
+              "read pedestrian, traffic sign, traffic signal, road, sidewalk, ground, "
+              "building and nature from its output.",
+         example="error[PSL751]: the network's classes ['road', 'car'] are not the 13 "
+                 "group13 classes"),
+)
+
+CODES += EXPERIMENT_CODES
