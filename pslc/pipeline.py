@@ -113,6 +113,16 @@ def failure_diagnostics(compiled: Compiled, sol: Solution) -> list[Diagnostic]:
                             "`pslc audit` lists a minimal conflicting set")]
 
 
+def _release_memory() -> None:
+    """Hand freed heap memory back to the system (glibc keeps it otherwise); a no-op elsewhere."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        pass
+
+
 def compile(model: ir.Model, database: ObjectDatabase, *, ground_config: GroundConfig | None = None,
             solver: SolverConfig | None = None, weights=None) -> Compiled:
     """Ground ``model`` over ``database`` and lower it to a conic program.
@@ -123,10 +133,12 @@ def compile(model: ir.Model, database: ObjectDatabase, *, ground_config: GroundC
     """
     t0 = time.perf_counter()
     prog = ground(model, database, ground_config)
+    _release_memory()  # grounding's transients would otherwise stay resident under the later stages
     t1 = time.perf_counter()
     w = prog.weights if weights is None else np.asarray(weights, dtype=np.float64)
     _check_weights(model, w)
     cp, inv = lower(prog, np.nan_to_num(w))
+    _release_memory()
     t2 = time.perf_counter()
     return Compiled(prog, cp, inv, w, solver or SolverConfig(),
                     {"ground_s": t1 - t0, "compile_s": t2 - t1})
