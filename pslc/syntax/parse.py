@@ -760,59 +760,6 @@ class _Driver:
         expand1 = bool(opts.expand1 and not rule.alias)
         return (str(rule.origin.name), len(rule.expansion), include, expand1, name, name == ATOM_KIND)
 
-    def run(self, types: str, positions: list[int]):
-        """The rule skeletons of a token sequence (a string of type codes), or ``None``
-        if it does not parse."""
-        rows = self.rows
-        states = [self.start]
-        values: list = []
-        end = self.end
-        end_code = self.end_code
-        n = len(types)
-        i = 0
-        while True:
-            typ = types[i] if i < n else end_code
-            act = rows[states[-1]].get(typ)
-            if act is None:
-                return None
-            shift, arg = act
-            if shift:
-                if i >= n:  # pragma: no cover - lark never shifts $END
-                    return None
-                states.append(arg)
-                values.append(positions[i])
-                i += 1
-                continue
-            origin, size, include, expand1, name, is_atom = arg
-            s = values[-size:]
-            del states[-size:]
-            del values[-size:]
-            first, last = s[0], s[-1]
-            lo = first if type(first) is int else first[1]
-            hi = last if type(last) is int else last[2]
-            if is_atom:
-                value = (ATOM_KIND, lo, hi)
-            else:
-                kids: list = []
-                for j, expand in include:
-                    c = s[j]
-                    if expand:
-                        kids.extend(c[3:])
-                    else:
-                        kids.append(c)
-                if expand1 and len(kids) == 1:
-                    value = kids[0]
-                else:
-                    value = (name, lo, hi, *kids)
-            goto = rows[states[-1]].get(origin)
-            if goto is None:  # pragma: no cover - a well-formed table always has it
-                return None
-            states.append(goto[1])
-            values.append(value)
-            if i >= n and states[-1] == end:
-                return tuple(values[-1][3:])
-
-
     def run_shape(self, key: str, prefixes: dict):
         """:meth:`run` over a chunk's *shape*: each folded atom ``A`` is fed as the
         tokens of a one-argument atom, the others as their own token.
@@ -1689,18 +1636,6 @@ def _parse_shape(shape: str, a: int, b: int, ks, ke, toks: _Tokens):
     """Parse the tokens of shape positions ``a:b`` with the driver; the skeleton uses
     shape positions relative to ``a``."""
     return _driver().run_shape(shape[a:b], _PREFIXES)
-
-
-def _parse_tokens(shape: str, a: int, b: int, ks, ke, toks: _Tokens):
-    """:func:`_parse_shape` by running the driver over the chunk's tokens."""
-    positions: list[int] = []
-    for k in range(a, b):
-        lo, hi = ks[k], ke[k]
-        if lo == hi:
-            positions.append(k - a)
-        else:
-            positions.extend([k - a] * (hi + 1 - lo))
-    return _driver().run(toks.code[ks[a]:ke[b - 1] + 1], positions)
 
 
 def _build_tree(source, toks: _Tokens, builder: _Builder, tree, rules: list, diags: list) -> None:
