@@ -90,7 +90,7 @@ def test_infer_infeasible_fails_instead_of_answering(tmp_path, capsys):
     assert main(["infer", str(rules), "--data", str(d), "-o", str(out), "-q"]) == 1
     err = capsys.readouterr().err
     assert "cannot all hold" in err
-    assert not (out / "B.tsv").exists()
+    assert not out.exists()  # a failed run leaves no half-written output folder
 
 
 @pytest.mark.parametrize("fmt", ["npz", "json"])

@@ -77,8 +77,9 @@ def _apply_duplicates(model, policy: str):
     return apply_duplicate_policy(model, policy)
 
 
-def prepare_output_dir(path: str, force: bool, marker: str = "summary.json") -> Path:
-    """Create ``path``; refuse a non-empty folder that is not an earlier pslc output."""
+def prepare_output_dir(path: str, force: bool, marker: str = "summary.json", create: bool = True) -> Path:
+    """Check (and with ``create``, make) ``path``; refuse a non-empty folder that is not an
+    earlier pslc output. Commands that may still fail check first and create it before writing."""
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise ConfigError(Diagnostic("PSL402", f"output `{path}` exists and is not a folder", path=path,
@@ -86,7 +87,8 @@ def prepare_output_dir(path: str, force: bool, marker: str = "summary.json") -> 
     if out.is_dir() and any(out.iterdir()) and not (out / marker).exists() and not force:
         raise ConfigError(Diagnostic("PSL402", f"output folder `{path}` is not empty", path=path,
                                      help="choose a new folder, or pass --force to write into it"))
-    out.mkdir(parents=True, exist_ok=True)
+    if create:
+        out.mkdir(parents=True, exist_ok=True)
     return out
 
 

@@ -104,7 +104,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     that names its rules. Writes OUTPUT/<PRED>.tsv and OUTPUT/summary.json.
     """
     t_start = time.perf_counter()
-    out = prepare_output_dir(output, force)
+    out = prepare_output_dir(output, force, create=False)  # created once there is a result
     stage(quiet, f"loading {model}" + (f" and {data}" if data else ""))
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
@@ -115,6 +115,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
                  f"{prog.n_constraints:,} constraints")
     sol = compiled.solve()
     t_write = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
     write_predictions(out, sol)
     timings = {"load_s": inputs.timings["load_s"], "ground_s": compiled.timings["ground_s"],
                "compile_s": compiled.timings["compile_s"], "solve_s": compiled.timings["solve_s"]}
