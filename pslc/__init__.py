@@ -12,7 +12,7 @@ Example:
 
 from __future__ import annotations
 
-import importlib
+from pslc._lazy import lazy_getattr
 
 __version__ = "0.1.0"
 
@@ -35,11 +35,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS) + ["__version__"]
 
 
-def __getattr__(name: str):
-    target = _EXPORTS.get(name)
-    if target is None:
-        raise AttributeError(f"module 'pslc' has no attribute {name!r}")
-    mod, attr = target.split(":")
-    value = getattr(importlib.import_module(mod), attr)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr('pslc', _EXPORTS, globals())

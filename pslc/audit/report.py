@@ -7,6 +7,7 @@ import html
 import json
 import math
 
+from pslc._lazy import json_clean
 from pslc.audit.run import AuditReport
 from pslc.diagnostics import Severity, render, render_full, to_dict
 
@@ -120,14 +121,7 @@ def to_json_dict(report: AuditReport) -> dict:
     }
 
 
-def _clean(o):
-    if isinstance(o, float) and (math.isnan(o) or math.isinf(o)):
-        return None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    return o
+_clean = json_clean
 
 
 def render_json(report: AuditReport) -> str:

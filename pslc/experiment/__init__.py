@@ -17,7 +17,7 @@ package is cheap; torch and matplotlib are imported by the stages that need them
 
 from __future__ import annotations
 
-import importlib
+from pslc._lazy import lazy_getattr
 
 _EXPORTS = {
     "ExperimentConfig": "pslc.experiment.config:ExperimentConfig",
@@ -29,11 +29,4 @@ _EXPORTS = {
 __all__ = ["ExperimentConfig", "ExperimentResult", "load_config", "run_experiment"]
 
 
-def __getattr__(name: str):
-    target = _EXPORTS.get(name)
-    if target is None:
-        raise AttributeError(f"module 'pslc.experiment' has no attribute {name!r}")
-    mod, attr = target.split(":")
-    value = getattr(importlib.import_module(mod), attr)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr('pslc.experiment', _EXPORTS, globals())

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import json
-import math
 
+from pslc._lazy import json_clean
 from pslc.audit._text import binding_text, num
 from pslc.explain.core import Contribution, Explanation
 
@@ -126,14 +126,7 @@ def render_side_by_side(es: list[Explanation]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _clean(o):
-    if isinstance(o, float) and (math.isnan(o) or math.isinf(o)):
-        return None
-    if isinstance(o, dict):
-        return {k: _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    return o
+_clean = json_clean
 
 
 def render_json(es: list[Explanation] | Explanation, top: int | None = None) -> str:

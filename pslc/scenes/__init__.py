@@ -16,7 +16,7 @@ functions that need it. The pieces:
 
 from __future__ import annotations
 
-import importlib
+from pslc._lazy import lazy_getattr
 
 _EXPORTS = {
     "Frame": "pslc.scenes.frame:Frame",
@@ -42,11 +42,4 @@ _EXPORTS = {
 __all__ = sorted(_EXPORTS)  # noqa: PLE0605
 
 
-def __getattr__(name: str):
-    target = _EXPORTS.get(name)
-    if target is None:
-        raise AttributeError(f"module 'pslc.scenes' has no attribute {name!r}")
-    mod, attr = target.split(":")
-    value = getattr(importlib.import_module(mod), attr)
-    globals()[name] = value
-    return value
+__getattr__ = lazy_getattr('pslc.scenes', _EXPORTS, globals())
