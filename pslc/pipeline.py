@@ -20,9 +20,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pslc.backend.clarabel_backend import SolverConfig
-from pslc.backend.conic import ConicProgram, InverseData, lower, reweight
+from pslc.backend.conic import ConicProgram, InverseData, classify, lower, reweight
 from pslc.backend.solution import Solution, Status
-from pslc.backend.solve import solve_lowered
+from pslc.backend.solve import solve_program
 from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic
 from pslc.errors import SolverError
@@ -43,18 +43,29 @@ def _check_weights(model: ir.Model, weights: np.ndarray) -> None:
 
 @dataclass
 class Compiled:
-    """A grounded and lowered program; solve it, or re-solve with new weights."""
+    """A grounded program, classified for lowering; solve it, or re-solve with new weights.
+
+    The whole program's conic form (:attr:`conic`) is built on first use (exports,
+    learning); :meth:`solve` lowers each independent block on its own instead.
+    """
 
     program: GroundProgram
-    conic: ConicProgram
     inverse: InverseData
     weights: np.ndarray
     solver: SolverConfig = field(default_factory=SolverConfig)
     timings: dict = field(default_factory=dict)
+    _conic: ConicProgram | None = field(default=None, repr=False)
 
     @property
     def model(self) -> ir.Model:
         return self.program.model
+
+    @property
+    def conic(self) -> ConicProgram:
+        """The whole program in Clarabel's conic form (built once, on first use)."""
+        if self._conic is None:
+            self._conic, _ = lower(self.program, np.nan_to_num(self.weights))
+        return self._conic
 
     def with_weights(self, weights) -> "Compiled":
         """The same ground program with a new weight vector (no regrounding)."""
@@ -63,14 +74,14 @@ class Compiled:
             raise ValueError(f"expected {self.weights.shape[0]} weights, got {w.shape}")
         w = np.where(np.isnan(self.weights), np.nan, w)
         _check_weights(self.model, w)
-        cp = reweight(self.program, self.conic, self.inverse, np.nan_to_num(w))
-        return Compiled(self.program, cp, self.inverse, w, self.solver, dict(self.timings))
+        cp = None if self._conic is None else reweight(self.program, self._conic, self.inverse, np.nan_to_num(w))
+        return Compiled(self.program, self.inverse, w, self.solver, dict(self.timings), cp)
 
     def solve(self, *, check: bool = True) -> Solution:
         """Solve exactly; raise :class:`SolverError` (with the rules involved) when
         the hard constraints are infeasible or the solver fails, unless ``check=False``."""
         t0 = time.perf_counter()
-        sol = solve_lowered(self.program, self.conic, self.inverse, np.nan_to_num(self.weights), self.solver)
+        sol = solve_program(self.program, self.inverse, np.nan_to_num(self.weights), self.solver)
         self.timings["solve_s"] = time.perf_counter() - t0
         if check and not sol.status.ok:
             raise SolverError(failure_diagnostics(self, sol))
@@ -125,7 +136,7 @@ def _release_memory() -> None:
 
 def compile(model: ir.Model, database: ObjectDatabase, *, ground_config: GroundConfig | None = None,
             solver: SolverConfig | None = None, weights=None) -> Compiled:
-    """Ground ``model`` over ``database`` and lower it to a conic program.
+    """Ground ``model`` over ``database`` and prepare it for lowering to conic programs.
 
     Raises:
         GroundingError, DataError: grounding failed (too large, unlisted targets).
@@ -137,11 +148,9 @@ def compile(model: ir.Model, database: ObjectDatabase, *, ground_config: GroundC
     t1 = time.perf_counter()
     w = prog.weights if weights is None else np.asarray(weights, dtype=np.float64)
     _check_weights(model, w)
-    cp, inv = lower(prog, np.nan_to_num(w))
-    _release_memory()
+    inv = classify(prog)
     t2 = time.perf_counter()
-    return Compiled(prog, cp, inv, w, solver or SolverConfig(),
-                    {"ground_s": t1 - t0, "compile_s": t2 - t1})
+    return Compiled(prog, inv, w, solver or SolverConfig(), {"ground_s": t1 - t0, "compile_s": t2 - t1})
 
 
 def infer(model: ir.Model, database: ObjectDatabase, **kw) -> Solution:

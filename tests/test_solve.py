@@ -151,3 +151,79 @@ def test_exports_round_trip(paper_small, tmp_path):
 
     doc = json.loads((tmp_path / "p.json").read_text())
     assert doc["n_atoms"] == c.program.n_atoms and len(doc["atoms"]) == c.program.n_atoms
+
+
+# ------------------------------------------------------------- blocks and screening ----
+def test_components_match_scipy():
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from pslc.backend.blocks import components
+
+    rng = np.random.default_rng(4)
+    for n, m in [(1, 0), (7, 0), (50, 30), (400, 380), (2000, 1500), (300, 2000)]:
+        src, dst = rng.integers(0, n, m), rng.integers(0, n, m)
+        k, labels = components(n, src, dst)
+        k_ref, ref = connected_components(csr_matrix((np.ones(m), (src, dst)), shape=(n, n)), directed=False)
+        assert k == k_ref
+        # the same partition, numbered by each component's smallest node
+        assert np.array_equal(labels, ref)
+
+
+def test_blocks_cover_every_row_once(paper_small):
+    from pslc.backend.blocks import Blocks
+    from pslc.backend.conic import NEVER, Terms, classify, hinge_ids
+
+    m, db = paper_small
+    prog = compile(m, db).program
+    inv = classify(prog)
+    t = Terms.of(prog, np.nan_to_num(prog.weights), hinge_ids(inv))
+    b = Blocks(t, 60)
+    assert b.n > 1
+    assert sorted(b.pot_rows.tolist()) == np.flatnonzero(t.hinge_id != NEVER).tolist()
+    assert sorted(b.con_rows.tolist()) == list(range(prog.n_constraints))
+    group_of_atom = np.empty(prog.n_atoms, dtype=int)
+    for k in range(b.n):
+        group_of_atom[b.group_atoms(k)] = k
+    for k in range(b.n):  # every row's atoms lie in the row's group
+        rows = b.group_potentials(k)
+        cols = prog.pot_matrix[rows].indices
+        assert set(group_of_atom[cols].tolist()) <= {k}
+        assert b.terms(k).n == len(b.group_atoms(k))
+
+
+@pytest.mark.parametrize("name", ["paper", "social", "topics"])
+def test_screening_reaches_the_full_optimum(name, paper_small):
+    """Screening solves smaller programs; the optimum, the constraints and the KKT
+    multipliers agree with a solve that gives every hinge a slack."""
+    from pslc.explain.core import stationarity
+
+    if name == "paper":
+        m, db = paper_small
+    else:
+        m = pslc_load(ROOT / "rules" / "examples" / f"{name}.psl")
+        db = load_database(ROOT / "tests" / "fixtures" / "models" / name, model=m).infer
+    full_c = compile(m, db, solver=SolverConfig(screening=False))
+    full = full_c.solve()
+    c = compile(m, db, solver=SolverConfig(screening=True))
+    sol = c.solve()
+    assert sol.status is Status.OPTIMAL
+    assert sol.stats["hinges_solved"] < full.stats["hinges_solved"] == len(c.inverse.hinge_potentials)
+    assert sol.objective == pytest.approx(full.objective, rel=1e-7, abs=1e-9)
+    assert sol.max_constraint_violation <= 1e-7
+    # the left-out hinges are inactive: their multipliers are 0 and stationarity still holds
+    scale = max(1.0, float(np.abs(stationarity(full_c, full)).max()))
+    assert np.abs(stationarity(c, sol)).max() <= 1e-6 * scale + 1e-6
+
+
+def test_screening_adds_violated_hinges_over_rounds():
+    # the second hinge, max(0, x - 0.7)^2, is inactive at the start point (x = 1/2) and
+    # active at the optimum: a second round must add it
+    m = model("5: A(X) >> T(X) ^2\n1: T(X) >> B(X) ^2\n0.1: ~T(X) ^2")
+    db = db_from({"A": {"obs": [("a", 1.0)]}, "B": {"obs": [("a", 0.7)]}, "T": {"targets": [("a",)]}})
+    sol = compile(m, db).solve()
+    ref = compile(m, db, solver=SolverConfig(screening=False)).solve()
+    # argmin 5 (1-x)^2 + (x-0.7)^2 + 0.1 x^2  ->  x = 11.4 / 12.2
+    assert sol.value_of("T", "a") == pytest.approx(11.4 / 12.2, abs=1e-7)
+    assert sol.objective == pytest.approx(ref.objective, rel=1e-9)
+    assert sol.stats["rounds"] == 2 and sol.stats["hinges_solved"] == 1

@@ -31,11 +31,14 @@ class SolverConfig(BaseModel):
                                     "or choose by size (auto)")
     threads: int = Field(default_factory=lambda: min(2, os.cpu_count() or 1), ge=1,
                          description="worker processes for independent blocks")
-    block_size: int = Field(1500, ge=1, description="merge independent blocks into solves of about "
+    block_size: int = Field(6000, ge=1, description="merge independent blocks into solves of about "
                                                     "this many variables")
     iterative_refinement: bool = Field(
         False, description="Clarabel's iterative refinement of each KKT solve; off is about a third "
                            "faster on PSL programs and still meets the tolerances (checked in tests)")
+    screening: bool = Field(
+        True, description="solve each block with the hinges that can be active at a central point, then "
+                          "add any left-out hinge the solution violates and solve again (exact)")
     verbose: bool = False
 
 

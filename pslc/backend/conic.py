@@ -9,6 +9,11 @@ Single-literal (linear) potentials go straight into ``q`` (and ``P`` when
 squared). Row order: equalities (zero cone) first, then ``<=`` constraints,
 hinge rows, ``t ≥ 0``, ``x ≥ 0``, ``x ≤ 1`` (non-negative cone).
 
+The same assembly serves the whole program (:func:`lower`, for exports and
+learning) and one independent block of it with some of its hinges
+(:func:`assemble` on the block's :class:`Terms`, for the solver's screening).
+It writes the sparse arrays directly; scipy only converts CSR to CSC.
+
 Only ``P`` and ``q`` depend on the weights, so :func:`reweight` gives a new
 objective for new weights without touching ``A`` or ``b``.
 """
@@ -22,12 +27,14 @@ import scipy.sparse as sp
 
 from pslc.ground.program import EQ, GroundProgram
 
+NEVER, LINEAR = -2, -1  # slack classes of potentials that get no slack
+
 
 @dataclass
 class ConicProgram:
     P: sp.csc_matrix  # upper triangular
     q: np.ndarray
-    A: sp.csr_matrix  # Clarabel gets a CSC copy
+    A: sp.csr_matrix  # CSR from lower(); CSC from assemble(csc=True); Clarabel gets CSC
     b: np.ndarray
     n_zero: int  # rows in the zero cone
     n_nonneg: int  # rows in the non-negative cone
@@ -43,8 +50,8 @@ class InverseData:
     """Where each part of the ground program went."""
 
     n_atoms: int
-    slack_of_potential: np.ndarray  # int64 [m]: slack column; -1 lowered linearly; -2 never active
-    hinge_potentials: np.ndarray  # int64 [h]: potential rows that got a slack
+    slack_of_potential: np.ndarray  # int [m]: slack column; -1 lowered linearly; -2 never active
+    hinge_potentials: np.ndarray  # int [h]: potential rows that get a slack
     eq_constraints: np.ndarray  # constraint rows in the zero cone, in order
     le_constraints: np.ndarray  # constraint rows that are `<=`, in order
     row_hinge: int  # first A row of the hinge block
@@ -53,46 +60,33 @@ class InverseData:
     row_upper: int  # first row of x <= 1
 
 
-def _objective(prog: GroundProgram, inv: InverseData, weights: np.ndarray):
-    n = inv.n_atoms
-    h = len(inv.hinge_potentials)
-    nz = n + h
-    w_row = weights[prog.pot_rule]
-    q = np.zeros(nz)
-    diag = np.zeros(nz)
-    hp = inv.hinge_potentials
-    sq = prog.pot_power[hp] == 2
-    slack_cols = n + np.arange(h)
-    q[slack_cols[~sq]] += w_row[hp][~sq]
-    diag[slack_cols[sq]] += 2.0 * w_row[hp][sq]
-    offset = 0.0
-    lin = np.flatnonzero(inv.slack_of_potential == -1)
-    blocks = []
-    if len(lin):
-        A_lin = prog.pot_matrix[lin]
-        c_lin = prog.pot_constant[lin]
-        w_lin = w_row[lin]
-        p1 = prog.pot_power[lin] == 1
-        if p1.any():
-            q[:n] += A_lin[p1].T @ w_lin[p1]
-            offset += float(np.sum(w_lin[p1] * c_lin[p1]))
-        if (~p1).any():
-            A2 = A_lin[~p1]
-            w2 = w_lin[~p1]
-            c2 = c_lin[~p1]
-            # w (a.x + c)^2 = w x'aa'x + 2wc a.x + wc^2  ->  P += 2w aa'
-            blocks.append((A2.T @ sp.diags(2.0 * w2) @ A2))
-            q[:n] += A2.T @ (2.0 * w2 * c2)
-            offset += float(np.sum(w2 * c2 * c2))
-    P = sp.diags(diag, format="csc", shape=(nz, nz))
-    for blk in blocks:
-        P = P + sp.block_diag([blk, sp.csc_matrix((h, h))], format="csc")
-    P = sp.triu(P, format="csc")
-    return P, q, offset
+@dataclass
+class Terms:
+    """What lowering reads: a whole ground program, or one independent block of it.
+
+    ``hinge_id`` numbers the rows that may get a slack (``>= 0``, the program's
+    hinge ordinal), or is ``LINEAR`` / ``NEVER``; ``NEVER`` rows are left out.
+    """
+
+    n: int
+    pot_matrix: sp.csr_matrix
+    pot_constant: np.ndarray
+    pot_power: np.ndarray
+    pot_weight: np.ndarray  # per row
+    hinge_id: np.ndarray
+    con_matrix: sp.csr_matrix
+    con_rhs: np.ndarray
+    con_sense: np.ndarray
+
+    @classmethod
+    def of(cls, prog: GroundProgram, weights: np.ndarray, hinge_id: np.ndarray) -> "Terms":
+        return cls(prog.n_atoms, prog.pot_matrix, prog.pot_constant, prog.pot_power,
+                   np.asarray(weights, dtype=np.float64)[prog.pot_rule], hinge_id,
+                   prog.con_matrix, prog.con_rhs, prog.con_sense)
 
 
-def lower(prog: GroundProgram, weights: np.ndarray | None = None) -> tuple[ConicProgram, InverseData]:
-    """Build the conic program of ``prog`` (with its weights, or ``weights``).
+def classify(prog: GroundProgram) -> InverseData:
+    """Which potentials need a slack, and the row layout of the whole program's conic form.
 
     Two exact reductions keep the program small: a hinge that no point of the
     box ``[0, 1]^n`` can activate (``c + Σ max(a_i, 0) ≤ 0``) is left out, and one
@@ -100,69 +94,157 @@ def lower(prog: GroundProgram, weights: np.ndarray | None = None) -> tuple[Conic
     linear potential, without a slack. A squared hinge needs no ``t ≥ 0`` row
     (``min t²`` over ``t ≥ ℓ`` is ``max(0, ℓ)²``).
     """
-    w = prog.weights if weights is None else np.asarray(weights, dtype=np.float64)
-    n = prog.n_atoms
-    m = prog.n_potentials
-    A_pot = prog.pot_matrix
-    hi = prog.pot_constant + np.asarray(A_pot.maximum(0).sum(axis=1)).ravel()
-    lo = prog.pot_constant + np.asarray(A_pot.minimum(0).sum(axis=1)).ravel()
-    hinge = prog.pot_hinge & (lo < 0)
+    n, m = prog.n_atoms, prog.n_potentials
+    A = prog.pot_matrix
+    lengths = np.diff(A.indptr)
+    row = np.repeat(np.arange(m), lengths)
+    hi = prog.pot_constant + np.bincount(row, weights=np.maximum(A.data, 0.0), minlength=m)
+    lo = prog.pot_constant + np.bincount(row, weights=np.minimum(A.data, 0.0), minlength=m)
     never = prog.pot_hinge & (hi <= 0)
-    hinge &= ~never
+    hinge = prog.pot_hinge & (lo < 0) & ~never
     hinge_rows = np.flatnonzero(hinge).astype(np.int32 if m < 2**31 else np.int64)
     h = len(hinge_rows)
-    slack = np.full(m, -1, dtype=np.int32 if n + h < 2**31 else np.int64)
-    slack[never] = -2
+    slack = np.full(m, LINEAR, dtype=np.int32 if n + h < 2**31 else np.int64)
+    slack[never] = NEVER
     slack[hinge_rows] = n + np.arange(h)
     eq = np.flatnonzero(prog.con_sense == EQ)
     le = np.flatnonzero(prog.con_sense != EQ)
-    nz = n + h
-    linear_hinge = prog.pot_power[hinge_rows] == 1
-    n_t = int(linear_hinge.sum())
-
-    # A is assembled once from COO parts (no intermediate stacked copies)
-    parts_r, parts_c, parts_v = [], [], []
-    row0 = 0
-
-    def add_rows(mat: sp.csr_matrix) -> None:
-        nonlocal row0
-        coo = mat.tocoo()
-        parts_r.append(coo.row.astype(np.int32) + np.int32(row0))
-        parts_c.append(coo.col.astype(np.int32))
-        parts_v.append(coo.data)
-        row0 += mat.shape[0]
-
-    def add_diag(cols: np.ndarray, value: float) -> None:
-        nonlocal row0
-        parts_r.append(row0 + np.arange(len(cols), dtype=np.int32))
-        parts_c.append(cols.astype(np.int32))
-        parts_v.append(np.full(len(cols), value))
-        row0 += len(cols)
-
-    add_rows(prog.con_matrix[eq])
-    add_rows(prog.con_matrix[le])
-    r_hinge = row0
-    add_rows(A_pot[hinge_rows])  # a·x - t <= -c
-    parts_r.append(r_hinge + np.arange(h, dtype=np.int32))
-    parts_c.append(n + np.arange(h, dtype=np.int32))
-    parts_v.append(np.full(h, -1.0))
-    add_diag(n + np.flatnonzero(linear_hinge), -1.0)  # -t <= 0 (linear hinges)
-    add_diag(np.arange(n), -1.0)  # -x <= 0
-    add_diag(np.arange(n), 1.0)  # x <= 1
-    # CSR: the block split slices rows; a whole solve converts to CSC on the fly
-    A = sp.csr_matrix((np.concatenate(parts_v), (np.concatenate(parts_r), np.concatenate(parts_c))),
-                      shape=(row0, nz))
-    del parts_r, parts_c, parts_v
-    b = np.concatenate([prog.con_rhs[eq], prog.con_rhs[le], -prog.pot_constant[hinge_rows],
-                        np.zeros(n_t), np.zeros(n), np.ones(n)])
+    n_t = int(np.count_nonzero(prog.pot_power[hinge_rows] == 1))
     r_h = len(eq) + len(le)
-    inv = InverseData(n, slack, hinge_rows, eq, le, r_h, r_h + h, r_h + h + n_t, r_h + h + n_t + n)
-    P, q, offset = _objective(prog, inv, w)
-    cp = ConicProgram(P, q, A, b, len(eq), A.shape[0] - len(eq), offset)
+    return InverseData(n, slack, hinge_rows, eq, le, r_h, r_h + h, r_h + h + n_t, r_h + h + n_t + n)
+
+
+def hinge_ids(inv: InverseData) -> np.ndarray:
+    """Per potential: its hinge ordinal (``>= 0``), or ``LINEAR`` / ``NEVER``."""
+    s = inv.slack_of_potential
+    return np.where(s >= 0, s - inv.n_atoms, s)
+
+
+@dataclass
+class AtomObjective:
+    """The part of the objective without slacks (potentials lowered linearly): P over atoms, q, offset."""
+
+    P: sp.csc_matrix | None  # upper triangular n x n, None when zero
+    q: np.ndarray
+    offset: float
+
+
+def atom_objective(t: Terms) -> AtomObjective:
+    n = t.n
+    rows = np.flatnonzero(t.hinge_id == LINEAR)
+    q = np.zeros(n)
+    offset = 0.0
+    P = None
+    if len(rows):
+        M = t.pot_matrix
+        starts, lengths = M.indptr[rows], np.diff(M.indptr)[rows]
+        idx = _ranges(starts, lengths)
+        w, c = t.pot_weight[rows], t.pot_constant[rows]
+        sq = t.pot_power[rows] == 2
+        # linear: w (a.x + c);  squared: w (a.x + c)^2 = w x'aa'x + 2wc a.x + wc^2
+        coef = np.where(sq, 2.0 * w * c, w)
+        q += np.bincount(M.indices[idx], weights=M.data[idx] * np.repeat(coef, lengths), minlength=n)
+        offset = float(np.sum(np.where(sq, w * c * c, w * c)))
+        if sq.any():
+            A2 = M[rows[sq]]
+            P = sp.triu(A2.T @ sp.diags(2.0 * w[sq]) @ A2, format="csc")
+            P.sum_duplicates()
+    return AtomObjective(P, q, offset)
+
+
+def _ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Concatenated ``arange(s, s + l)`` for each pair, without a Python loop."""
+    total = int(lengths.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64)
+    ends = np.cumsum(lengths)
+    out = np.ones(total, dtype=np.int64)
+    nz = lengths > 0
+    s, e, ln = starts[nz], ends[nz], lengths[nz]
+    out[0] = s[0]
+    out[e[:-1]] = s[1:] - (s[:-1] + ln[:-1] - 1)
+    return np.cumsum(out)
+
+
+def _gather(M: sp.csr_matrix, rows: np.ndarray):
+    """(lengths, indices, data) of some rows of a CSR matrix, in the given order."""
+    lengths = np.diff(M.indptr)[rows]
+    idx = _ranges(M.indptr[rows], lengths)
+    return lengths, M.indices[idx], M.data[idx]
+
+
+def assemble(t: Terms, hinges: np.ndarray | None = None, obj: AtomObjective | None = None,
+             *, csc: bool = False) -> tuple[ConicProgram, tuple[np.ndarray, np.ndarray]]:
+    """The conic program of ``t`` with slacks for the potential rows ``hinges`` (default:
+    every row with a hinge id), in that order. Returns it with the ``(eq, le)`` constraint rows."""
+    n = t.n
+    if hinges is None:
+        hinges = np.flatnonzero(t.hinge_id >= 0)
+    obj = obj or atom_objective(t)
+    h = len(hinges)
+    itype = np.int32 if n + h + t.con_rhs.shape[0] + 2 * n < 2**31 else np.int64
+    eq = np.flatnonzero(t.con_sense == EQ)
+    le = np.flatnonzero(t.con_sense != EQ)
+    power = t.pot_power[hinges]
+    w = t.pot_weight[hinges]
+    lin_t = np.flatnonzero(power == 1)
+    slack_cols = np.arange(n, n + h, dtype=itype)
+
+    len_eq, ind_eq, dat_eq = _gather(t.con_matrix, eq)
+    len_le, ind_le, dat_le = _gather(t.con_matrix, le)
+    len_h, ind_h, dat_h = _gather(t.pot_matrix, hinges)
+    # a·x - t <= -c: each hinge row gets its slack entry last (slack columns follow the atoms)
+    pos = np.arange(len(ind_h)) + np.repeat(np.arange(h), len_h)
+    ends = np.cumsum(len_h + 1) - 1
+    ind_hr = np.empty(len(ind_h) + h, dtype=itype)
+    dat_hr = np.empty(len(ind_h) + h)
+    ind_hr[pos], dat_hr[pos] = ind_h, dat_h
+    ind_hr[ends], dat_hr[ends] = slack_cols, -1.0
+    atoms = np.arange(n, dtype=itype)
+    n_single = len(lin_t) + 2 * n
+    lengths = np.concatenate([len_eq, len_le, len_h + 1, np.ones(n_single, dtype=len_h.dtype)])
+    indptr = np.zeros(len(lengths) + 1, dtype=itype)
+    np.cumsum(lengths, out=indptr[1:])
+    indices = np.concatenate([ind_eq.astype(itype), ind_le.astype(itype), ind_hr, slack_cols[lin_t], atoms, atoms])
+    data = np.concatenate([dat_eq, dat_le, dat_hr, np.full(len(lin_t) + n, -1.0), np.ones(n)])
+    shape = (len(lengths), n + h)
+    A = sp.csr_matrix((data, indices, indptr), shape=shape)
+    if csc:
+        A = A.tocsc()
+    b = np.concatenate([t.con_rhs[eq], t.con_rhs[le], -t.pot_constant[hinges], np.zeros(n_single - n),
+                        np.ones(n)])
+    P, q = _full_objective(n, obj, power, w)
+    return ConicProgram(P, q, A, b, len(eq), shape[0] - len(eq), obj.offset), (eq, le)
+
+
+def _full_objective(n: int, obj: AtomObjective, power: np.ndarray, w: np.ndarray):
+    h = len(power)
+    sq = power == 2
+    q = np.concatenate([obj.q, np.where(sq, 0.0, w)])
+    Pa = obj.P
+    if Pa is None:
+        a_ptr, a_ind, a_dat = np.zeros(n + 1, dtype=np.int32), np.zeros(0, dtype=np.int32), np.zeros(0)
+    else:
+        a_ptr, a_ind, a_dat = Pa.indptr, Pa.indices, Pa.data
+    s_ptr = a_ptr[-1] + np.cumsum(sq)
+    indptr = np.concatenate([a_ptr, s_ptr]).astype(np.int64 if n + h >= 2**31 else np.int32)
+    indices = np.concatenate([a_ind, n + np.flatnonzero(sq)]).astype(indptr.dtype)
+    data = np.concatenate([a_dat, 2.0 * w[sq]])
+    return sp.csc_matrix((data, indices, indptr), shape=(n + h, n + h)), q
+
+
+def lower(prog: GroundProgram, weights: np.ndarray | None = None) -> tuple[ConicProgram, InverseData]:
+    """Build the conic program of the whole of ``prog`` (with its weights, or ``weights``)."""
+    w = prog.weights if weights is None else np.asarray(weights, dtype=np.float64)
+    inv = classify(prog)
+    cp, _ = assemble(Terms.of(prog, np.nan_to_num(w), hinge_ids(inv)), inv.hinge_potentials)
     return cp, inv
 
 
 def reweight(prog: GroundProgram, cp: ConicProgram, inv: InverseData, weights: np.ndarray) -> ConicProgram:
     """The same feasible set with the objective of new weights."""
-    P, q, offset = _objective(prog, inv, np.asarray(weights, dtype=np.float64))
-    return ConicProgram(P, q, cp.A, cp.b, cp.n_zero, cp.n_nonneg, offset)
+    t = Terms.of(prog, np.asarray(weights, dtype=np.float64), hinge_ids(inv))
+    obj = atom_objective(t)
+    hp = inv.hinge_potentials
+    P, q = _full_objective(t.n, obj, t.pot_power[hp], t.pot_weight[hp])
+    return ConicProgram(P, q, cp.A, cp.b, cp.n_zero, cp.n_nonneg, obj.offset)

@@ -1,180 +1,171 @@
-"""Solve a lowered program, whole or as independent blocks, and map the result back."""
+"""Solve a ground program exactly: by independent blocks, with hinge screening, and map the result back.
+
+Screening. Most hinges of a PSL program are inactive at the optimum (on the
+paper model about 3 % are active). A block is first solved with only the hinges
+active at a central starting point; then every left-out hinge is evaluated at
+the solution, the violated ones (``a·x + c > tol_feas``) are added and the block
+is solved again, until none is violated. The result is the optimum of the full
+block: a left-out hinge is zero with zero gradient there, so the KKT conditions
+of the smaller program are those of the full one (its multiplier is 0).
+"""
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
-from pslc.backend.clarabel_backend import RawResult, SolverConfig, solve_conic
-from pslc.backend.conic import ConicProgram, InverseData
+from pslc.backend.blocks import Blocks
+from pslc.backend.clarabel_backend import SolverConfig, solve_conic
+from pslc.backend.conic import InverseData, Terms, assemble, atom_objective, hinge_ids
 from pslc.backend.solution import Solution, Status
-from pslc.ground.program import GroundProgram
+from pslc.ground.program import EQ, GroundProgram
 
 _STATUS_ORDER = [Status.OPTIMAL, Status.OPTIMAL_INACCURATE, Status.ITERATION_LIMIT, Status.TIME_LIMIT,
                  Status.NUMERICAL_ERROR, Status.UNBOUNDED, Status.INFEASIBLE]
 
 
-def column_components(cp: ConicProgram) -> tuple[int, np.ndarray]:
-    """Connected components of the conic variables, linked through rows of A or entries of P.
-
-    Each row links its columns to its first column (a star), so the graph has one
-    edge per nonzero; forming AᵀA instead would cost far more memory than the program.
-    """
-    from scipy.sparse.csgraph import connected_components
-
-    A = cp.A if cp.A.format == "csr" else cp.A.tocsr()
-    n_cols = A.shape[1]
-    lengths = np.diff(A.indptr)
-    first = A.indices[A.indptr[:-1][lengths > 0]]
-    src = np.repeat(first, lengths[lengths > 0])
-    P = sp.coo_matrix(cp.P)
-    off = P.row != P.col
-    src = np.concatenate([src, P.row[off].astype(src.dtype)])
-    dst = np.concatenate([A.indices, P.col[off].astype(A.indices.dtype)])
-    graph = sp.csr_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(n_cols, n_cols))
-    return connected_components(graph, directed=False)
+@dataclass
+class BlockResult:
+    status: Status
+    raw_status: str
+    x: np.ndarray  # atoms of the block
+    con_duals: np.ndarray  # constraint rows of the block
+    lower: np.ndarray
+    upper: np.ndarray
+    hinge_duals: np.ndarray  # hinge candidates of the block, in row order (0 when left out)
+    iterations: int  # summed over rounds
+    rounds: int
+    hinges_solved: int  # slacks in the last round
+    solve_time: float
 
 
-def _take(mat: sp.csr_matrix, rows: np.ndarray, newcol: np.ndarray, ncols: int) -> sp.csc_matrix:
-    """Rows of a CSR matrix with columns relabelled (all columns of these rows are in the group)."""
-    starts, ends = mat.indptr[rows], mat.indptr[rows + 1]
-    counts = ends - starts
-    idx = np.repeat(starts - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts) + np.arange(counts.sum())
-    indptr = np.concatenate([[0], np.cumsum(counts)])
-    return sp.csr_matrix((mat.data[idx], newcol[mat.indices[idx]], indptr), shape=(len(rows), ncols)).tocsc()
+def start_point(t: Terms) -> np.ndarray:
+    """A central point of the box and the equality sums: ``rhs / Σa`` for atoms of an
+    equality with positive coefficients (the uniform distribution of a categorical), else ½."""
+    x0 = np.full(t.n, 0.5)
+    C = t.con_matrix
+    if C.shape[0]:
+        lengths = np.diff(C.indptr)
+        row = np.repeat(np.arange(C.shape[0]), lengths)
+        total = np.bincount(row, weights=C.data, minlength=C.shape[0])
+        neg = np.bincount(row, weights=(C.data <= 0).astype(float), minlength=C.shape[0])
+        ok = (t.con_sense == EQ) & (neg == 0) & (total > 0) & (t.con_rhs > 0) & (t.con_rhs <= total)
+        use = ok[row]
+        x0[C.indices[use]] = (t.con_rhs / np.where(ok, total, 1.0))[row[use]]
+    return x0
 
 
-def _groups(comp: np.ndarray, n_comp: int, target: int) -> np.ndarray:
-    """Merge components into groups of about ``target`` columns (fewer, larger solves)."""
-    sizes = np.bincount(comp, minlength=n_comp)
-    # consecutive components fill a group until it would exceed the target
-    group_of = np.empty(n_comp, dtype=np.int64)
-    g, acc = 0, 0
-    for k in range(n_comp):
-        if acc and acc + sizes[k] > target:
-            g, acc = g + 1, 0
-        group_of[k] = g
-        acc += sizes[k]
-    return group_of
-
-
-class Partition:
-    """The program cut into independent groups; sub-problems are built on demand."""
-
-    def __init__(self, cp: ConicProgram, target: int):
-        self.cp = cp
-        self.n_components, comp = column_components(cp)
-        col_grp = _groups(comp, self.n_components, target)[comp]
-        self.n = int(col_grp.max()) + 1 if len(col_grp) else 0
-        self.A = cp.A if cp.A.format == "csr" else cp.A.tocsr()
-        self.P = cp.P.tocsr()
-        row_grp = col_grp[self.A.indices[self.A.indptr[:-1]]]
-        self.order_cols = np.argsort(col_grp, kind="stable")
-        self.col_bounds = np.searchsorted(col_grp[self.order_cols], np.arange(self.n + 1))
-        # position of every column inside its group
-        self.newcol = np.empty(cp.n_vars, dtype=np.int32)
-        self.newcol[self.order_cols] = np.arange(cp.n_vars) - np.repeat(
-            self.col_bounds[:-1], np.diff(self.col_bounds))
-        self.order_rows = np.argsort(row_grp, kind="stable")  # zero-cone rows stay first in a group
-        self.row_bounds = np.searchsorted(row_grp[self.order_rows], np.arange(self.n + 1))
-
-    def columns(self, k: int) -> np.ndarray:
-        return self.order_cols[self.col_bounds[k]:self.col_bounds[k + 1]]
-
-    def rows(self, k: int) -> np.ndarray:
-        return self.order_rows[self.row_bounds[k]:self.row_bounds[k + 1]]
-
-    def sub(self, k: int) -> ConicProgram:
-        cols, rows = self.columns(k), self.rows(k)
-        n_zero = int(np.sum(rows < self.cp.n_zero))
-        return ConicProgram(sp.triu(_take(self.P, cols, self.newcol, len(cols)), format="csc"), self.cp.q[cols],
-                            _take(self.A, rows, self.newcol, len(cols)), self.cp.b[rows], n_zero,
-                            len(rows) - n_zero)
+def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
+    """Solve one block; with ``config.screening``, through rounds over growing hinge sets."""
+    n = t.n
+    obj = atom_objective(t)
+    cand = np.flatnonzero(t.hinge_id >= 0)
+    H, c = t.pot_matrix[cand], t.pot_constant[cand]
+    work = np.ones(len(cand), dtype=bool)
+    if config.screening and len(cand):
+        work = H @ start_point(t) + c > 0
+    rounds, iters, spent = 0, 0, 0.0
+    while True:
+        rounds += 1
+        sel = cand[work]
+        cp, (eq, le) = assemble(t, sel, obj, csc=True)
+        res = solve_conic(cp, config)
+        iters += res.iterations
+        spent += res.solve_time
+        if not res.status.ok or work.all():
+            break
+        new = ~work & (H @ np.clip(res.x[:n], 0.0, 1.0) + c > config.tol_feas)
+        if not new.any():
+            break
+        work |= new
+    z = res.z
+    n_eq, n_le, h = len(eq), len(le), len(sel)
+    con_duals = np.zeros(t.con_rhs.shape[0])
+    con_duals[eq] = z[:n_eq]
+    con_duals[le] = z[n_eq:n_eq + n_le]
+    hinge_duals = np.zeros(len(cand))
+    r = n_eq + n_le
+    hinge_duals[work] = z[r:r + h]
+    r += h + int(np.count_nonzero(t.pot_power[sel] == 1))
+    return BlockResult(res.status, res.raw_status, res.x[:n], con_duals, z[r:r + n], z[r + n:r + 2 * n],
+                       hinge_duals, iters, rounds, h, spent)
 
 
 _SHARED: dict = {}
 
 
-def _solve_range(bounds: tuple[int, int]) -> list[RawResult]:
-    part, config = _SHARED["part"], _SHARED["config"]
-    return [solve_conic(part.sub(k), config) for k in range(*bounds)]
+def _solve_range(bounds: tuple[int, int]) -> list[BlockResult]:
+    blocks, config = _SHARED["blocks"], _SHARED["config"]
+    return [solve_block(blocks.terms(k), config) for k in range(*bounds)]
 
 
-def _solve_split(cp: ConicProgram, config: SolverConfig) -> tuple[RawResult, int]:
-    t0 = time.perf_counter()
-    part = Partition(cp, config.block_size)
-    x = np.zeros(cp.n_vars)
-    z = np.zeros(cp.A.shape[0])
-    workers = min(config.threads, part.n)
-    if workers > 1:
-        import multiprocessing as mp
+def _solve_blocks(blocks: Blocks, config: SolverConfig) -> list[BlockResult]:
+    workers = min(config.threads, blocks.n)
+    if workers <= 1:
+        return [solve_block(blocks.terms(k), config) for k in range(blocks.n)]
+    import multiprocessing as mp
 
-        # forked workers inherit the partition and build their own sub-problems;
-        # only index ranges and results travel
-        _SHARED.update(part=part, config=config)
-        edges = np.linspace(0, part.n, 4 * workers + 1).astype(int)
-        ranges = [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
-        try:
-            with mp.get_context("fork").Pool(workers) as pool:
-                results = [r for chunk in pool.map(_solve_range, ranges) for r in chunk]
-        finally:
-            _SHARED.clear()
-    else:
-        results = (solve_conic(part.sub(k), config) for k in range(part.n))
-    iters, worst = 0, Status.OPTIMAL
-    for k, res in enumerate(results):
-        x[part.columns(k)] = res.x
-        z[part.rows(k)] = res.z
-        iters = max(iters, res.iterations)
-        if _STATUS_ORDER.index(res.status) > _STATUS_ORDER.index(worst):
-            worst = res.status
-    return RawResult(worst, x, z, iters, time.perf_counter() - t0, worst.value), part.n_components
+    # forked workers inherit the blocks and build their own sub-problems;
+    # only index ranges and results travel
+    _SHARED.update(blocks=blocks, config=config)
+    edges = np.linspace(0, blocks.n, 4 * workers + 1).astype(int)
+    ranges = [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+    try:
+        with mp.get_context("fork").Pool(workers) as pool:
+            return [r for chunk in pool.map(_solve_range, ranges) for r in chunk]
+    finally:
+        _SHARED.clear()
 
 
-def solve_lowered(prog: GroundProgram, cp: ConicProgram, inv: InverseData, weights: np.ndarray,
+def solve_program(prog: GroundProgram, inv: InverseData, weights: np.ndarray,
                   config: SolverConfig | None = None) -> Solution:
+    """The exact MAP state of ``prog`` with ``weights`` (one per rule, no NaN)."""
     config = config or SolverConfig()
-    n = prog.n_atoms
-    if cp.n_vars == 0:
-        return _invert(prog, inv, weights, RawResult(Status.EMPTY, np.zeros(0), np.zeros(cp.A.shape[0]), 0, 0.0,
-                                                     "empty"), 0)
+    t0 = time.perf_counter()
+    n, h = prog.n_atoms, len(inv.hinge_potentials)
+    values = np.zeros(n)
+    con_duals = np.zeros(prog.n_constraints)
+    lower, upper = np.zeros(n), np.zeros(n)
+    hinge_duals = np.zeros(h)
+    stats = {"raw_status": "empty", "rounds": 0, "hinges_solved": 0, "hinge_candidates": h}
+    if n == 0:
+        return _invert(prog, weights, Status.EMPTY, values, con_duals, lower, upper, hinge_duals, 0,
+                       time.perf_counter() - t0, 0, stats)
     mode = config.blocks
     if mode == "auto":
         # one interior-point run over many independent blocks iterates until the
         # slowest block converges and factors one large system; small separate
         # solves are faster past a few thousand variables
-        mode = "split" if cp.n_vars > config.block_size * 4 else "whole"
-    if mode == "split":
-        res, n_blocks = _solve_split(cp, config)
-    else:
-        res, n_blocks = solve_conic(cp, config), 1
-    del n
-    return _invert(prog, inv, weights, res, n_blocks)
+        mode = "split" if n + h > config.block_size * 4 else "whole"
+    t = Terms.of(prog, weights, hinge_ids(inv))
+    blocks = Blocks(t, config.block_size if mode == "split" else None)
+    worst, iters = Status.OPTIMAL, 0
+    raw = "Solved"
+    for k, res in enumerate(_solve_blocks(blocks, config)):
+        atoms = blocks.group_atoms(k)
+        values[atoms] = res.x
+        lower[atoms], upper[atoms] = res.lower, res.upper
+        con_duals[blocks.group_constraints(k)] = res.con_duals
+        hid = t.hinge_id[blocks.group_potentials(k)]
+        hinge_duals[hid[hid >= 0]] = res.hinge_duals
+        iters = max(iters, res.iterations)
+        stats["rounds"] = max(stats["rounds"], res.rounds)
+        stats["hinges_solved"] += res.hinges_solved
+        if _STATUS_ORDER.index(res.status) > _STATUS_ORDER.index(worst):
+            worst, raw = res.status, res.raw_status
+    stats["raw_status"] = raw
+    return _invert(prog, weights, worst, values, con_duals, lower, upper, hinge_duals, iters,
+                   time.perf_counter() - t0, blocks.n_components, stats)
 
 
-def _invert(prog: GroundProgram, inv: InverseData, weights: np.ndarray, res: RawResult, n_blocks: int) -> Solution:
-    n = prog.n_atoms
-    x = np.clip(res.x[:n], 0.0, 1.0) if res.status.ok else res.x[:n]
-    d = np.zeros(prog.n_potentials)
-    if prog.n_potentials:
-        lin = prog.pot_matrix @ x + prog.pot_constant
-        d = np.where(prog.pot_hinge, np.maximum(lin, 0.0), lin)
+def _invert(prog: GroundProgram, weights: np.ndarray, status: Status, x: np.ndarray, con_duals: np.ndarray,
+            lower: np.ndarray, upper: np.ndarray, hinge_duals: np.ndarray, iterations: int, seconds: float,
+            n_blocks: int, stats: dict) -> Solution:
+    x = np.clip(x, 0.0, 1.0) if status.ok else x
+    d = prog.potential_values(x) if prog.n_potentials else np.zeros(0)
     w = weights[prog.pot_rule]
     obj = float(np.sum(w * np.where(prog.pot_power == 2, d * d, d))) if prog.n_potentials else 0.0
-    z = res.z
-    n_eq, n_le = len(inv.eq_constraints), len(inv.le_constraints)
-    h = len(inv.hinge_potentials)
-    con_duals = np.zeros(prog.n_constraints)
-    if len(z):
-        con_duals[inv.eq_constraints] = z[:n_eq]
-        con_duals[inv.le_constraints] = z[n_eq:n_eq + n_le]
-        hinge_duals = z[inv.row_hinge:inv.row_hinge + h]
-        lower = z[inv.row_lower:inv.row_lower + n]
-        upper = z[inv.row_upper:inv.row_upper + n]
-    else:
-        hinge_duals = np.zeros(h)
-        lower = upper = np.zeros(n)
-    return Solution(res.status, prog, x, obj, weights, d, con_duals, lower, upper, hinge_duals,
-                    res.iterations, res.solve_time, n_blocks, {"raw_status": res.raw_status})
+    return Solution(status, prog, x, obj, weights, d, con_duals, lower, upper, hinge_duals,
+                    iterations, seconds, n_blocks, stats)
