@@ -12,7 +12,9 @@ Example:
 
 from __future__ import annotations
 
-from pslc._lazy import lazy_getattr
+from pslc._lazy import defer_unused_imports, lazy_getattr
+
+defer_unused_imports()
 
 __version__ = "0.1.0"
 
