@@ -131,3 +131,27 @@ def test_repeated_variable_in_atom_and_constants():
                   "Loop": {"targets": [("a",), ("b",)]}})
     prog = ground(m, db)
     assert [prog.binding_constants(0, i) for i in range(len(prog.bindings[0]))] == [{"A": "a"}]
+
+
+def test_join_with_an_empty_relation_grounds_nothing():
+    # the join order is chosen by estimated size; an empty relation (no Near rows) ends it
+    m = model("1: Friend(A, B) & Near(B, C) & Likes(C) >> Knows(A, C)\n1: Friend(A, B) >> Knows(A, B)")
+    db = db_from({"Friend": {"obs": [("a", "b", 1.0)]}, "Likes": {"obs": [("b", 1.0)]},
+                  "Near": {"obs": []}, "Knows": {"targets": [("a", "b")]}})
+    prog = ground(m, db)
+    assert prog.ground_counts().tolist() == [0, 1]
+
+
+def test_join_order_does_not_change_the_groundings():
+    # a chain whose cheapest order differs from the written one: same ground rules either way
+    m = model("1: Type(Y, 'p') & Type(Z, 's') & Near(X, Y) & Near(Y, Z) >> Knows(X, Z)")
+    people = [f"o{i}" for i in range(12)]
+    near = [(a, b, 0.5) for a in people for b in people if a != b and (int(a[1:]) + int(b[1:])) % 5 == 0]
+    db = db_from({"Type": {"obs": [(o, "p", 0.9) for o in people] + [(o, "s", 0.8) for o in people]},
+                  "Near": {"obs": near},
+                  "Knows": {"targets": [(a, b) for a in people for b in people]}})
+    prog = ground(m, db)
+    expected = {(x, z) for (x, y, _) in near for (y2, z, _) in near if y2 == y}
+    got = {(b["X"], b["Z"]) for b in (prog.binding_constants(0, int(r)) for r in prog.pot_binding)}
+    assert prog.ground_counts()[0] == len([1 for (x, y, _) in near for (y2, z, _) in near if y2 == y])
+    assert got == expected

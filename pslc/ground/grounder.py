@@ -192,9 +192,22 @@ class _Context:
         cur = rels[pending.pop(0)]
         todo = list(specials)
         cur, todo = self._apply_specials(cur, todo)
+        distinct: dict[tuple, int] = {}
+
+        def joined_size(i: int) -> float:
+            # |cur| * |R| / distinct(shared variables in R), the estimate's uniformity assumption
+            keys = tuple(v for v in rels[i].vars if v in cur.vars)
+            if not len(rels[i]):
+                return 0.0  # the join is empty: do it first
+            if (i, keys) not in distinct:
+                distinct[i, keys] = max(len(unique_rows(rels[i].project(keys).data, self.radix)), 1) if keys else 1
+            return float(len(cur)) * len(rels[i]) / distinct[i, keys]
+
         while pending:
+            # the smallest estimated result next, among relations that share a variable:
+            # intermediate joins stay small (time and memory)
             shared = [i for i in pending if set(rels[i].vars) & set(cur.vars)]
-            pick = min(shared or pending, key=lambda i: len(rels[i]))
+            pick = min(shared or pending, key=joined_size)
             pending.remove(pick)
             nxt = rels[pick]
             if not (set(nxt.vars) & set(cur.vars)):
@@ -278,11 +291,14 @@ def _ground_logical(ctx: _Context, rule: ir.LogicalRule):
     parts = [p for p in parts if p is not None]
     if not parts:
         return None
-    return (sp.vstack([p[0] for p in parts], format="csr"), np.concatenate([p[1] for p in parts]),
-            np.concatenate([p[2] for p in parts]), parts[0][3])
+    binding, hinge = np.concatenate([p[2] for p in parts]), parts[0][3]
+    mats = [[p[0], p[1], 0] for p in parts]
+    del parts
+    mat, const, _, _ = _stack(mats, ctx.atoms.n)
+    return mat, const, binding, hinge
 
 
-CHUNK = 1 << 16
+CHUNK = 1 << 14
 
 
 def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relation):
@@ -519,12 +535,10 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
                 continue
             mat, const, binding, hinge = out
             bindings.append(binding)
-            m = mat.shape[0]
-            b = np.arange(m, dtype=np.int32)
             if rule.is_hard:
-                cons.append((mat, -const, np.full(m, LE, np.int8), rule.index, b))
+                cons.append([mat, -const, rule.index, LE])
             else:
-                pots.append((mat, const, rule.index, 2 if rule.squared else 1, hinge, b))
+                pots.append([mat, const, rule.index, 2 if rule.squared else 1, hinge])
         else:
             out = _ground_arithmetic(ctx, rule)
             if out is None:
@@ -532,59 +546,60 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
                 continue
             mat, rhs, binding = out
             bindings.append(binding)
-            m = mat.shape[0]
-            b = np.arange(m, dtype=np.int32)
             cmp = rule.comparator
             if rule.is_hard:
                 if cmp == ">=":
-                    cons.append((-mat, -rhs, np.full(m, LE, np.int8), rule.index, b))
+                    cons.append([-mat, -rhs, rule.index, LE])
                 else:
-                    cons.append((mat, rhs, np.full(m, EQ if cmp == "=" else LE, np.int8), rule.index, b))
+                    cons.append([mat, rhs, rule.index, EQ if cmp == "=" else LE])
             else:
                 p = 2 if rule.squared else 1
                 if cmp in ("<=", "="):
-                    pots.append((mat, -rhs, rule.index, p, True, b))
+                    pots.append([mat, -rhs, rule.index, p, True])
                 if cmp in (">=", "="):
-                    pots.append((-mat, rhs, rule.index, p, True, b))
+                    pots.append([-mat, rhs, rule.index, p, True])
     if ctx.missing:
         raise DataError(ctx.missing)
     n = ctx.atoms.n
-    empty = sp.csr_matrix((0, n))
-
-    def stack(mats):
-        """Stack CSR blocks, releasing each block's arrays as they are copied."""
-        if not mats:
-            return empty
-        nnz = [m.nnz for m in mats]
-        rows = [m.shape[0] for m in mats]
-        data = np.concatenate([m.data for m in mats])
-        for m in mats:
-            m.data = np.zeros(0)
-        indices = np.concatenate([m.indices.astype(np.int32, copy=False) for m in mats])
-        for m in mats:
-            m.indices = np.zeros(0, np.int32)
-        offsets = np.concatenate([[0], np.cumsum(nnz)[:-1]])
-        indptr = np.concatenate([np.asarray(m.indptr[:-1], np.int64) + off for m, off in zip(mats, offsets)]
-                                + [np.array([sum(nnz)], np.int64)])
-        idx_type = np.int32 if sum(nnz) < 2**31 else np.int64
-        out = sp.csr_matrix((data, indices, indptr.astype(idx_type)), shape=(sum(rows), n))
-        return out
-
+    pot_power = np.repeat(np.array([p[3] for p in pots], np.int8), [p[0].shape[0] for p in pots])
+    pot_hinge = np.repeat(np.array([p[4] for p in pots], bool), [p[0].shape[0] for p in pots])
+    con_sense = np.repeat(np.array([c[3] for c in cons], np.int8), [c[0].shape[0] for c in cons])
+    pot_matrix, pot_constant, pot_rule, pot_binding = _stack(pots, n)
+    con_matrix, con_rhs, con_rule, con_binding = _stack(cons, n)
     prog = GroundProgram(
         model=model, database=database, atoms=ctx.atoms,
-        pot_matrix=stack([p[0] for p in pots]),
-        pot_constant=np.concatenate([p[1] for p in pots]) if pots else np.zeros(0),
-        pot_rule=np.concatenate([np.full(p[0].shape[0], p[2], np.int32) for p in pots]) if pots else np.zeros(0, np.int32),
-        pot_power=np.concatenate([np.full(p[0].shape[0], p[3], np.int8) for p in pots]) if pots else np.zeros(0, np.int8),
-        pot_hinge=np.concatenate([np.full(p[0].shape[0], p[4], bool) for p in pots]) if pots else np.zeros(0, bool),
-        pot_binding=np.concatenate([p[5] for p in pots]) if pots else np.zeros(0, np.int32),
-        con_matrix=stack([c[0] for c in cons]),
-        con_rhs=np.concatenate([c[1] for c in cons]) if cons else np.zeros(0),
-        con_sense=np.concatenate([c[2] for c in cons]) if cons else np.zeros(0, np.int8),
-        con_rule=np.concatenate([np.full(c[0].shape[0], c[3], np.int32) for c in cons]) if cons else np.zeros(0, np.int32),
-        con_binding=np.concatenate([c[4] for c in cons]) if cons else np.zeros(0, np.int32),
+        pot_matrix=pot_matrix, pot_constant=pot_constant, pot_rule=pot_rule, pot_power=pot_power,
+        pot_hinge=pot_hinge, pot_binding=pot_binding,
+        con_matrix=con_matrix, con_rhs=con_rhs, con_sense=con_sense, con_rule=con_rule, con_binding=con_binding,
         bindings=bindings,
         weights=np.array([np.nan if r.weight is None else r.weight for r in model.rules], dtype=np.float64),
     )
     prog.timings["ground_s"] = time.perf_counter() - t0
     return prog
+
+
+def _stack(parts: list[list], n: int):
+    """Stack per-rule parts ``[matrix, constant, rule, ...]`` into one CSR matrix, the constants,
+    the rule of each row and its binding row, releasing each part once copied (the peak stays
+    near the result's size)."""
+    rows = np.array([p[0].shape[0] for p in parts], dtype=np.int64)
+    nnz = [p[0].nnz for p in parts]
+    m, z = int(rows.sum()), int(sum(nnz))
+    idx_type = np.int32 if max(z, n) < 2**31 else np.int64
+    data, indices = np.empty(z), np.empty(z, dtype=idx_type)
+    indptr = np.empty(m + 1, dtype=idx_type)
+    const = np.empty(m)
+    rule = np.repeat(np.array([p[2] for p in parts], np.int32), rows)
+    binding = np.empty(m, dtype=np.int32)
+    at_r = at_z = 0
+    for i, (k, q) in enumerate(zip(rows.tolist(), nnz)):
+        mat = parts[i][0]
+        data[at_z:at_z + q] = mat.data
+        indices[at_z:at_z + q] = mat.indices
+        indptr[at_r:at_r + k] = mat.indptr[:-1] + at_z
+        const[at_r:at_r + k] = parts[i][1]
+        binding[at_r:at_r + k] = np.arange(k, dtype=np.int32)
+        parts[i][0] = parts[i][1] = mat = None
+        at_r, at_z = at_r + k, at_z + q
+    indptr[m] = z
+    return sp.csr_matrix((data, indices, indptr), shape=(m, n)), const, rule, binding
