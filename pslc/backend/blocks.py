@@ -14,25 +14,45 @@ import numpy as np
 from pslc.backend.conic import NEVER, Terms, _ranges
 
 
-def components(n: int, src: np.ndarray, dst: np.ndarray) -> tuple[int, np.ndarray]:
+def components(n: int, src: np.ndarray | None = None, dst: np.ndarray | None = None, *,
+               edges=None) -> tuple[int, np.ndarray]:
     """Connected components of an undirected graph on ``n`` nodes, labelled in order of
-    each component's smallest node (union by minimum with pointer jumping, vectorised)."""
-    parent = np.arange(n)
-    u, v = np.asarray(src, dtype=np.int64), np.asarray(dst, dtype=np.int64)
-    while len(u):
-        pu, pv = parent[u], parent[v]
-        differ = pu != pv
-        if not differ.any():
-            break
-        u, v, pu, pv = u[differ], v[differ], pu[differ], pv[differ]
-        np.minimum.at(parent, np.maximum(pu, pv), np.minimum(pu, pv))
-        while True:  # every node points at its root
-            pp = parent[parent]
-            if np.array_equal(pp, parent):
+    each component's smallest node (union by minimum with pointer jumping, vectorised).
+
+    The edges are ``src``/``dst``, or an iterable ``edges`` of such pairs (chunks keep
+    the working memory small; the result does not depend on how they are cut).
+    """
+    itype = np.int32 if n < 2**31 else np.int64
+    parent = np.arange(n, dtype=itype)
+    chunks = edges if edges is not None else [(src, dst)]
+    for u, v in chunks:
+        u, v = np.asarray(u, dtype=itype), np.asarray(v, dtype=itype)
+        while len(u):
+            pu, pv = parent[u], parent[v]
+            differ = pu != pv
+            if not differ.any():
                 break
-            parent = pp
+            u, v, pu, pv = u[differ], v[differ], pu[differ], pv[differ]
+            np.minimum.at(parent, np.maximum(pu, pv), np.minimum(pu, pv))
+            while True:  # every node points at its root
+                pp = parent[parent]
+                if np.array_equal(pp, parent):
+                    break
+                parent = pp
     roots, labels = np.unique(parent, return_inverse=True)
-    return len(roots), labels.astype(np.int64)
+    return len(roots), labels.astype(itype)
+
+
+EDGE_CHUNK = 1 << 16
+
+
+def _star_edges(mat, rows: np.ndarray):
+    """Edges from each row's first column to its other columns, in chunks of rows."""
+    for i in range(0, len(rows), EDGE_CHUNK):
+        r = rows[i:i + EDGE_CHUNK]
+        starts = mat.indptr[r]
+        lengths = mat.indptr[r + 1] - starts - 1
+        yield np.repeat(mat.indices[starts], lengths), mat.indices[_ranges(starts + 1, lengths)]
 
 
 class Blocks:
@@ -42,42 +62,48 @@ class Blocks:
         self.t = t
         n = t.n
         M, C = t.pot_matrix, t.con_matrix
-        kept = np.flatnonzero(t.hinge_id != NEVER)
+        kept = np.flatnonzero(t.hinge_id != NEVER).astype(np.int32 if M.shape[0] < 2**31 else np.int64)
         p_len = np.diff(M.indptr)
         c_len = np.diff(C.indptr)
         if target is None:  # one group
             self.n = 1
             self.n_components = 1
-            atom_grp = np.zeros(n, dtype=np.int64)
+            atom_grp = np.zeros(n, dtype=np.int32)
         else:
             linking = kept[(p_len[kept] > 1) & ((t.hinge_id[kept] >= 0) | (t.pot_power[kept] == 2))]
-            src, dst = [], []
-            for mat, rows, lens in ((M, linking, p_len[linking]), (C, np.flatnonzero(c_len > 1), None)):
-                lens = np.diff(mat.indptr)[rows] if lens is None else lens
-                idx = _ranges(mat.indptr[rows], lens)
-                src.append(np.repeat(mat.indices[mat.indptr[rows]], lens))
-                dst.append(mat.indices[idx])
-            self.n_components, comp = components(n, np.concatenate(src), np.concatenate(dst))
+
+            def edges():
+                yield from _star_edges(M, linking)
+                yield from _star_edges(C, np.flatnonzero(c_len > 1))
+
+            self.n_components, comp = components(n, edges=edges())
+            del linking
             hinge_rows = kept[t.hinge_id[kept] >= 0]
             first = M.indices[M.indptr[hinge_rows[p_len[hinge_rows] > 0]]]
             size = np.bincount(comp, minlength=self.n_components) + np.bincount(
                 comp[first], minlength=self.n_components)
+            del hinge_rows, first
             # consecutive components fill a group until it would pass the target
             group_of = _greedy_groups(size, target)
             self.n = int(group_of.max()) + 1 if len(group_of) else 1
-            atom_grp = group_of[comp]
+            atom_grp = group_of[comp].astype(np.int32)
         # rows go to the group of their first atom; rows without atoms to group 0
-        p_first = np.zeros(len(kept), dtype=np.int64)
+        p_first = np.zeros(len(kept), dtype=np.int32)
         nz = p_len[kept] > 0
-        p_first[nz] = atom_grp[M.indices[M.indptr[kept[nz]]]] if n else 0
-        c_first = np.zeros(C.shape[0], dtype=np.int64)
-        c_first[c_len > 0] = atom_grp[C.indices[C.indptr[:-1][c_len > 0]]] if n else 0
+        if n:
+            p_first[nz] = atom_grp[M.indices[M.indptr[kept[nz]]]]
+        del nz
+        c_first = np.zeros(C.shape[0], dtype=np.int32)
+        if n:
+            c_first[c_len > 0] = atom_grp[C.indices[C.indptr[:-1][c_len > 0]]]
         self.atoms, self.atom_bounds = _bucket(atom_grp, self.n)
         order, self.pot_bounds = _bucket(p_first, self.n)
         self.pot_rows = kept[order]
+        del order, p_first, kept
         self.con_rows, self.con_bounds = _bucket(c_first, self.n)
         self.local = np.empty(n, dtype=np.int32)  # position of every atom inside its group
-        self.local[self.atoms] = np.arange(n) - np.repeat(self.atom_bounds[:-1], np.diff(self.atom_bounds))
+        self.local[self.atoms] = np.arange(n, dtype=np.int32) - np.repeat(
+            self.atom_bounds[:-1], np.diff(self.atom_bounds)).astype(np.int32)
 
     def group_atoms(self, k: int) -> np.ndarray:
         return self.atoms[self.atom_bounds[k]:self.atom_bounds[k + 1]]
@@ -121,5 +147,7 @@ def _greedy_groups(size: np.ndarray, target: int) -> np.ndarray:
 def _bucket(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Indices sorted by label (stable) and the bounds of each label's run."""
     order = np.argsort(labels, kind="stable")
+    if len(order) < 2**31:
+        order = order.astype(np.int32)
     return order, np.searchsorted(labels[order], np.arange(n + 1))
 

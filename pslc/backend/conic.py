@@ -95,11 +95,7 @@ def classify(prog: GroundProgram) -> InverseData:
     (``min t²`` over ``t ≥ ℓ`` is ``max(0, ℓ)²``).
     """
     n, m = prog.n_atoms, prog.n_potentials
-    A = prog.pot_matrix
-    lengths = np.diff(A.indptr)
-    row = np.repeat(np.arange(m), lengths)
-    hi = prog.pot_constant + np.bincount(row, weights=np.maximum(A.data, 0.0), minlength=m)
-    lo = prog.pot_constant + np.bincount(row, weights=np.minimum(A.data, 0.0), minlength=m)
+    hi, lo = _activity_bounds(prog.pot_matrix, prog.pot_constant)
     never = prog.pot_hinge & (hi <= 0)
     hinge = prog.pot_hinge & (lo < 0) & ~never
     hinge_rows = np.flatnonzero(hinge).astype(np.int32 if m < 2**31 else np.int64)
@@ -112,6 +108,22 @@ def classify(prog: GroundProgram) -> InverseData:
     n_t = int(np.count_nonzero(prog.pot_power[hinge_rows] == 1))
     r_h = len(eq) + len(le)
     return InverseData(n, slack, hinge_rows, eq, le, r_h, r_h + h, r_h + h + n_t, r_h + h + n_t + n)
+
+
+def _activity_bounds(A: sp.csr_matrix, c: np.ndarray, chunk: int = 1 << 16):
+    """Per row, the largest and smallest ``a·x + c`` over the box: ``c + Σ max(a, 0)`` and
+    ``c + Σ min(a, 0)`` (computed over slices of rows, so the working memory stays small)."""
+    hi, lo = c.copy(), c.copy()
+    for r0 in range(0, A.shape[0], chunk):
+        ptr = A.indptr[r0:r0 + chunk + 1]
+        rows = np.flatnonzero(ptr[1:] > ptr[:-1])
+        if not len(rows):
+            continue
+        seg = A.data[ptr[0]:ptr[-1]]
+        starts = ptr[rows] - ptr[0]
+        hi[r0 + rows] += np.add.reduceat(np.maximum(seg, 0.0), starts)
+        lo[r0 + rows] += np.add.reduceat(np.minimum(seg, 0.0), starts)
+    return hi, lo
 
 
 def hinge_ids(inv: InverseData) -> np.ndarray:
@@ -157,13 +169,14 @@ def _ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     total = int(lengths.sum())
     if total == 0:
         return np.zeros(0, dtype=np.int64)
-    ends = np.cumsum(lengths)
-    out = np.ones(total, dtype=np.int64)
+    dtype = np.int32 if int(starts.max()) + int(lengths.max()) < 2**31 and total < 2**31 else np.int64
+    ends = np.cumsum(lengths, dtype=dtype)
+    out = np.ones(total, dtype=dtype)
     nz = lengths > 0
     s, e, ln = starts[nz], ends[nz], lengths[nz]
     out[0] = s[0]
     out[e[:-1]] = s[1:] - (s[:-1] + ln[:-1] - 1)
-    return np.cumsum(out)
+    return np.cumsum(out, out=out)
 
 
 def _gather(M: sp.csr_matrix, rows: np.ndarray):

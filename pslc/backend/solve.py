@@ -165,7 +165,6 @@ def _invert(prog: GroundProgram, weights: np.ndarray, status: Status, x: np.ndar
             n_blocks: int, stats: dict) -> Solution:
     x = np.clip(x, 0.0, 1.0) if status.ok else x
     d = prog.potential_values(x) if prog.n_potentials else np.zeros(0)
-    w = weights[prog.pot_rule]
-    obj = float(np.sum(w * np.where(prog.pot_power == 2, d * d, d))) if prog.n_potentials else 0.0
+    obj = prog.objective_of(d, weights) if prog.n_potentials else 0.0
     return Solution(status, prog, x, obj, weights, d, con_duals, lower, upper, hinge_duals,
                     iterations, seconds, n_blocks, stats)

@@ -106,20 +106,27 @@ class GroundProgram:
     # -- evaluation -----------------------------------------------------------------
     def potential_values(self, x: np.ndarray) -> np.ndarray:
         """Distance to satisfaction of every potential row, ``phi(a.x + c)`` (before the power)."""
-        lin = self.pot_matrix @ x + self.pot_constant
-        return np.where(self.pot_hinge, np.maximum(lin, 0.0), lin)
+        lin = self.pot_matrix @ x
+        lin += self.pot_constant
+        np.maximum(lin, 0.0, out=lin, where=self.pot_hinge)
+        return lin
 
     def objective(self, x: np.ndarray, weights: np.ndarray | None = None) -> float:
         """Σ w·φ^p with the weights as written (the reference's reported objective)."""
-        w = self.weights if weights is None else weights
-        d = self.potential_values(x)
-        return float(np.sum(w[self.pot_rule] * np.where(self.pot_power == 2, d * d, d)))
+        return self.objective_of(self.potential_values(x), weights)
+
+    def objective_of(self, distances: np.ndarray, weights: np.ndarray | None = None) -> float:
+        """Σ w·φ^p from the distances φ of every potential row (summed per rule, then weighted)."""
+        w = np.nan_to_num(self.weights if weights is None else weights)
+        v = distances.copy()
+        np.multiply(v, distances, out=v, where=self.pot_power == 2)
+        return float(w @ np.bincount(self.pot_rule, weights=v, minlength=len(w)))
 
     def rule_incompatibility(self, x: np.ndarray) -> np.ndarray:
         """Σ φ^p per rule (unweighted), the quantity weight learning uses."""
         d = self.potential_values(x)
-        v = np.where(self.pot_power == 2, d * d, d)
-        return np.bincount(self.pot_rule, weights=v, minlength=len(self.model.rules))
+        np.multiply(d, d, out=d, where=self.pot_power == 2)
+        return np.bincount(self.pot_rule, weights=d, minlength=len(self.model.rules))
 
     def constraint_violation(self, x: np.ndarray) -> np.ndarray:
         """Per constraint row: |lhs - rhs| for equalities, max(0, lhs - rhs) for ``<=``."""
