@@ -9,7 +9,11 @@ one), then times, each in a fresh process:
 
 It prints a markdown table: wall times, their ratio, pslc's phase timings,
 grounding rate (ground rules per second of grounding) and peak memory above
-start-up per ground rule. Figures only; nothing is asserted.
+start-up per ground rule. Start-up is measured two ways: the peak RSS of the
+same command on a trivial input (1 image x 2 objects, 20 ground rules: the
+interpreter, the imports, the parser and the solver loaded), and, stricter,
+the RSS of a bare import of the modules the command needs (lazily imported
+parts such as the parser then count as data). Figures only; nothing is asserted.
 
     python benchmarks/bench_infer.py --sizes 10x10 100x10 100x30 500x20 [--repeat 3] [--no-reference]
 """
@@ -59,10 +63,17 @@ def generate(size: str, out: Path, seed: int = 0) -> str:
     return "pslc synthetic"
 
 
-def baseline_rss() -> int:
+def import_rss() -> int:
     code = "import pslc.cli.infer, pslc.pipeline, pslc.data.load, clarabel, scipy.sparse"
     _, rss, _ = run_measured([sys.executable, "-c", code])
     return rss
+
+
+def startup_rss(work: Path) -> int:
+    """Peak RSS of ``pslc infer`` on a trivial input (1 image, 2 objects)."""
+    data = work / "data-1x2"
+    generate("1x2", data)
+    return bench_pslc(data, work, 1)["rss"]
 
 
 def bench_pslc(data: Path, work: Path, repeat: int) -> dict:
@@ -98,10 +109,12 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--no-reference", action="store_true")
     args = ap.parse_args()
-    base = baseline_rss()
     rows = []
     with tempfile.TemporaryDirectory(prefix="pslc-bench-") as tmp:
         work = Path(tmp)
+        base_import, base = import_rss(), startup_rss(work)
+        print(f"start-up RSS: {base / 2**20:.1f} MiB (trivial run), {base_import / 2**20:.1f} MiB (bare import)",
+              file=sys.stderr)
         for size in args.sizes:
             data = work / f"data-{size}"
             source = generate(size, data)
@@ -114,7 +127,9 @@ def main() -> None:
                 "size": size, "data": source, "ground_rules": n, "pslc_wall_s": p["wall"],
                 "ground_s": t["ground_s"], "solve_s": t["solve_s"], "load_s": t["load_s"],
                 "compile_s": t["compile_s"], "ground_rules_per_s": n / max(t["ground_s"], 1e-9),
-                "bytes_per_ground_rule": max(p["rss"] - base, 0) / max(n, 1), "objective": s["objective"],
+                "bytes_per_ground_rule": max(p["rss"] - base, 0) / max(n, 1),
+                "bytes_per_ground_rule_vs_import": max(p["rss"] - base_import, 0) / max(n, 1),
+                "objective": s["objective"],
                 "max_violation": s["max_constraint_violation"],
             }
             if r is not None:
@@ -124,14 +139,15 @@ def main() -> None:
             rows.append(row)
             print(json.dumps(row), file=sys.stderr)
     print("| size | ground rules | pslc wall s | reference wall s | speed-up | load s | ground s | "
-          "compile s | solve s | ground rules/s | bytes/ground rule | max violation |")
+          "compile s | solve s | ground rules/s | bytes/ground rule (trivial run / bare import) | max violation |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         ref = f"{r['ref_wall_s']:.2f}" if "ref_wall_s" in r else "-"
         ratio = f"{r['ratio']:.1f}x" if "ratio" in r else "-"
         print(f"| {r['size']} | {r['ground_rules']:,} | {r['pslc_wall_s']:.2f} | {ref} | {ratio} | "
               f"{r['load_s']:.2f} | {r['ground_s']:.2f} | {r['compile_s']:.2f} | {r['solve_s']:.2f} | "
-              f"{r['ground_rules_per_s']:,.0f} | {r['bytes_per_ground_rule']:.0f} | {r['max_violation']:.1e} |")
+              f"{r['ground_rules_per_s']:,.0f} | {r['bytes_per_ground_rule']:.0f} / "
+              f"{r['bytes_per_ground_rule_vs_import']:.0f} | {r['max_violation']:.1e} |")
 
 
 if __name__ == "__main__":
