@@ -32,26 +32,29 @@ def json_clean(o):
     return o
 
 
-class _DeferredModule:
-    """A one-shot import hook: ``name`` is loaded lazily (its code runs on first attribute use).
+class _DeferredModules:
+    """A standard import hook that loads some modules lazily (their code runs on first attribute use).
 
     scipy's array-API layer touches every name in ``numpy.__all__``, which makes
-    numpy import ``numpy.f2py`` (the Fortran wrapper generator, about 50 ms and
-    never used by pslc) whenever ``scipy.sparse`` is imported. Deferring it with
-    the standard library's ``LazyLoader`` keeps that cost out of every command;
-    code that does use ``numpy.f2py`` gets the real module on first access.
+    numpy import submodules that pslc never uses on this path (the Fortran wrapper
+    generator ``numpy.f2py``, ``numpy.testing`` with ``unittest``, masked arrays,
+    polynomials: about 100 ms) whenever ``scipy.sparse`` is imported. The standard
+    library's ``LazyLoader`` defers them; code that uses one gets the real module
+    on first access.
     """
 
-    def __init__(self, name: str):
-        self.name = name
+    def __init__(self, names: frozenset[str]):
+        self.names = set(names)
 
     def find_spec(self, name, path=None, target=None):
-        if name != self.name:
+        if name not in self.names:
             return None
         import sys
         import importlib.util
 
-        sys.meta_path.remove(self)
+        self.names.discard(name)
+        if not self.names:
+            sys.meta_path.remove(self)
         spec = importlib.util.find_spec(name)
         if spec is None or spec.loader is None or not hasattr(spec.loader, "exec_module"):
             return spec
@@ -59,8 +62,15 @@ class _DeferredModule:
         return spec
 
 
+DEFERRED = frozenset({"numpy.f2py", "numpy.testing", "numpy.ma", "numpy.polynomial", "numpy.random",
+                      "numpy.ctypeslib", "numpy.rec", "numpy.char", "numpy.strings"})
+
+
 def defer_unused_imports() -> None:
     import sys
 
-    if "numpy.f2py" not in sys.modules and not any(isinstance(f, _DeferredModule) for f in sys.meta_path):
-        sys.meta_path.insert(0, _DeferredModule("numpy.f2py"))
+    if any(isinstance(f, _DeferredModules) for f in sys.meta_path):
+        return
+    names = frozenset(n for n in DEFERRED if n not in sys.modules)
+    if names:
+        sys.meta_path.insert(0, _DeferredModules(names))

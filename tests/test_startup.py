@@ -18,6 +18,16 @@ def test_f2py_is_deferred_but_still_works():
     assert out.split() == ["True", "True", "False"]
 
 
+def test_numpy_submodules_scipy_touches_are_deferred_and_work():
+    out = _run(
+        "import sys, pslc, scipy.sparse\n"
+        "from importlib.util import _LazyModule\n"
+        "print(all(isinstance(sys.modules.get(m), _LazyModule) for m in ('numpy.testing', 'numpy.ma')))\n"
+        "import numpy as np\n"
+        "print(np.ma.masked_array([1, 2], [0, 1]).sum(), np.random.default_rng(0).integers(0, 1))\n")
+    assert out.split() == ["True", "1", "0"]
+
+
 def test_import_pslc_stays_light():
     out = _run("import sys, pslc\nprint(sorted(m for m in ('numpy', 'scipy', 'lark', 'pydantic', 'clarabel', 'torch') "
                "if m in sys.modules))")
