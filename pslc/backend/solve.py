@@ -3,8 +3,8 @@
 Screening. Most hinges of a PSL program are inactive at the optimum (on the
 paper model about 3 % are active). A block is first solved with only the hinges
 active at a central starting point; then every left-out hinge is evaluated at
-the solution, the violated ones (``a·x + c > tol_feas``) are added and the block
-is solved again, until none is violated. The result is the optimum of the full
+the solution, the violated ones (``a·x + c > tol_feas``) are added, with those
+within ``NEAR`` of it, and the block is solved again, until none is violated. The result is the optimum of the full
 block: a left-out hinge is zero with zero gradient there, so the KKT conditions
 of the smaller program are those of the full one (its multiplier is 0).
 """
@@ -21,6 +21,8 @@ from pslc.backend.clarabel_backend import SolverConfig, solve_conic
 from pslc.backend.conic import InverseData, Terms, assemble, atom_objective, hinge_ids
 from pslc.backend.solution import Solution, Status
 from pslc.ground.program import EQ, GroundProgram
+
+NEAR = 0.1  # when hinges are added, also add those within this of being active at the point
 
 _STATUS_ORDER = [Status.OPTIMAL, Status.OPTIMAL_INACCURATE, Status.ITERATION_LIMIT, Status.TIME_LIMIT,
                  Status.NUMERICAL_ERROR, Status.UNBOUNDED, Status.INFEASIBLE]
@@ -76,10 +78,10 @@ def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
         spent += res.solve_time
         if not res.status.ok or work.all():
             break
-        new = ~work & (H @ np.clip(res.x[:n], 0.0, 1.0) + c > config.tol_feas)
-        if not new.any():
+        ell = H @ np.clip(res.x[:n], 0.0, 1.0) + c
+        if not (~work & (ell > config.tol_feas)).any():
             break
-        work |= new
+        work |= ell > -NEAR  # the violated ones, and those close to active (fewer rounds)
     z = res.z
     n_eq, n_le, h = len(eq), len(le), len(sel)
     con_duals = np.zeros(t.con_rhs.shape[0])
