@@ -158,7 +158,7 @@ def test_components_match_scipy():
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import connected_components
 
-    from pslc.backend.blocks import components
+    from pslc.ground.graph import components
 
     rng = np.random.default_rng(4)
     for n, m in [(1, 0), (7, 0), (50, 30), (400, 380), (2000, 1500), (300, 2000)]:
@@ -227,3 +227,15 @@ def test_screening_adds_violated_hinges_over_rounds():
     assert sol.value_of("T", "a") == pytest.approx(11.4 / 12.2, abs=1e-7)
     assert sol.objective == pytest.approx(ref.objective, rel=1e-9)
     assert sol.stats["rounds"] == 2 and sol.stats["hinges_solved"] == 1
+
+
+def test_ranges_concatenates_aranges():
+    from pslc.ground.graph import ranges
+
+    rng = np.random.default_rng(1)
+    starts = rng.integers(0, 1000, 200)
+    lengths = rng.integers(0, 5, 200)
+    lengths[:3] = 0  # empty ranges first, and scattered
+    expected = np.concatenate([np.arange(s, s + n) for s, n in zip(starts, lengths)])
+    assert ranges(starts, lengths).tolist() == expected.tolist()
+    assert len(ranges(starts[:0], lengths[:0])) == 0

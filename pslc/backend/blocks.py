@@ -11,48 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pslc.backend.conic import NEVER, Terms, _ranges
-
-
-def components(n: int, src: np.ndarray | None = None, dst: np.ndarray | None = None, *,
-               edges=None) -> tuple[int, np.ndarray]:
-    """Connected components of an undirected graph on ``n`` nodes, labelled in order of
-    each component's smallest node (union by minimum with pointer jumping, vectorised).
-
-    The edges are ``src``/``dst``, or an iterable ``edges`` of such pairs (chunks keep
-    the working memory small; the result does not depend on how they are cut).
-    """
-    itype = np.int32 if n < 2**31 else np.int64
-    parent = np.arange(n, dtype=itype)
-    chunks = edges if edges is not None else [(src, dst)]
-    for u, v in chunks:
-        u, v = np.asarray(u, dtype=itype), np.asarray(v, dtype=itype)
-        while len(u):
-            pu, pv = parent[u], parent[v]
-            differ = pu != pv
-            if not differ.any():
-                break
-            u, v, pu, pv = u[differ], v[differ], pu[differ], pv[differ]
-            np.minimum.at(parent, np.maximum(pu, pv), np.minimum(pu, pv))
-            while True:  # every node points at its root
-                pp = parent[parent]
-                if np.array_equal(pp, parent):
-                    break
-                parent = pp
-    roots, labels = np.unique(parent, return_inverse=True)
-    return len(roots), labels.astype(itype)
-
-
-EDGE_CHUNK = 1 << 16
-
-
-def _star_edges(mat, rows: np.ndarray):
-    """Edges from each row's first column to its other columns, in chunks of rows."""
-    for i in range(0, len(rows), EDGE_CHUNK):
-        r = rows[i:i + EDGE_CHUNK]
-        starts = mat.indptr[r]
-        lengths = mat.indptr[r + 1] - starts - 1
-        yield np.repeat(mat.indices[starts], lengths), mat.indices[_ranges(starts + 1, lengths)]
+from pslc.backend.conic import NEVER, Terms
+from pslc.ground.graph import components, ranges, star_edges
 
 
 class Blocks:
@@ -73,8 +33,8 @@ class Blocks:
             linking = kept[(p_len[kept] > 1) & ((t.hinge_id[kept] >= 0) | (t.pot_power[kept] == 2))]
 
             def edges():
-                yield from _star_edges(M, linking)
-                yield from _star_edges(C, np.flatnonzero(c_len > 1))
+                yield from star_edges(M, linking)
+                yield from star_edges(C, np.flatnonzero(c_len > 1))
 
             self.n_components, comp = components(n, edges=edges())
             del linking
@@ -126,7 +86,7 @@ class Blocks:
         import scipy.sparse as sp
 
         lengths = np.diff(mat.indptr)[rows]
-        idx = _ranges(mat.indptr[rows], lengths)
+        idx = ranges(mat.indptr[rows], lengths)
         indptr = np.zeros(len(rows) + 1, dtype=np.int32)
         np.cumsum(lengths, out=indptr[1:])
         return sp.csr_matrix((mat.data[idx], self.local[mat.indices[idx]], indptr), shape=(len(rows), n_cols))

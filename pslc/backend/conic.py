@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from pslc.ground.graph import ranges
 from pslc.ground.program import EQ, GroundProgram
 
 NEVER, LINEAR = -2, -1  # slack classes of potentials that get no slack
@@ -150,7 +151,7 @@ def atom_objective(t: Terms) -> AtomObjective:
     if len(rows):
         M = t.pot_matrix
         starts, lengths = M.indptr[rows], np.diff(M.indptr)[rows]
-        idx = _ranges(starts, lengths)
+        idx = ranges(starts, lengths)
         w, c = t.pot_weight[rows], t.pot_constant[rows]
         sq = t.pot_power[rows] == 2
         # linear: w (a.x + c);  squared: w (a.x + c)^2 = w x'aa'x + 2wc a.x + wc^2
@@ -164,25 +165,10 @@ def atom_objective(t: Terms) -> AtomObjective:
     return AtomObjective(P, q, offset)
 
 
-def _ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Concatenated ``arange(s, s + l)`` for each pair, without a Python loop."""
-    total = int(lengths.sum())
-    if total == 0:
-        return np.zeros(0, dtype=np.int64)
-    dtype = np.int32 if int(starts.max()) + int(lengths.max()) < 2**31 and total < 2**31 else np.int64
-    ends = np.cumsum(lengths, dtype=dtype)
-    out = np.ones(total, dtype=dtype)
-    nz = lengths > 0
-    s, e, ln = starts[nz], ends[nz], lengths[nz]
-    out[0] = s[0]
-    out[e[:-1]] = s[1:] - (s[:-1] + ln[:-1] - 1)
-    return np.cumsum(out, out=out)
-
-
 def _gather(M: sp.csr_matrix, rows: np.ndarray):
     """(lengths, indices, data) of some rows of a CSR matrix, in the given order."""
     lengths = np.diff(M.indptr)[rows]
-    idx = _ranges(M.indptr[rows], lengths)
+    idx = ranges(M.indptr[rows], lengths)
     return lengths, M.indices[idx], M.data[idx]
 
 

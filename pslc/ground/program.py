@@ -141,13 +141,10 @@ class GroundProgram:
 
     def blocks(self) -> tuple[int, np.ndarray]:
         """Connected components of free atoms linked by potentials or constraints."""
-        from scipy.sparse.csgraph import connected_components
+        from pslc.ground.graph import components, star_edges
 
-        n = self.n_atoms
-        mats = [m for m in (self.pot_matrix, self.con_matrix) if m.shape[0]]
-        if not mats:
-            return n, np.arange(n)
-        inc = sp.vstack(mats).tocsr()
-        inc.data = np.ones_like(inc.data)
-        adj = (inc.T @ inc).tocsr()
-        return connected_components(adj, directed=False)
+        def edges():
+            for mat in (self.pot_matrix, self.con_matrix):
+                yield from star_edges(mat, np.flatnonzero(np.diff(mat.indptr) > 1))
+
+        return components(self.n_atoms, edges=edges())
