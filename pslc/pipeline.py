@@ -149,6 +149,7 @@ def compile(model: ir.Model, database: ObjectDatabase, *, ground_config: GroundC
     w = prog.weights if weights is None else np.asarray(weights, dtype=np.float64)
     _check_weights(model, w)
     inv = classify(prog)
+    _release_memory()
     t2 = time.perf_counter()
     return Compiled(prog, inv, w, solver or SolverConfig(), {"ground_s": t1 - t0, "compile_s": t2 - t1})
 

@@ -158,8 +158,10 @@ def solve_program(prog: GroundProgram, inv: InverseData, weights: np.ndarray,
         if _STATUS_ORDER.index(res.status) > _STATUS_ORDER.index(worst):
             worst, raw = res.status, res.raw_status
     stats["raw_status"] = raw
+    n_components = blocks.n_components
+    del blocks, t, res  # before the objective's temporaries
     return _invert(prog, weights, worst, values, con_duals, lower, upper, hinge_duals, iters,
-                   time.perf_counter() - t0, blocks.n_components, stats)
+                   time.perf_counter() - t0, n_components, stats)
 
 
 def _invert(prog: GroundProgram, weights: np.ndarray, status: Status, x: np.ndarray, con_duals: np.ndarray,
