@@ -239,3 +239,31 @@ def test_ranges_concatenates_aranges():
     expected = np.concatenate([np.arange(s, s + n) for s, n in zip(starts, lengths)])
     assert ranges(starts, lengths).tolist() == expected.tolist()
     assert len(ranges(starts[:0], lengths[:0])) == 0
+
+
+@pytest.mark.parametrize("blocks", ["whole", "split"])
+def test_always_active_squared_hinge_couples_its_atoms(blocks):
+    # max(0, 3 - a - b)^2 is active on the whole box: it is lowered into P (a·b coupling), so
+    # a and b must stay in one block. argmin (3-a-b)^2 + a^2 + 2 b^2 over [0,1]^2: a = 1, b = 2/3
+    m = model("1: A(X) + B(X) >= 3 ^2\n1: ~A(X) ^2\n2: ~B(X) ^2")
+    objs = [f"o{i}" for i in range(6)]
+    db = db_from({"A": {"targets": [(o,) for o in objs]}, "B": {"targets": [(o,) for o in objs]}})
+    c = compile(m, db, solver=SolverConfig(blocks=blocks, block_size=2))
+    assert (c.inverse.slack_of_potential[c.program.pot_rule == 0] == -1).all()  # lowered linearly
+    sol = c.solve()
+    if blocks == "split":
+        assert sol.blocks == len(objs)
+    for o in objs:
+        assert sol.value_of("A", o) == pytest.approx(1.0, abs=1e-6)
+        assert sol.value_of("B", o) == pytest.approx(2 / 3, abs=1e-6)
+    per = (3 - 1 - 2 / 3) ** 2 + 1 + 2 * (2 / 3) ** 2
+    assert sol.objective == pytest.approx(len(objs) * per, rel=1e-7)
+
+
+def test_constraints_only_and_unconstrained_atoms():
+    # no potentials at all: any feasible point is optimal, objective 0
+    m = model("A(X) + B(X) = 1 .")
+    db = db_from({"A": {"targets": [("o",)]}, "B": {"targets": [("o",)]}})
+    sol = compile(m, db).solve()
+    assert sol.status is Status.OPTIMAL and sol.objective == 0.0
+    assert sol.value_of("A", "o") + sol.value_of("B", "o") == pytest.approx(1.0, abs=1e-8)
