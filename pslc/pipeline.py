@@ -94,10 +94,14 @@ def failure_diagnostics(compiled: Compiled, sol: Solution) -> list[Diagnostic]:
     model = compiled.model
     prog = compiled.program
     if sol.status is not Status.INFEASIBLE:
-        return [Diagnostic("PSL503", f"solver stopped: {sol.status.value}", source=model.source,
-                           span=model.rules[0].span if model.rules else None,
-                           help="raise `max_iter`/`time_limit` in the solver settings, or check the "
-                                "model's scale (very large or tiny weights)")]
+        cfg = compiled.solver
+        hint = {Status.TIME_LIMIT: f"raise the time limit (now {cfg.time_limit:g} s per block; "
+                                   "`--time-limit` or `SolverConfig.time_limit`)",
+                Status.ITERATION_LIMIT: f"raise `max_iter` in the solver settings (now {cfg.max_iter})"}
+        return [Diagnostic("PSL503", f"solver stopped: {sol.status.value} after {sol.iterations} iterations",
+                           path=model.source.name,
+                           help=hint.get(sol.status, "check the model's scale (very large or tiny weights), "
+                                                     "or loosen `--tolerance`"))]
     from pslc.audit.feasibility import infeasibility_diagnostics
 
     explained = infeasibility_diagnostics(prog)  # the audit's minimal conflicting subsets (PSL308)

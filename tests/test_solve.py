@@ -267,3 +267,13 @@ def test_constraints_only_and_unconstrained_atoms():
     sol = compile(m, db).solve()
     assert sol.status is Status.OPTIMAL and sol.objective == 0.0
     assert sol.value_of("A", "o") + sol.value_of("B", "o") == pytest.approx(1.0, abs=1e-8)
+
+
+def test_time_limit_stops_with_a_closed_status(paper_small):
+    m, db = paper_small
+    c = compile(m, db, solver=SolverConfig(time_limit=1e-7))
+    sol = c.solve(check=False)
+    assert sol.status is Status.TIME_LIMIT
+    with pytest.raises(SolverError) as err:
+        c.solve()
+    assert err.value.diagnostics[0].code == "PSL503"

@@ -69,11 +69,12 @@ def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
     if config.screening and len(cand):
         work = H @ start_point(t) + c > 0
     rounds, iters, spent = 0, 0, 0.0
+    round_config = config
     while True:
         rounds += 1
         sel = cand[work]
         cp, (eq, le) = assemble(t, sel, obj, csc=True)
-        res = solve_conic(cp, config)
+        res = solve_conic(cp, round_config)
         iters += res.iterations
         spent += res.solve_time
         if not res.status.ok or work.all():
@@ -81,6 +82,11 @@ def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
         ell = H @ np.clip(res.x[:n], 0.0, 1.0) + c
         if not (~work & (ell > config.tol_feas)).any():
             break
+        if spent >= config.time_limit:  # the limit holds for the block's rounds together
+            res.status, res.raw_status = Status.TIME_LIMIT, "MaxTime"
+            break
+        if np.isfinite(config.time_limit):
+            round_config = config.model_copy(update={"time_limit": config.time_limit - spent})
         work |= ell > -NEAR  # the violated ones, and those close to active (fewer rounds)
     z = res.z
     n_eq, n_le, h = len(eq), len(le), len(sel)
