@@ -277,3 +277,17 @@ def test_time_limit_stops_with_a_closed_status(paper_small):
     with pytest.raises(SolverError) as err:
         c.solve()
     assert err.value.diagnostics[0].code == "PSL503"
+
+
+def test_screening_rounds_are_bounded(monkeypatch, paper_small):
+    import pslc.backend.solve as solve_mod
+
+    m, db = paper_small
+    ref = compile(m, db, solver=SolverConfig(screening=False)).solve()
+    # with no margin and at most 2 rounds, the second round must hold every hinge
+    monkeypatch.setattr(solve_mod, "NEAR", -1e9)
+    monkeypatch.setattr(solve_mod, "MAX_ROUNDS", 2)
+    sol = compile(m, db, solver=SolverConfig(blocks="whole")).solve()
+    assert sol.stats["rounds"] == 2
+    assert sol.stats["hinges_solved"] == sol.stats["hinge_candidates"]
+    assert sol.objective == pytest.approx(ref.objective, rel=1e-7)

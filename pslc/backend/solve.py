@@ -23,6 +23,7 @@ from pslc.backend.solution import Solution, Status
 from pslc.ground.program import EQ, GroundProgram
 
 NEAR = 0.1  # when hinges are added, also add those within this of being active at the point
+MAX_ROUNDS = 8  # screening rounds per block; the last gives every hinge its slack
 
 _STATUS_ORDER = [Status.OPTIMAL, Status.OPTIMAL_INACCURATE, Status.ITERATION_LIMIT, Status.TIME_LIMIT,
                  Status.NUMERICAL_ERROR, Status.UNBOUNDED, Status.INFEASIBLE]
@@ -88,6 +89,8 @@ def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
         if np.isfinite(config.time_limit):
             round_config = config.model_copy(update={"time_limit": config.time_limit - spent})
         work |= ell > -NEAR  # the violated ones, and those close to active (fewer rounds)
+        if rounds + 1 >= MAX_ROUNDS:
+            work[:] = True  # a bounded number of solves: the last one has every hinge
     z = res.z
     n_eq, n_le, h = len(eq), len(le), len(sel)
     con_duals = np.zeros(t.con_rhs.shape[0])
