@@ -410,3 +410,25 @@ def test_strict_mode_also_rejects_the_grammar():
 def test_parser_is_built_from_the_grammar_file():
     assert parser() is parser()
     assert "EXPONENT" in grammar_text()
+
+
+# ----------------------------------------------------- rules without a separator ----
+@pytest.mark.parametrize("text,kinds", [
+    ("1: A(X) + B(X) = 2\nB(X) >> C(X) .\n", ["arithmetic", "logical"]),
+    ("1: A(X) + B(X) <= (1 + 1)\nC(X) + B(X) <= 1 .\n", ["arithmetic", "arithmetic"]),
+    ("1: A(X) + B(X) = 1 + C(X)\nD(X) >> E(X) .\n", ["arithmetic", "logical"]),
+    ("1: A(X) = 2\n~B(X) >> C(X) .\n", ["arithmetic", "logical"]),
+])
+def test_weighted_rule_ending_in_a_number_then_an_unweighted_rule(text, kinds):
+    # LALR(1) reads `2 B(X)` (a juxtaposed coefficient), which then fails; the reference
+    # (ALL(*)) reads two rules, and so does pslc
+    program = parse(text)
+    got = ["arithmetic" if isinstance(r, ast.ArithmeticRule) else "logical" for r in program.rules]
+    assert got == kinds
+    assert program.rules[0].weight is not None and program.rules[1].weight is None
+
+
+def test_coefficient_across_a_line_break_stays_one_rule():
+    # a valid juxtaposition across the line break is one rule, as the reference reads it
+    program = parse("1: A(X) + 2\nB(X) <= 1\n")
+    assert len(program.rules) == 1

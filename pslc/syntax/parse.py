@@ -1606,7 +1606,11 @@ def _parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
                 chunk = toks.lark(ks[a], ke[b - 1] + 1)
                 tree, err, at = _parse_chunk(source, chunk)
                 if err is not None:
-                    _recover(source, toks, builder, chunk, err, at, lex_errors, rules, diags)
+                    split = _split_juxtaposed(source, toks, builder, chunk)
+                    if split is not None:
+                        rules.extend(split)
+                    else:
+                        _recover(source, toks, builder, chunk, err, at, lex_errors, rules, diags)
                 else:  # pragma: no cover - the driver and lark agree (tested)
                     _build_tree(source, toks, builder, tree, rules, diags)
                 continue
@@ -1614,13 +1618,20 @@ def _parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
             if len(cache) < _CACHE_LIMIT:
                 cache[key] = skel
         builder.base, builder.ks, builder.ke = a, ks, ke
+        chunk_rules, chunk_diags = [], []
         for node, plan in zip(*skel):
             try:
-                rules.append(builder.planned(plan) if plan is not None else builder.rule(node))
+                chunk_rules.append(builder.planned(plan) if plan is not None else builder.rule(node))
             except _Failure as f:
-                diags.append(Diagnostic(f.code, f.message, source=source, span=f.span,
-                                        help=f.help, label=f.label))
+                chunk_diags.append(Diagnostic(f.code, f.message, source=source, span=f.span,
+                                              help=f.help, label=f.label))
         builder.base, builder.ks, builder.ke = 0, identity, identity
+        split = _split_juxtaposed(source, toks, builder, toks.lark(ks[a], ke[b - 1] + 1)) if chunk_diags else None
+        if split is not None:
+            rules.extend(split)
+        else:
+            rules.extend(chunk_rules)
+            diags.extend(chunk_diags)
     if not rules and not diags:
         stripped = source.text.strip()
         what = "is empty" if not stripped else "holds only comments"
@@ -1663,6 +1674,32 @@ def _index_of_start(toks: _Tokens, pos: int, ends: bool = False) -> int:
     if ends:
         return bisect.bisect_left(toks.ends, pos)
     return bisect.bisect_left(toks.starts, pos)
+
+
+def _split_juxtaposed(source, toks: _Tokens, builder: _Builder, chunk: list) -> list | None:
+    """Two rules that LALR(1) reads as one: a weighted rule ending in a number or ``)``
+    followed, on the next line, by a rule without a weight (``1: A(X) = 2`` ⏎ ``B(X) >> C(X) .``).
+    The whole reads as a juxtaposed coefficient (``2 B(X)``), which then does not parse or
+    is not a valid rule; the reference (ANTLR's ALL(*)) reads the two rules. Returns their
+    rules when cutting at such a line break gives two valid rules, else ``None``."""
+    if len(chunk) < 4 or chunk[0].type != "NUMBER" or chunk[1].type != "COLON":
+        return None
+    text = source.text
+    for k in range(3, len(chunk)):
+        if chunk[k - 1].type not in ("NUMBER", "RPAR") or chunk[k].type not in _RULE_STARTS:
+            continue
+        if "\n" not in text[chunk[k - 1].end_pos:chunk[k].start_pos]:
+            continue
+        out, failures = [], []
+        for part in (chunk[:k], chunk[k:]):
+            tree, err, _ = _parse_chunk(source, part)
+            if err is not None:
+                break
+            _build_tree(source, toks, builder, tree, out, failures)
+        else:
+            if not failures:
+                return out
+    return None
 
 
 def _recover(source, toks, builder, chunk, err, at, lex_errors, rules, diags) -> None:
