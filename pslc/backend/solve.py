@@ -113,10 +113,11 @@ def _solve_range(bounds: tuple[int, int]) -> list[BlockResult]:
 
 
 def _solve_blocks(blocks: Blocks, config: SolverConfig) -> list[BlockResult]:
-    workers = min(config.threads, blocks.n)
-    if workers <= 1:
-        return [solve_block(blocks.terms(k), config) for k in range(blocks.n)]
     import multiprocessing as mp
+
+    workers = min(config.threads, blocks.n)
+    if workers <= 1 or "fork" not in mp.get_all_start_methods():  # no fork (Windows): one process
+        return [solve_block(blocks.terms(k), config) for k in range(blocks.n)]
 
     # forked workers inherit the blocks and build their own sub-problems;
     # only index ranges and results travel
