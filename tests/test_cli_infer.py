@@ -27,6 +27,8 @@ def test_infer_writes_predictions_and_summary(data, tmp_path, capsys):
         assert key in summary
     assert summary["status"] == "optimal"
     assert set(summary["timings"]) >= {"load_s", "ground_s", "compile_s", "solve_s"}
+    scr = summary["screening"]  # the solver kept fewer hinges than the program has
+    assert 1 <= scr["rounds"] <= 8 and 0 < scr["hinges_solved"] < scr["hinge_candidates"]
     per_rule = summary["ground_rules_per_rule"]
     assert len(per_rule) == 20 and sum(r["ground_rules"] for r in per_rule) == summary["ground_rules"]
     assert per_rule[0]["line"] < per_rule[1]["line"]

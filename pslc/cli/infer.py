@@ -61,6 +61,8 @@ def summary(inputs, compiled, sol, timings: dict) -> dict:
         "constraints": prog.n_constraints,
         "blocks": sol.blocks,
         "iterations": sol.iterations,
+        "screening": {"rounds": sol.stats.get("rounds"), "hinges_solved": sol.stats.get("hinges_solved"),
+                      "hinge_candidates": sol.stats.get("hinge_candidates")},
         "model": inputs.model_path,
         "data": inputs.data_path,
         "duplicates_dropped": [{"line": model.source.line_col(d.node.span.start)[0], "weight": d.weight,
