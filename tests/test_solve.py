@@ -172,12 +172,12 @@ def test_components_match_scipy():
 
 def test_blocks_cover_every_row_once(paper_small):
     from pslc.backend.blocks import Blocks
-    from pslc.backend.conic import NEVER, Terms, classify, hinge_ids
+    from pslc.backend.conic import NEVER, Terms, classify
 
     m, db = paper_small
     prog = compile(m, db).program
     inv = classify(prog)
-    t = Terms.of(prog, np.nan_to_num(prog.weights), hinge_ids(inv))
+    t = Terms.of(prog, np.nan_to_num(prog.weights), inv)
     b = Blocks(t, 60)
     assert b.n > 1
     assert sorted(b.pot_rows.tolist()) == np.flatnonzero(t.hinge_id != NEVER).tolist()

@@ -103,10 +103,12 @@ def _atoms(r: ir.Rule):
 
 def ground_stats(stats: list[RuleStats], compiled) -> None:
     """Actual counts, and which potentials can ever be active (from the lowering)."""
+    from pslc.backend.conic import NEVER
+
     prog = compiled.program
     counts = prog.ground_counts()
     n = len(stats)
-    never = compiled.inverse.slack_of_potential == -2
+    never = compiled.inverse.slack_of_potential == NEVER
     live = np.bincount(prog.pot_rule[~never], minlength=n) if prog.n_potentials else np.zeros(n, int)
     for s in stats:
         s.ground = int(counts[s.index])

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from pslc.backend.conic import NEVER, Terms
-from pslc.ground.graph import components, ranges, star_edges
+from pslc.ground.graph import components, gather_rows, star_edges
 
 
 class Blocks:
@@ -85,11 +85,10 @@ class Blocks:
     def _rows(self, mat, rows: np.ndarray, n_cols: int):
         import scipy.sparse as sp
 
-        lengths = np.diff(mat.indptr)[rows]
-        idx = ranges(mat.indptr[rows], lengths)
+        lengths, cols, vals = gather_rows(mat, rows)
         indptr = np.zeros(len(rows) + 1, dtype=np.int32)
         np.cumsum(lengths, out=indptr[1:])
-        return sp.csr_matrix((mat.data[idx], self.local[mat.indices[idx]], indptr), shape=(len(rows), n_cols))
+        return sp.csr_matrix((vals, self.local[cols], indptr), shape=(len(rows), n_cols))
 
 
 def _greedy_groups(size: np.ndarray, target: int) -> np.ndarray:

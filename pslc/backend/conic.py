@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from pslc.ground.graph import ranges
+from pslc.ground.graph import gather_rows
 from pslc.ground.program import EQ, GroundProgram
 
 NEVER, LINEAR = -2, -1  # slack classes of potentials that get no slack
@@ -80,9 +80,11 @@ class Terms:
     con_sense: np.ndarray
 
     @classmethod
-    def of(cls, prog: GroundProgram, weights: np.ndarray, hinge_id: np.ndarray) -> "Terms":
+    def of(cls, prog: GroundProgram, weights: np.ndarray, inv: "InverseData") -> "Terms":
+        """The whole of ``prog`` with ``weights`` (one per rule) and ``inv``'s classification."""
+        s = inv.slack_of_potential
         return cls(prog.n_atoms, prog.pot_matrix, prog.pot_constant, prog.pot_power,
-                   np.asarray(weights, dtype=np.float64)[prog.pot_rule], hinge_id,
+                   np.asarray(weights, dtype=np.float64)[prog.pot_rule], np.where(s >= 0, s - inv.n_atoms, s),
                    prog.con_matrix, prog.con_rhs, prog.con_sense)
 
 
@@ -96,7 +98,7 @@ def classify(prog: GroundProgram) -> InverseData:
     (``min t²`` over ``t ≥ ℓ`` is ``max(0, ℓ)²``).
     """
     n, m = prog.n_atoms, prog.n_potentials
-    hi, lo = _activity_bounds(prog.pot_matrix, prog.pot_constant)
+    hi, lo = activity_bounds(prog.pot_matrix, prog.pot_constant)
     never = prog.pot_hinge & (hi <= 0)
     hinge = prog.pot_hinge & (lo < 0) & ~never
     hinge_rows = np.flatnonzero(hinge).astype(np.int32 if m < 2**31 else np.int64)
@@ -111,7 +113,7 @@ def classify(prog: GroundProgram) -> InverseData:
     return InverseData(n, slack, hinge_rows, eq, le, r_h, r_h + h, r_h + h + n_t, r_h + h + n_t + n)
 
 
-def _activity_bounds(A: sp.csr_matrix, c: np.ndarray, chunk: int = 1 << 16):
+def activity_bounds(A: sp.csr_matrix, c: np.ndarray, chunk: int = 1 << 16):
     """Per row, the largest and smallest ``a·x + c`` over the box: ``c + Σ max(a, 0)`` and
     ``c + Σ min(a, 0)`` (computed over slices of rows, so the working memory stays small)."""
     hi, lo = c.copy(), c.copy()
@@ -125,12 +127,6 @@ def _activity_bounds(A: sp.csr_matrix, c: np.ndarray, chunk: int = 1 << 16):
         hi[r0 + rows] += np.add.reduceat(np.maximum(seg, 0.0), starts)
         lo[r0 + rows] += np.add.reduceat(np.minimum(seg, 0.0), starts)
     return hi, lo
-
-
-def hinge_ids(inv: InverseData) -> np.ndarray:
-    """Per potential: its hinge ordinal (``>= 0``), or ``LINEAR`` / ``NEVER``."""
-    s = inv.slack_of_potential
-    return np.where(s >= 0, s - inv.n_atoms, s)
 
 
 @dataclass
@@ -149,27 +145,18 @@ def atom_objective(t: Terms) -> AtomObjective:
     offset = 0.0
     P = None
     if len(rows):
-        M = t.pot_matrix
-        starts, lengths = M.indptr[rows], np.diff(M.indptr)[rows]
-        idx = ranges(starts, lengths)
+        lengths, cols, vals = gather_rows(t.pot_matrix, rows)
         w, c = t.pot_weight[rows], t.pot_constant[rows]
         sq = t.pot_power[rows] == 2
         # linear: w (a.x + c);  squared: w (a.x + c)^2 = w x'aa'x + 2wc a.x + wc^2
         coef = np.where(sq, 2.0 * w * c, w)
-        q += np.bincount(M.indices[idx], weights=M.data[idx] * np.repeat(coef, lengths), minlength=n)
+        q += np.bincount(cols, weights=vals * np.repeat(coef, lengths), minlength=n)
         offset = float(np.sum(np.where(sq, w * c * c, w * c)))
         if sq.any():
-            A2 = M[rows[sq]]
+            A2 = t.pot_matrix[rows[sq]]
             P = sp.triu(A2.T @ sp.diags(2.0 * w[sq]) @ A2, format="csc")
             P.sum_duplicates()
     return AtomObjective(P, q, offset)
-
-
-def _gather(M: sp.csr_matrix, rows: np.ndarray):
-    """(lengths, indices, data) of some rows of a CSR matrix, in the given order."""
-    lengths = np.diff(M.indptr)[rows]
-    idx = ranges(M.indptr[rows], lengths)
-    return lengths, M.indices[idx], M.data[idx]
 
 
 def assemble(t: Terms, hinges: np.ndarray | None = None, obj: AtomObjective | None = None,
@@ -189,9 +176,9 @@ def assemble(t: Terms, hinges: np.ndarray | None = None, obj: AtomObjective | No
     lin_t = np.flatnonzero(power == 1)
     slack_cols = np.arange(n, n + h, dtype=itype)
 
-    len_eq, ind_eq, dat_eq = _gather(t.con_matrix, eq)
-    len_le, ind_le, dat_le = _gather(t.con_matrix, le)
-    len_h, ind_h, dat_h = _gather(t.pot_matrix, hinges)
+    len_eq, ind_eq, dat_eq = gather_rows(t.con_matrix, eq)
+    len_le, ind_le, dat_le = gather_rows(t.con_matrix, le)
+    len_h, ind_h, dat_h = gather_rows(t.pot_matrix, hinges)
     # a·x - t <= -c: each hinge row gets its slack entry last (slack columns follow the atoms)
     pos = np.arange(len(ind_h)) + np.repeat(np.arange(h), len_h)
     ends = np.cumsum(len_h + 1) - 1
@@ -236,13 +223,13 @@ def lower(prog: GroundProgram, weights: np.ndarray | None = None) -> tuple[Conic
     """Build the conic program of the whole of ``prog`` (with its weights, or ``weights``)."""
     w = prog.weights if weights is None else np.asarray(weights, dtype=np.float64)
     inv = classify(prog)
-    cp, _ = assemble(Terms.of(prog, np.nan_to_num(w), hinge_ids(inv)), inv.hinge_potentials)
+    cp, _ = assemble(Terms.of(prog, np.nan_to_num(w), inv), inv.hinge_potentials)
     return cp, inv
 
 
 def reweight(prog: GroundProgram, cp: ConicProgram, inv: InverseData, weights: np.ndarray) -> ConicProgram:
     """The same feasible set with the objective of new weights."""
-    t = Terms.of(prog, np.asarray(weights, dtype=np.float64), hinge_ids(inv))
+    t = Terms.of(prog, weights, inv)
     obj = atom_objective(t)
     hp = inv.hinge_potentials
     P, q = _full_objective(t.n, obj, t.pot_power[hp], t.pot_weight[hp])

@@ -18,7 +18,7 @@ import numpy as np
 
 from pslc.backend.blocks import Blocks
 from pslc.backend.clarabel_backend import SolverConfig, solve_conic
-from pslc.backend.conic import InverseData, Terms, assemble, atom_objective, hinge_ids
+from pslc.backend.conic import InverseData, Terms, activity_bounds, assemble, atom_objective
 from pslc.backend.solution import Solution, Status
 from pslc.ground.program import EQ, GroundProgram
 
@@ -50,11 +50,9 @@ def start_point(t: Terms) -> np.ndarray:
     x0 = np.full(t.n, 0.5)
     C = t.con_matrix
     if C.shape[0]:
-        lengths = np.diff(C.indptr)
-        row = np.repeat(np.arange(C.shape[0]), lengths)
-        total = np.bincount(row, weights=C.data, minlength=C.shape[0])
-        neg = np.bincount(row, weights=(C.data <= 0).astype(float), minlength=C.shape[0])
-        ok = (t.con_sense == EQ) & (neg == 0) & (total > 0) & (t.con_rhs > 0) & (t.con_rhs <= total)
+        total, negative = activity_bounds(C, np.zeros(C.shape[0]))  # Σ max(a, 0), Σ min(a, 0)
+        ok = (t.con_sense == EQ) & (negative == 0) & (total > 0) & (t.con_rhs > 0) & (t.con_rhs <= total)
+        row = np.repeat(np.arange(C.shape[0]), np.diff(C.indptr))
         use = ok[row]
         x0[C.indices[use]] = (t.con_rhs / np.where(ok, total, 1.0))[row[use]]
     return x0
@@ -113,10 +111,13 @@ def _solve_range(bounds: tuple[int, int]) -> list[BlockResult]:
 
 
 def _solve_blocks(blocks: Blocks, config: SolverConfig) -> list[BlockResult]:
-    import multiprocessing as mp
-
     workers = min(config.threads, blocks.n)
-    if workers <= 1 or "fork" not in mp.get_all_start_methods():  # no fork (Windows): one process
+    if workers > 1:
+        import multiprocessing as mp
+
+        if "fork" not in mp.get_all_start_methods():  # Windows: one process
+            workers = 1
+    if workers <= 1:
         return [solve_block(blocks.terms(k), config) for k in range(blocks.n)]
 
     # forked workers inherit the blocks and build their own sub-problems;
@@ -151,7 +152,7 @@ def solve_program(prog: GroundProgram, inv: InverseData, weights: np.ndarray,
         # slowest block converges and factors one large system; small separate
         # solves are faster past a few thousand variables
         mode = "split" if n + h > config.block_size * 4 else "whole"
-    t = Terms.of(prog, weights, hinge_ids(inv))
+    t = Terms.of(prog, weights, inv)
     blocks = Blocks(t, config.block_size if mode == "split" else None)
     worst, iters = Status.OPTIMAL, 0
     raw = "Solved"

@@ -37,6 +37,7 @@ from pslc.audit._text import (
     rule_source,
     var_atom,
 )
+from pslc.backend.conic import LINEAR
 from pslc.diagnostics import Diagnostic
 from pslc.errors import PslcError
 from pslc.ground.program import EQ
@@ -121,7 +122,7 @@ def potential_factors(compiled, sol) -> np.ndarray:
     slack = inv.slack_of_potential
     sq = prog.pot_power == 2
     f = np.zeros(prog.n_potentials)
-    linear = slack == -1
+    linear = slack == LINEAR
     f[linear & ~sq] = w[linear & ~sq]
     f[linear & sq] = 2.0 * w[linear & sq] * lin[linear & sq]
     hp = inv.hinge_potentials
@@ -323,7 +324,7 @@ def explain_var(compiled, sol, var: int, *, context: Context | None = None) -> E
             sq = prog.pot_power[j] == 2
             if s >= 0:
                 lowering = "squared hinge" if sq else "hinge (multiplier from the solver)"
-            elif s == -1:
+            elif s == LINEAR:
                 lowering = ("squared" if sq else "linear") + (" (a hinge active everywhere)" if prog.pot_hinge[j]
                                                               else "")
             else:

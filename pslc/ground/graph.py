@@ -25,6 +25,13 @@ def ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return np.cumsum(out, out=out)
 
 
+def gather_rows(mat, rows: np.ndarray):
+    """``(lengths, indices, data)`` of some rows of a CSR matrix, in the given order."""
+    lengths = np.diff(mat.indptr)[rows]
+    idx = ranges(mat.indptr[rows], lengths)
+    return lengths, mat.indices[idx], mat.data[idx]
+
+
 def components(n: int, src: np.ndarray | None = None, dst: np.ndarray | None = None, *,
                edges=None) -> tuple[int, np.ndarray]:
     """Connected components of an undirected graph on ``n`` nodes, labelled in order of

@@ -48,16 +48,23 @@ def voted_perceptron(problem: LearningProblem, config: LearnConfig,
         avg += theta
         it = Iteration(step, cfg.steps, float(loss), theta.copy(), movement, float(np.linalg.norm(grad)),
                        time.perf_counter() - t0, eta)
-        history.append(it)
-        if callback is not None and callback(it) is False:
-            reason = "callback"
-            break
-        if movement <= cfg.tolerance:
-            reason, converged = "converged", True
+        stop = record_step(history, it, callback, movement, cfg.tolerance)
+        if stop:
+            reason, converged = stop, stop == "converged"
             break
     if cfg.average and history:
         theta = avg / len(history)
     return _result(problem, cfg, method, theta0, theta, history, converged, reason, loss, t0)
+
+
+def record_step(history: list[Iteration], it: Iteration, callback: Callback | None, movement: float,
+                tolerance: float) -> str | None:
+    """Append a step; the stop reason when the callback asks (``"callback"``) or the weights
+    moved by at most ``tolerance`` (``"converged"``), else ``None``."""
+    history.append(it)
+    if callback is not None and callback(it) is False:
+        return "callback"
+    return "converged" if movement <= tolerance else None
 
 
 def _result(problem, cfg, method, theta0, theta, history, converged, reason, loss, t0) -> LearnResult:

@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from pslc.learn.config import LearnConfig
-from pslc.learn.mle import _result
+from pslc.learn.mle import _result, record_step
 from pslc.learn.problem import LearningProblem
 from pslc.learn.result import Callback, Iteration, LearnResult
 
@@ -74,12 +74,9 @@ def learn_perceptron(problem: LearningProblem, config: LearnConfig,
         avg += theta
         it = Iteration(step, cfg.steps, loss, theta.copy(), movement / max(float(theta.max()), 1e-12),
                        float(np.linalg.norm(grad)), time.perf_counter() - t0, eta)
-        history.append(it)
-        if callback is not None and callback(it) is False:
-            reason = "callback"
-            break
-        if movement <= cfg.tolerance:
-            reason, converged = "converged", True
+        stop = record_step(history, it, callback, movement, cfg.tolerance)
+        if stop:
+            reason, converged = stop, stop == "converged"
             break
     if cfg.average and history:
         theta = avg / len(history)

@@ -64,6 +64,9 @@ class _Failure(Exception):
         super().__init__(message)
         self.code, self.message, self.span, self.help, self.label = code, message, span, help, label
 
+    def diagnostic(self, source: SourceFile) -> Diagnostic:
+        return Diagnostic(self.code, self.message, source=source, span=self.span, help=self.help, label=self.label)
+
 
 # Fast constructors (same objects as the dataclasses' own __init__, see _fast.py).
 _mk_span = _maker(Span)
@@ -1623,8 +1626,7 @@ def _parse_source(source: SourceFile) -> tuple[ast.Program, list[Diagnostic]]:
             try:
                 chunk_rules.append(builder.planned(plan) if plan is not None else builder.rule(node))
             except _Failure as f:
-                chunk_diags.append(Diagnostic(f.code, f.message, source=source, span=f.span,
-                                              help=f.help, label=f.label))
+                chunk_diags.append(f.diagnostic(source))
         builder.base, builder.ks, builder.ke = 0, identity, identity
         split = _split_juxtaposed(source, toks, builder, toks.lark(ks[a], ke[b - 1] + 1)) if chunk_diags else None
         if split is not None:
@@ -1664,8 +1666,7 @@ def _build_tree(source, toks: _Tokens, builder: _Builder, tree, rules: list, dia
         try:
             rules.append(builder.rule(node))
         except _Failure as f:
-            diags.append(Diagnostic(f.code, f.message, source=source, span=f.span,
-                                    help=f.help, label=f.label))
+            diags.append(f.diagnostic(source))
 
 
 def _index_of_start(toks: _Tokens, pos: int, ends: bool = False) -> int:
