@@ -25,7 +25,7 @@ _EXPORTS = {
     "lint_text": "pslc.api:lint_text",
     "format_text": "pslc.syntax.unparse:format_text",
     "resolve": "pslc.model.resolve:resolve",
-    "load_model_text": "pslc.model.load:model_from_text",
+    "load_model_text": "pslc.front:model_from_text",
     "load_database": "pslc.data.load:load_database",
     "compile": "pslc.pipeline:compile",
     "infer": "pslc.pipeline:infer",

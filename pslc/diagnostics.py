@@ -5,22 +5,12 @@ Stages return or raise diagnostics; only the CLI prints them.
 
 from __future__ import annotations
 
-import enum
 import json
 from dataclasses import dataclass, field, fields, replace
 from typing import Iterable, Sequence
 
+from pslc.codes import Severity, lookup
 from pslc.source import SourceFile, Span
-
-
-class Severity(str, enum.Enum):
-    ERROR = "error"
-    WARNING = "warning"
-    INFO = "info"
-
-    @property
-    def rank(self) -> int:
-        return {"error": 2, "warning": 1, "info": 0}[self.value]
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,8 +55,6 @@ class Diagnostic:
 
     @property
     def name(self) -> str:
-        from pslc.codes import lookup
-
         code = lookup(self.code)
         return code.name if code else ""
 
@@ -129,8 +117,6 @@ def _severity_of(code: str) -> Severity:
     """The severity ``Diagnostic.__post_init__`` gives ``code`` (memoised)."""
     sev = _SEVERITY.get(code)
     if sev is None:
-        from pslc.codes import lookup
-
         found = lookup(code)
         sev = found.severity if found else Severity.ERROR
         if len(_SEVERITY) < 4096:
@@ -269,8 +255,6 @@ def render_json(diags: Sequence[Diagnostic]) -> str:
 
 def render_sarif(diags: Sequence[Diagnostic], tool_version: str = "0") -> str:
     """SARIF 2.1.0 log with one run, rules taken from the code registry."""
-    from pslc.codes import lookup
-
     level = {"error": "error", "warning": "warning", "info": "note"}
     rule_ids = sorted({d.code for d in diags})
     rules = []

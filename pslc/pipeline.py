@@ -1,4 +1,7 @@
-"""The only place the stages are chained: model + data -> ground -> lower -> solve.
+"""The only place the stages are chained: front end + data -> ground -> lower -> solve.
+
+:func:`load_inputs` is the front end (:func:`pslc.front.front_end`) followed by data
+loading, for every command that solves; :func:`compile` grounds and classifies.
 
 Example:
     >>> import pslc
@@ -14,6 +17,7 @@ Example:
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -24,11 +28,67 @@ from pslc.backend.conic import ConicProgram, InverseData, classify, lower, rewei
 from pslc.backend.solution import Solution, Status
 from pslc.backend.solve import solve_program
 from pslc.data.database import ObjectDatabase
+from pslc.data.load import DataSet, load_database
 from pslc.diagnostics import Diagnostic
-from pslc.errors import SolverError
+from pslc.errors import ConfigError, SolverError
+from pslc.front import SchemaArg, load, model_from_text
 from pslc.ground.grounder import GroundConfig, ground
 from pslc.ground.program import GroundProgram
 from pslc.model import ir
+from pslc.model.policy import Policy
+
+#: a rule argument ending in one of these is a runtime config holding the rules
+CONFIG_SUFFIXES = (".json", ".yaml", ".yml")
+
+
+# ------------------------------------------------------------- inputs ----
+@dataclass
+class Inputs:
+    """A model and its data, as the commands that solve take them."""
+
+    model: ir.Model
+    dataset: DataSet
+    model_path: str
+    data_path: str
+    timings: dict
+
+
+def load_inputs(model_arg: str, data_arg: str | None, schema: SchemaArg = None,
+                split: str = "infer", duplicates: Policy = "first") -> Inputs:
+    """``MODEL.psl --data DATA`` or ``CONFIG.json|yaml`` (rules taken from the config).
+
+    The model goes through the one front end with the data's declarations
+    (:func:`pslc.front.front_end`), so an undeclared predicate or an open
+    predicate in a filter is the same error here as under ``pslc lint``.
+
+    Raises:
+        ParseError, ConfigError, DataError: with positioned diagnostics.
+    """
+    t0 = time.perf_counter()
+    if data_arg is None:
+        if not model_arg.lower().endswith(CONFIG_SUFFIXES):
+            raise ConfigError(Diagnostic(
+                "PSL401", "no data given", path=model_arg,
+                help="use `pslc infer MODEL.psl --data DATA` (a config, a .data file or a folder of "
+                     "TSV files), or `pslc infer CONFIG.json` with `rules` in the config"))
+        dataset = load_database(model_arg, partition=split)
+        rules = dataset.rules if split == "infer" else (dataset.learn_rules or dataset.rules)
+        if rules is None:
+            raise ConfigError(Diagnostic("PSL401", "config has no `rules`", path=model_arg,
+                                         help="add `\"rules\": \"model.psl\"` (or a list of rule strings)"))
+        if isinstance(rules, (list, tuple)):
+            model = model_from_text("\n".join(rules), path=f"{model_arg}#rules", schema=schema,
+                                    data=model_arg, duplicates=duplicates)
+        else:
+            model = load(str(rules), schema=schema, data=model_arg, duplicates=duplicates)
+        dataset = load_database(model_arg, model=model, partition=split)
+        data_path = model_arg
+    else:
+        model = load(model_arg, schema=schema, data=data_arg, duplicates=duplicates)
+        dataset = load_database(data_arg, model=model, partition=split)
+        data_path = data_arg
+    return Inputs(model, dataset, os.fspath(model_arg), os.fspath(data_path),
+                  {"load_s": time.perf_counter() - t0})
 
 
 def _check_weights(model: ir.Model, weights: np.ndarray) -> None:
@@ -102,7 +162,7 @@ def failure_diagnostics(compiled: Compiled, sol: Solution) -> list[Diagnostic]:
                            path=model.source.name,
                            help=hint.get(sol.status, "check the model's scale (very large or tiny weights), "
                                                      "or loosen `--tolerance`"))]
-    from pslc.audit.feasibility import infeasibility_diagnostics
+    from pslc.backend.feasibility import infeasibility_diagnostics
 
     explained = infeasibility_diagnostics(prog)  # the audit's minimal conflicting subsets (PSL308)
     if explained:

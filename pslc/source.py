@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import bisect
+import re
 from dataclasses import dataclass, field
+
+
+_LINE_END = re.compile(r"\r\n?|\n")
 
 
 @dataclass(frozen=True, slots=True)
@@ -28,11 +32,14 @@ class SourceFile:
 
     def __post_init__(self) -> None:
         starts = [0]
-        find = self.text.find
-        pos = find("\n")
-        while pos != -1:
-            starts.append(pos + 1)
-            pos = find("\n", pos + 1)
+        if "\r" in self.text:  # `\r\n` and a lone `\r` end a line too (as the reference reads them)
+            starts.extend(m.end() for m in _LINE_END.finditer(self.text))
+        else:
+            find = self.text.find
+            pos = find("\n")
+            while pos != -1:
+                starts.append(pos + 1)
+                pos = find("\n", pos + 1)
         object.__setattr__(self, "_line_starts", tuple(starts))
 
     def line_col(self, offset: int) -> tuple[int, int]:
@@ -46,8 +53,9 @@ class SourceFile:
         if line < 1 or line > len(self._line_starts):
             return ""
         start = self._line_starts[line - 1]
-        end = self.text.find("\n", start)
-        return self.text[start:] if end == -1 else self.text[start:end]
+        if line < len(self._line_starts):
+            return self.text[start:self._line_starts[line]].rstrip("\r\n")
+        return self.text[start:]
 
     @property
     def n_lines(self) -> int:

@@ -1,7 +1,7 @@
 """Small builders shared by the grounding and solving tests."""
 
 from pslc.data.database import ObjectDatabase
-from pslc.model.load import model_from_text
+from pslc.front import model_from_text
 
 
 def db_from(spec: dict) -> ObjectDatabase:

@@ -13,10 +13,10 @@ import pytest
 import scipy.sparse as sp
 
 from pslc.audit import audit, check_feasibility, render_html, render_json, render_text
-from pslc.audit.feasibility import _System
+from pslc.backend.feasibility import _System
 from pslc.cli import main
 from pslc.data.database import ObjectDatabase
-from pslc.model.load import model_from_text
+from pslc.front import model_from_text
 from pslc.pipeline import compile as compile_program
 
 FIX = Path(__file__).parent / "fixtures" / "audit"
@@ -88,7 +88,7 @@ def test_infer_fails_with_the_same_explanation(tmp_path, capsys, conflict_report
 
 
 def test_api_infer_raises_with_the_audit_diagnostics():
-    from pslc.cli._inputs import load_inputs
+    from pslc.pipeline import load_inputs
     from pslc.errors import SolverError
 
     inp = load_inputs(str(CONFLICT), str(CONFLICT_DATA))
@@ -175,7 +175,7 @@ def test_random_infeasible_systems_give_minimal_subsets(seed):
     assert (status == "feasible") == (ref.status == 0)
     if status != "infeasible":
         return
-    from pslc.audit.feasibility import _deletion_filter, _order_for_deletion, _support
+    from pslc.backend.feasibility import _deletion_filter, _order_for_deletion, _support
 
     y, order = system.solve(every)[1:3]
     sup, w = _support(y, order, 0)

@@ -13,7 +13,7 @@ from pslc.audit.symbolic import (
     never_grounding,
     unpushed_targets,
 )
-from pslc.model.load import model_from_text
+from pslc.front import model_from_text
 from pslc.model.schema import Schema
 
 FIX = Path(__file__).parent / "fixtures" / "audit"

@@ -32,7 +32,7 @@ def test_every_code_is_documented(code):
 
 
 @pytest.mark.parametrize("module", [
-    "pslc.syntax.unparse", "pslc.lint", "pslc.lint.policy", "pslc.lint.registry", "pslc.config",
+    "pslc.syntax.unparse", "pslc.lint", "pslc.model.policy", "pslc.lint.registry", "pslc.config",
     "pslc.api",
 ])
 def test_doctests(module, monkeypatch):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pslc.cli import main
-from pslc.cli._inputs import load_inputs
+from pslc.pipeline import load_inputs
 from pslc.data.database import ObjectDatabase
 from pslc.explain import (
     ExplainError,
@@ -20,7 +20,7 @@ from pslc.explain import (
     related_atoms,
     stationarity,
 )
-from pslc.model.load import model_from_text
+from pslc.front import model_from_text
 from pslc.pipeline import compile as compile_program
 
 FIX = Path(__file__).parent / "fixtures" / "audit"

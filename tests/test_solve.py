@@ -11,7 +11,7 @@ from pslc.backend.solution import Status
 from pslc.data.load import load_database
 from pslc.data.synthetic import generate_paper_data
 from pslc.errors import SolverError
-from pslc.model.load import model_from_text
+from pslc.front import model_from_text
 from pslc.pipeline import compile
 from helpers_ground import db_from, model
 

@@ -15,7 +15,7 @@ Example:
     ['PSL202', 'PSL203', 'PSL204', 'PSL205', 'PSL304']
 """
 
-from pslc.audit.feasibility import (
+from pslc.backend.feasibility import (
                                     Conflict,
                                     ConflictRow,
                                     Feasibility,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from pslc.audit.feasibility import Feasibility, check_feasibility, feasibility_diagnostics
+from pslc.backend.feasibility import Feasibility, check_feasibility, feasibility_diagnostics
 from pslc.audit.stats import (
     RuleStats,
     base_stats,
@@ -21,8 +21,8 @@ from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic, Severity, sort_key
 from pslc.errors import PslcError
 from pslc.model import ir
+from pslc.pipeline import CONFIG_SUFFIXES
 
-CONFIG_SUFFIXES = (".json", ".yaml", ".yml")
 
 
 @dataclass
@@ -127,14 +127,14 @@ def audit_data(model: ir.Model, database: ObjectDatabase, report: AuditReport, *
             help="raise the solver's `max_iter`, or check the model's scale"))
 
 
-def _lint(path: str, schema, model: ir.Model | None) -> list[Diagnostic]:
+def _lint(path: str, schema, model: ir.Model | None, data: str | None) -> list[Diagnostic]:
     from pslc.api import lint_file, lint_text
 
     if path.lower().endswith(CONFIG_SUFFIXES):
         if model is None:
             return []
-        return lint_text(model.source.text, model.source.name, schema)
-    return lint_file(path, schema)
+        return lint_text(model.source.text, model.source.name, schema, data=path)
+    return lint_file(path, schema, data=data)
 
 
 def audit(model_path: str, data: str | None = None, schema: str | None = None, *, lint: bool = True,
@@ -146,7 +146,7 @@ def audit(model_path: str, data: str | None = None, schema: str | None = None, *
     audit's own (PSL3xx), then data and grounding problems. Nothing is raised for problems
     of the input: they are diagnostics of the report.
     """
-    from pslc.api import load
+    from pslc.front import load
 
     t0 = time.perf_counter()
     report = AuditReport(model_path, data)
@@ -155,7 +155,7 @@ def audit(model_path: str, data: str | None = None, schema: str | None = None, *
     with_data = data is not None or model_path.lower().endswith(CONFIG_SUFFIXES)
     try:
         if with_data:
-            from pslc.cli._inputs import load_inputs
+            from pslc.pipeline import load_inputs
 
             try:
                 inputs = load_inputs(model_path, data, schema, duplicates=duplicates)
@@ -165,14 +165,14 @@ def audit(model_path: str, data: str | None = None, schema: str | None = None, *
                 if model_path.lower().endswith(CONFIG_SUFFIXES):
                     raise
                 report.diagnostics += [d for d in e.diagnostics]
-                model = _policy(load(model_path, schema=schema), duplicates)
+                model = load(model_path, schema=schema, data=data, duplicates=duplicates)
         else:
-            model = _policy(load(model_path, schema=schema), duplicates)
+            model = load(model_path, schema=schema, duplicates=duplicates)
     except PslcError as e:
         report.diagnostics += list(e.diagnostics)
     if lint:
         try:
-            report.diagnostics += _lint(model_path, schema, model)
+            report.diagnostics += _lint(model_path, schema, model, data)
         except PslcError as e:
             report.diagnostics += list(e.diagnostics)
     if model is not None:
@@ -185,11 +185,3 @@ def audit(model_path: str, data: str | None = None, schema: str | None = None, *
     report.diagnostics = _dedupe(report.diagnostics)
     report.timings["total_s"] = time.perf_counter() - t0
     return report
-
-
-def _policy(model: ir.Model, duplicates: str) -> ir.Model:
-    if duplicates == "first":
-        return model
-    from pslc.lint.policy import apply_duplicate_policy
-
-    return apply_duplicate_policy(model, duplicates)

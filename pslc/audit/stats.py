@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from pslc.audit._text import rule_source
+from pslc.ground.text import rule_source
 from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic
 from pslc.model import ir
@@ -51,26 +51,9 @@ def base_stats(model: ir.Model) -> list[RuleStats]:
 
 def estimates(model: ir.Model, db: ObjectDatabase) -> list[float | None]:
     """The grounder's join-size estimate of each rule's grounding query (its size check)."""
-    from pslc.ground.grounder import GroundConfig, _Context, estimate
+    from pslc.ground.grounder import rule_estimates
 
-    ctx = _Context(model, db, GroundConfig())
-    out: list[float | None] = []
-    for r in model.rules:
-        atoms = [a for a in (r.positive if isinstance(r, ir.LogicalRule) else [t.atom for t in r.terms])
-                 if not a.is_special]
-        try:
-            rels = [ctx.relation(a) for a in atoms]
-            if isinstance(r, ir.ArithmeticRule) and r.sum_variables:
-                rels = [rel.project(tuple(v for v in rel.vars if v not in r.sum_variables)).distinct(ctx.radix)
-                        for rel in rels]
-                rels = [rel for rel in rels if rel.vars] or rels[:1]
-            est = float(estimate(rels))
-        except Exception:  # noqa: BLE001 - an estimate is best effort
-            est = None
-        if est is not None and isinstance(r, ir.ArithmeticRule) and not r.is_hard and r.comparator == "=":
-            est *= 2  # a weighted `=` grounds two hinges
-        out.append(est)
-    return out
+    return rule_estimates(model, db)
 
 
 def predicates_without_data(model: ir.Model, db: ObjectDatabase) -> list[Diagnostic]:

@@ -1,80 +1,17 @@
-"""Loading a model and its data for the commands that solve (infer, compile, learn, audit, explain)."""
+"""Output folders and files for the commands that write (the model and its data load through
+:func:`pslc.pipeline.load_inputs`)."""
 
 from __future__ import annotations
 
 import json
 import os
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import click
 
 from pslc.diagnostics import Diagnostic
 from pslc.errors import ConfigError
-
-CONFIG_SUFFIXES = (".json", ".yaml", ".yml")
-
-
-@dataclass
-class Inputs:
-    model: object  # ir.Model
-    dataset: object  # pslc.data.load.DataSet
-    model_path: str
-    data_path: str
-    timings: dict
-
-
-def load_inputs(model_arg: str, data_arg: str | None, schema: str | None = None,
-                split: str = "infer", duplicates: str = "first") -> Inputs:
-    """``MODEL.psl --data DATA`` or ``CONFIG.json|yaml`` (rules taken from the config)."""
-    import time
-
-    from pslc.data.load import load_database
-
-    t0 = time.perf_counter()
-    if data_arg is None:
-        if not model_arg.lower().endswith(CONFIG_SUFFIXES):
-            raise ConfigError(Diagnostic(
-                "PSL401", "no data given", path=model_arg,
-                help="use `pslc infer MODEL.psl --data DATA` (a config, a .data file or a folder of "
-                     "TSV files), or `pslc infer CONFIG.json` with `rules` in the config"))
-        dataset = load_database(model_arg, partition=split)
-        rules = dataset.rules if split == "infer" else (dataset.learn_rules or dataset.rules)
-        if rules is None:
-            raise ConfigError(Diagnostic("PSL401", "config has no `rules`", path=model_arg,
-                                         help="add `\"rules\": \"model.psl\"` (or a list of rule strings)"))
-        model = _model_from_rules(rules, model_arg, schema, duplicates)
-        dataset = load_database(model_arg, model=model, partition=split)
-        data_path = model_arg
-    else:
-        model = _load_model(model_arg, schema, duplicates)
-        dataset = load_database(data_arg, model=model, partition=split)
-        data_path = data_arg
-    return Inputs(model, dataset, model_arg, data_path, {"load_s": time.perf_counter() - t0})
-
-
-def _load_model(path: str, schema: str | None, duplicates: str):
-    from pslc.api import load
-
-    model = load(path, schema=schema)
-    return _apply_duplicates(model, duplicates)
-
-
-def _model_from_rules(rules, config_path: str, schema: str | None, duplicates: str):
-    from pslc.model.load import model_from_text
-
-    if isinstance(rules, (list, tuple)):
-        return _apply_duplicates(model_from_text("\n".join(rules), path=f"{config_path}#rules"), duplicates)
-    return _load_model(str(rules), schema, duplicates)
-
-
-def _apply_duplicates(model, policy: str):
-    if policy == "first":
-        return model
-    from pslc.lint.policy import apply_duplicate_policy
-
-    return apply_duplicate_policy(model, policy)
 
 
 def prepare_output_dir(path: str, force: bool, marker: str = "summary.json", create: bool = True) -> Path:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from pslc.cli._inputs import load_inputs, stage
+from pslc.cli._inputs import stage
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic
 from pslc.errors import ConfigError
@@ -36,6 +36,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
         if t.exists() and not force:
             raise ConfigError(Diagnostic("PSL402", f"`{t}` exists", path=str(t),
                                          help="choose another name, or pass --force to overwrite it"))
+    from pslc.pipeline import load_inputs
+
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
                                     tolerance=tolerance, time_limit=time_limit)

@@ -49,7 +49,7 @@ def command(model, data, atom, all_classes, obj, image, top, fmt, schema, duplic
     if image is not None and obj is None:
         raise click.UsageError("--image needs --object")
     from pslc.backend.clarabel_backend import SolverConfig
-    from pslc.cli._inputs import load_inputs
+    from pslc.pipeline import load_inputs
     from pslc.explain import atom_var, explain_many, object_atoms, parse_atom, related_atoms
     from pslc.explain.render import render_json, render_side_by_side, render_text
     from pslc.ground.grounder import GroundConfig

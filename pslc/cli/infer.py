@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from pslc.cli._inputs import load_inputs, prepare_output_dir, stage, write_atomic, write_json
+from pslc.cli._inputs import prepare_output_dir, stage, write_atomic, write_json
 
 
 def solver_options(f):
@@ -108,6 +108,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     t_start = time.perf_counter()
     out = prepare_output_dir(output, force, create=False)  # created once there is a result
     stage(quiet, f"loading {model}" + (f" and {data}" if data else ""))
+    from pslc.pipeline import load_inputs
+
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from pslc.cli._inputs import load_inputs, stage, write_atomic, write_json
+from pslc.cli._inputs import stage, write_atomic, write_json
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic, Severity, render
 from pslc.errors import ConfigError
@@ -55,7 +55,7 @@ def learned_text(model, weights) -> str:
     """The rule file's own text (BOM and line ends kept) with the learned weights,
     checked by parsing it again."""
     from pslc.learn.rewrite import format_weight, rewrite_file_text, rewrite_text
-    from pslc.model.load import model_from_text
+    from pslc.front import model_from_text
 
     src = model.source
     path = Path(src.name)
@@ -136,6 +136,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     out = check_output(model, output, in_place, force)
     cfg = LearnConfig(method=method, steps=steps, step_size=step_size, l2=l2, seed=seed, solver=map_solver)
     stage(quiet, f"loading {model}" + (f" and {data}" if data else ""))
+    from pslc.pipeline import load_inputs
+
     inputs = load_inputs(model, data, schema, split="learn", duplicates=duplicates)
     for d in inputs.dataset.diagnostics:
         if d.severity is Severity.WARNING and not quiet:

@@ -9,11 +9,23 @@ wherever a code is. ``docs/codes.md`` is generated from this registry
 
 from __future__ import annotations
 
+import enum
 import functools
 import importlib
 from dataclasses import dataclass
 
-from pslc.diagnostics import Severity
+
+class Severity(str, enum.Enum):
+    """How bad a diagnostic is (every code has one)."""
+
+    ERROR = "error"
+    WARNING = "warning"
+    INFO = "info"
+
+    @property
+    def rank(self) -> int:
+        return {"error": 2, "warning": 1, "info": 0}[self.value]
+
 
 BANDS = ("syntax", "resolve", "lint", "audit", "data", "solver", "scene", "learn")
 

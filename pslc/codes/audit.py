@@ -6,8 +6,7 @@ conflicting subset) and rules that never fire.
 PSL301-PSL305 need only the rules (and the schema); PSL306-PSL309 need data.
 """
 
-from pslc.codes import Code
-from pslc.diagnostics import Severity
+from pslc.codes import Code, Severity
 
 E, W, I = Severity.ERROR, Severity.WARNING, Severity.INFO
 

@@ -8,8 +8,7 @@ per file before it raises one :class:`~pslc.errors.DataError`.
 
 from __future__ import annotations
 
-from pslc.codes import Code
-from pslc.diagnostics import Severity
+from pslc.codes import Code, Severity
 
 E, W, I = Severity.ERROR, Severity.WARNING, Severity.INFO
 

@@ -3,8 +3,7 @@ for experiments)."""
 
 from __future__ import annotations
 
-from pslc.codes import Code
-from pslc.diagnostics import Severity
+from pslc.codes import Code, Severity
 
 E, W, I = Severity.ERROR, Severity.WARNING, Severity.INFO
 

@@ -5,8 +5,7 @@ PSL280-PSL291 report problems with the linter's own input: unreadable files and
 configuration.
 """
 
-from pslc.codes import Code
-from pslc.diagnostics import Severity
+from pslc.codes import Code, Severity
 
 E, W = Severity.ERROR, Severity.WARNING
 

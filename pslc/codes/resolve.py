@@ -1,7 +1,6 @@
 """PSL1xx: names, arities and the reference's semantic rule checks."""
 
-from pslc.codes import Code
-from pslc.diagnostics import Severity
+from pslc.codes import Code, Severity
 
 E, I = Severity.ERROR, Severity.INFO
 

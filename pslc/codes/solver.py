@@ -1,7 +1,6 @@
 """PSL5xx: the solver and the convex program."""
 
-from pslc.codes import Code
-from pslc.diagnostics import Severity
+from pslc.codes import Code, Severity
 
 E = Severity.ERROR
 

@@ -1,7 +1,6 @@
 """PSL0xx: syntax. The reference stops at the first of these, often without a position."""
 
-from pslc.codes import Code
-from pslc.diagnostics import Severity
+from pslc.codes import Code, Severity
 
 E = Severity.ERROR
 

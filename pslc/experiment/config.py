@@ -448,3 +448,11 @@ if __name__ == "__main__":  # pragma: no cover
 
     for p in write_presets(sys.argv[1] if len(sys.argv) > 1 else "configs"):
         print(p)
+
+
+def parse_condition(name: str) -> tuple[str, int]:
+    """``clean`` -> ("clean", 0); ``fog-3`` -> ("fog", 3)."""
+    if name == "clean":
+        return "clean", 0
+    corr, sev = name.rsplit("-", 1)
+    return corr, int(sev)

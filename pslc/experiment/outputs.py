@@ -88,7 +88,7 @@ def _mean(values) -> float:
 
 def aggregate(records: list[dict], conditions: list[str]) -> list[dict]:
     """Mean scores per condition and true class (and ``all``)."""
-    from pslc.experiment.run import parse_condition
+    from pslc.experiment.config import parse_condition
 
     out = []
     for cond in conditions:

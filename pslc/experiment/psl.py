@@ -116,17 +116,17 @@ class Rows:
         """Add one frame: ``feats`` a FrameFeatures, ``prior`` object id -> {class: score}."""
         for obj in objects:
             for reg in REGIONS:
-                self.under.append((obj.id, reg, image, _clip(feats.under[obj.id][reg])))
-            self.behind.append((obj.id, "bckgr", image, _clip(feats.behind[obj.id]["bckgr"])))
+                self.under.append((obj.id, reg, image, clip_unit(feats.under[obj.id][reg])))
+            self.behind.append((obj.id, "bckgr", image, clip_unit(feats.behind[obj.id]["bckgr"])))
             for col in COLOURS:
-                self.colour.append((obj.id, col, image, _clip(feats.colour[obj.id][col])))
+                self.colour.append((obj.id, col, image, clip_unit(feats.colour[obj.id][col])))
             for c in PSL_CLASSES:
                 self.targets.append((obj.id, c, image))
                 self.truth.append((obj.id, c, image, 1.0 if c == obj.cls else 0.0))
                 if prior is not None:
-                    self.prior.append((obj.id, c, image, _clip(prior[obj.id][c])))
+                    self.prior.append((obj.id, c, image, clip_unit(prior[obj.id][c])))
         for a, b, v in feats.distance:
-            self.distance.append((a, b, image, _clip(v)))
+            self.distance.append((a, b, image, clip_unit(v)))
 
     def database(self, truth: bool = False, prior: bool = False):
         from pslc.data.database import ObjectDatabase
@@ -182,7 +182,7 @@ class Rows:
         return out
 
 
-def _clip(v: float) -> float:
+def clip_unit(v: float) -> float:
     return round(min(1.0, max(0.0, float(v))), 4)
 
 

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from pslc.experiment.cache import Cache, code_hash, content_hash, file_hash
-from pslc.experiment.config import ExperimentConfig, dump_yaml
+from pslc.experiment.config import ExperimentConfig, dump_yaml, parse_condition
 from pslc.experiment.data import Split
 from pslc.scenes.classes import NAMES, PSL_CLASSES
 
@@ -50,14 +50,6 @@ CODE = {
                 "pslc.experiment.network"),
     "infer": _SOLVE,
 }
-
-
-def parse_condition(name: str) -> tuple[str, int]:
-    """``clean`` -> ("clean", 0); ``fog-3`` -> ("fog", 3)."""
-    if name == "clean":
-        return "clean", 0
-    corr, sev = name.rsplit("-", 1)
-    return corr, int(sev)
 
 
 # ------------------------------------------------------------------ output dir ----
@@ -426,10 +418,10 @@ def prior_rows(records: list[dict], method: str) -> list[tuple[str, str, str, fl
     """PRIOR(object, class, image) atoms from the network's scores of each object:
     ``fraction``: the fraction of its pixels predicted as the class (the network score);
     ``mean``: its mean predicted probability of the class."""
-    from pslc.experiment.psl import _clip
+    from pslc.experiment.psl import clip_unit
 
     col = "network" if method == "fraction" else "prob"
-    return [(r["object"], c, r["image"], _clip(r[f"{col}_{c}"])) for r in records
+    return [(r["object"], c, r["image"], clip_unit(r[f"{col}_{c}"])) for r in records
             for c in PSL_CLASSES]
 
 

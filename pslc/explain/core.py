@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from pslc.audit._text import (
+from pslc.ground.text import (
     binding_text,
     constraint_text,
     ground_rule_text,

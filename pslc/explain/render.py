@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from pslc._lazy import json_clean
-from pslc.audit._text import binding_text, num
+from pslc.ground.text import binding_text, num
 from pslc.explain.core import Contribution, Explanation
 
 TINY = 1e-9  # pulls and multipliers below this are solver noise: shown as 0

@@ -603,3 +603,25 @@ def _stack(parts: list[list], n: int):
         at_r, at_z = at_r + k, at_z + q
     indptr[m] = z
     return sp.csr_matrix((data, indices, indptr), shape=(m, n)), const, rule, binding
+
+
+def rule_estimates(model: ir.Model, db: ObjectDatabase) -> list[float | None]:
+    """The grounder's join-size estimate of each rule's grounding query (its size check)."""
+    ctx = _Context(model, db, GroundConfig())
+    out: list[float | None] = []
+    for r in model.rules:
+        atoms = [a for a in (r.positive if isinstance(r, ir.LogicalRule) else [t.atom for t in r.terms])
+                 if not a.is_special]
+        try:
+            rels = [ctx.relation(a) for a in atoms]
+            if isinstance(r, ir.ArithmeticRule) and r.sum_variables:
+                rels = [rel.project(tuple(v for v in rel.vars if v not in r.sum_variables)).distinct(ctx.radix)
+                        for rel in rels]
+                rels = [rel for rel in rels if rel.vars] or rels[:1]
+            est = float(estimate(rels))
+        except Exception:  # noqa: BLE001 - an estimate is best effort
+            est = None
+        if est is not None and isinstance(r, ir.ArithmeticRule) and not r.is_hard and r.comparator == "=":
+            est *= 2  # a weighted `=` grounds two hinges
+        out.append(est)
+    return out

@@ -37,7 +37,7 @@ import scipy.sparse.linalg as spla
 
 from pslc.ground.program import EQ
 from pslc.learn.config import LearnConfig
-from pslc.learn.mle import _result
+from pslc.learn.mle import learn_result
 from pslc.learn.perceptron import mirror_step, simplex
 from pslc.learn.problem import ACTIVE_TOL, LearningProblem
 from pslc.learn.result import Callback, Iteration, LearnResult
@@ -176,4 +176,4 @@ def learn_bilevel(problem: LearningProblem, config: LearnConfig, callback: Callb
             if old - loss <= cfg.tolerance * max(abs(old), 1e-12):
                 reason, converged = "converged", True
                 break
-    return _result(problem, cfg, f"bilevel-{kind}", theta0, theta, history, converged, reason, loss, t0)
+    return learn_result(problem, cfg, f"bilevel-{kind}", theta0, theta, history, converged, reason, loss, t0)

@@ -54,7 +54,7 @@ def voted_perceptron(problem: LearningProblem, config: LearnConfig,
             break
     if cfg.average and history:
         theta = avg / len(history)
-    return _result(problem, cfg, method, theta0, theta, history, converged, reason, loss, t0)
+    return learn_result(problem, cfg, method, theta0, theta, history, converged, reason, loss, t0)
 
 
 def record_step(history: list[Iteration], it: Iteration, callback: Callback | None, movement: float,
@@ -67,7 +67,7 @@ def record_step(history: list[Iteration], it: Iteration, callback: Callback | No
     return "converged" if movement <= tolerance else None
 
 
-def _result(problem, cfg, method, theta0, theta, history, converged, reason, loss, t0) -> LearnResult:
+def learn_result(problem, cfg, method, theta0, theta, history, converged, reason, loss, t0) -> LearnResult:
     return LearnResult(
         method=method, weights=problem.rule_weights(theta), initial_weights=problem.rule_weights(theta0),
         params=theta, initial_params=theta0, history=history, converged=converged, stop_reason=reason,

@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from pslc.learn.config import LearnConfig
-from pslc.learn.mle import _result, record_step
+from pslc.learn.mle import learn_result, record_step
 from pslc.learn.problem import LearningProblem
 from pslc.learn.result import Callback, Iteration, LearnResult
 
@@ -80,4 +80,4 @@ def learn_perceptron(problem: LearningProblem, config: LearnConfig,
             break
     if cfg.average and history:
         theta = avg / len(history)
-    return _result(problem, cfg, "perceptron", theta0, theta, history, converged, reason, loss, t0)
+    return learn_result(problem, cfg, "perceptron", theta0, theta, history, converged, reason, loss, t0)

@@ -12,83 +12,24 @@ from __future__ import annotations
 
 import sys
 import types
-from collections.abc import Iterable
 
-from pslc._gc import gc_paused
-from pslc.config import LintConfig, PslcConfig
-from pslc.diagnostics import Diagnostic, Severity, sort_key
 from pslc.lint.context import LintContext
-from pslc.lint.policy import apply_duplicate_policy, merged_weight
-from pslc.lint.registry import (
-    Selection,
-    all_checks,
-    check,
-    filter_diagnostics,
-    noqa_diagnostics,
-    parse_noqa,
-)
-from pslc.model import ir
-from pslc.model.schema import Schema
+from pslc.lint.engine import lint_model
+from pslc.lint.registry import check
+from pslc.model.policy import apply_duplicate_policy, merged_weight
 
 __all__ = ["LintContext", "apply_duplicate_policy", "check", "lint_model", "merged_weight"]
 
 
-def _configs(config: PslcConfig | LintConfig | None) -> tuple[PslcConfig, LintConfig]:
-    if config is None:
-        config = PslcConfig()
-    if isinstance(config, LintConfig):
-        return PslcConfig(lint=config), config
-    return config, config.lint
-
-
-def lint_model(model: ir.Model, diagnostics: Iterable[Diagnostic] = (),
-               config: PslcConfig | LintConfig | None = None, *,
-               schema: Schema | None = None) -> list[Diagnostic]:
-    """Run every selected check on a model and merge the parse/resolve diagnostics.
-
-    Args:
-        model: the resolved model of one file.
-        diagnostics: what parsing and resolving reported for the same file.
-        config: the settings (``select``, ``ignore``, ``per-file-ignores``,
-            ``duplicates``, ``weight-ratio``); defaults when ``None``.
-        schema: the declarations used to resolve the model, or ``None`` when
-            they were inferred (checks that need a schema are then skipped).
-
-    Returns:
-        The diagnostics that survive selection and ``# noqa``, sorted by position.
-    """
-    with _gc_paused():
-        return _lint_model(model, list(diagnostics), config, schema)
-
-
-_gc_paused = gc_paused
-
-
-def _lint_model(model, diagnostics, config, schema) -> list[Diagnostic]:
-    full, lint = _configs(config)
-    has_errors = any(d.severity is Severity.ERROR for d in diagnostics)
-    ctx = LintContext(model, lint, schema, has_errors)
-    selection = Selection.for_file(full, model.source.name)
-    found = diagnostics
-    for chk in all_checks():
-        if not selection.enabled(chk.code) or (chk.needs_schema and schema is None) or (
-                chk.whole_model and has_errors):
-            continue
-        found.extend(chk.func(ctx))
-    noqas = parse_noqa(model.program)
-    found.extend(noqa_diagnostics(model.program, noqas))
-    return sorted(filter_diagnostics(found, selection, noqas), key=sort_key)
-
-
 class _CallableModule(types.ModuleType):
-    """``pslc.lint`` is both this package and the facade function ``pslc.api.lint``.
+    """``pslc.lint`` is both this package and the facade function :func:`pslc.lint.files.lint`.
 
     Importing the package makes Python set the attribute ``pslc.lint`` to the
     module, which would hide the facade; calling the module forwards to it.
     """
 
     def __call__(self, *args, **kwargs):
-        from pslc.api import lint
+        from pslc.lint.files import lint
 
         return lint(*args, **kwargs)
 

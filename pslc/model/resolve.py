@@ -11,10 +11,10 @@ from pslc.model import ir
 from pslc.model.schema import Schema
 from pslc.source import Span
 from pslc.syntax import ast
-from pslc.syntax._fast import maker as _maker
+from pslc.syntax.makers import maker as _maker
 
-_VAR_NAME = re.compile(r"^[a-zA-Z]\w*$")
-_PRED_NAME = re.compile(r"^\w+$")
+_VAR_NAME = re.compile(r"^[a-zA-Z]\w*$", re.ASCII)  # the reference's lexer: ASCII only
+_PRED_NAME = re.compile(r"^\w+$", re.ASCII)
 
 _mk_ratom = _maker(ir.RAtom)
 _mk_arg = _maker(ir.Arg)
@@ -456,7 +456,7 @@ def _dnf(f) -> list[list[tuple[ast.AnyAtom, bool]]]:
     return go(f, False)
 
 
-def _atom_key(a: ir.RAtom, names: tuple[str, ...]):
+def atom_key(a: ir.RAtom, names: tuple[str, ...]):
     return (a.predicate, a.special,
             tuple((x.kind, names[x.var] if x.kind is not _CONST else x.value) for x in a.args))
 
@@ -465,14 +465,14 @@ def rule_key(rule: ir.Rule):
     """Equality as the reference's ``equals`` (weight ignored)."""
     n = rule.variables
     if isinstance(rule, ir.LogicalRule):
-        return ("L", rule.is_hard, rule.squared, frozenset(_atom_key(a, n) for a in rule.positive),
-                frozenset(_atom_key(a, n) for a in rule.negative))
+        return ("L", rule.is_hard, rule.squared, frozenset(atom_key(a, n) for a in rule.positive),
+                frozenset(atom_key(a, n) for a in rule.negative))
     # terms in order: the reference keeps `A + B = 1` and `B + A = 1` as two rules
     constant = rule.constant_value if rule.constant_value is not None else _coef_key(rule.constant)
     return ("A", rule.is_hard, rule.squared, rule.comparator, constant,
-            tuple((t.value if t.value is not None else _coef_key(t.coefficient), _atom_key(t.atom, n))
+            tuple((t.value if t.value is not None else _coef_key(t.coefficient), atom_key(t.atom, n))
                   for t in rule.terms),
-            frozenset((n[v], frozenset((_atom_key(l.atom, n), l.negated) for l in lits))
+            frozenset((n[v], frozenset((atom_key(l.atom, n), l.negated) for l in lits))
                       for v, lits in rule.filters))
 
 

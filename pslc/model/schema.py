@@ -30,7 +30,7 @@ class PredicateDecl(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    name: str = Field(pattern=r"^\w+$")
+    name: str = Field(pattern=r"^[A-Za-z0-9_]+$")  # ASCII, as the reference's lexer
     arity: int | None = Field(default=None, ge=1)
     args: list[str] | None = None
     open: bool | None = None
@@ -47,7 +47,7 @@ class PredicateDecl(BaseModel):
         if len(self.args) != self.arity:
             raise ValueError(f"`args` has {len(self.args)} names but `arity` is {self.arity}")
         for key in self.domains:
-            if key not in self.args and not (key.isdigit() and int(key) < self.arity):
+            if key not in self.args and not (key.isascii() and key.isdigit() and int(key) < self.arity):
                 raise ValueError(f"domain for unknown argument `{key}` (arguments: {self.args})")
         return self
 
@@ -129,7 +129,7 @@ def _load_json_or_yaml(path: Path, text: str):
                      line=mark.line + 1 if mark is not None else None)
 
 
-_NAME_ARITY = re.compile(r"^(\w+)/(\d+)$")
+_NAME_ARITY = re.compile(r"^(\w+)/(\d+)$", re.ASCII)  # ASCII digits only, as the reference
 
 
 def schema_from_runtime_config(raw: dict, path: Path | str) -> Schema:

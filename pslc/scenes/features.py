@@ -181,3 +181,14 @@ __all__ = [
     "under_band",
     "white_level",
 ]
+
+
+@dataclass
+class FrameResult:
+    """Objects and observed atoms of one frame."""
+
+    frame_id: str
+    objects: list[SceneObject]
+    features: FrameFeatures
+    shape: tuple[int, int]
+    meta: dict = field(default_factory=dict)

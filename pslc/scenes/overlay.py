@@ -10,7 +10,7 @@ import numpy as np
 from pslc.scenes.imageio import write_png
 
 if TYPE_CHECKING:
-    from pslc.scenes.pipeline import FrameResult
+    from pslc.scenes.features import FrameResult
 
 CLASS_COLOURS = {"ped": (255, 40, 200), "tr_sign": (0, 230, 255), "tr_signal": (255, 160, 0)}
 

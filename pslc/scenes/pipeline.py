@@ -17,7 +17,7 @@ from pslc.diagnostics import Diagnostic
 from pslc.errors import DataError, PslcError
 from pslc.scenes.config import SceneConfig
 from pslc.scenes.depth import make_depth_provider
-from pslc.scenes.features import FrameFeatures, extract_features
+from pslc.scenes.features import FrameFeatures, FrameResult, extract_features
 from pslc.scenes.frame import Frame, SceneSource
 from pslc.scenes.imageio import data_error
 from pslc.scenes.objects import SceneObject, find_objects
@@ -37,17 +37,6 @@ class Corruption:
         """A per-frame seed: the same frame gets the same corruption in every run."""
         key = f"{frame_id}:{self.name}:{self.severity}".encode()
         return (zlib.crc32(key) ^ (self.seed * 0x9E3779B1)) & 0x7FFFFFFF
-
-
-@dataclass
-class FrameResult:
-    """Objects and observed atoms of one frame."""
-
-    frame_id: str
-    objects: list[SceneObject]
-    features: FrameFeatures
-    shape: tuple[int, int]
-    meta: dict = field(default_factory=dict)
 
 
 def process_frame(frame: Frame, config: SceneConfig | None = None,

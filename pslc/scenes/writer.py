@@ -28,7 +28,7 @@ from pslc.scenes.classes import COLOURS, PSL_CLASSES, REGIONS
 from pslc.scenes.config import FeatureConfig
 
 if TYPE_CHECKING:
-    from pslc.scenes.pipeline import FrameResult
+    from pslc.scenes.features import FrameResult
 
 FILES = ("intersectionunder_obs", "intersectionbehind_obs", "distance_obs", "hascolor_obs",
          "istype_targets", "istype_truth")
@@ -84,7 +84,7 @@ def write_psl_data(results: Iterable[FrameResult], outdir: str | Path,
     """Write the PSL data directory for the given frame results.
 
     Args:
-        results: :class:`~pslc.scenes.pipeline.FrameResult` of each frame, in order.
+        results: :class:`~pslc.scenes.features.FrameResult` of each frame, in order.
         outdir: Directory to write (created; must be empty unless ``force``).
         config: Feature settings (``write_zeros``).
         meta: Extra facts for ``meta.json``.

@@ -36,7 +36,7 @@ from pslc.diagnostics import Diagnostic
 from pslc.errors import ParseError
 from pslc.source import SourceFile, Span
 from pslc.syntax import ast
-from pslc.syntax._fast import maker as _maker
+from pslc.syntax.makers import maker as _maker
 from pslc.syntax.grammar import parser as _parser
 
 _READABLE = {
@@ -68,7 +68,7 @@ class _Failure(Exception):
         return Diagnostic(self.code, self.message, source=source, span=self.span, help=self.help, label=self.label)
 
 
-# Fast constructors (same objects as the dataclasses' own __init__, see _fast.py).
+# Fast constructors (same objects as the dataclasses' own __init__, see makers.py).
 _mk_span = _maker(Span)
 _mk_var = _maker(ast.Variable)
 _mk_const = _maker(ast.Constant)
@@ -152,6 +152,8 @@ def _noncapturing(regex: str) -> str | None:
 class _LexSpec:
     """The lexer, derived from the grammar's terminals (lark's order and priorities)."""
 
+    memo_limit = 500_000  # token texts remembered by :meth:`code_of` (then it starts again)
+
     def __init__(self):
         lexer = _parser().parser.lexer
         lexer.scanner  # noqa: B018 - builds lark's callbacks (keyword-in-regex terminals)
@@ -193,7 +195,7 @@ class _LexSpec:
         c = self.code_memo.get(value)
         if c is None:
             c = self.code[self.classify_re.match(value).lastgroup]
-            if len(self.code_memo) > 500_000:
+            if len(self.code_memo) > self.memo_limit:
                 self.code_memo.clear()
             self.code_memo[value] = c
         return c
@@ -353,11 +355,46 @@ class _Tokens:
 def _lex(source: SourceFile, diags: list[Diagnostic], comments: list[ast.Comment]) -> _Tokens:
     spec = _spec()
     text = source.text
-    if spec.splitter is not None:
-        toks = _lex_fast(spec, text, comments)
-        if toks is not None:
-            return toks
-    return _lex_slow(spec, source, diags, comments)
+    toks = _lex_fast(spec, text, comments) if spec.splitter is not None else None
+    if toks is None:
+        toks = _lex_slow(spec, source, diags, comments)
+    return _join_spaced(spec, toks)
+
+
+# Two-character operators the reference's lexer reads as two tokens, so that a space
+# (or a comment) may stand between them: `& &`, `| |`, `= =`, `! =`, `~ =`.
+_SPACED = {("&", "&"): ("AND", "&&"), ("|", "|"): ("OR", "||"), ("=", "="): ("TERM_OPERATOR", "=="),
+           ("!", "="): ("TERM_OPERATOR", "!="), ("~", "="): ("TERM_OPERATOR", "~=")}
+
+
+def _join_spaced(spec: _LexSpec, toks: _Tokens) -> _Tokens:
+    """``toks`` with each spaced two-token operator joined into the one-token spelling."""
+    c = spec.code
+    pairs = re.escape(c["AND"] * 2) + "|" + re.escape(c["OR"] * 2) + "|" + \
+        re.escape(c["RELATION"] * 2) + "|" + re.escape(c["NOT"] + c["RELATION"])
+    code, V = toks.code, toks.values
+    found = [m.start() for m in re.finditer(f"(?=({pairs}))", code)]
+    found = [i for i in found if (V[i], V[i + 1]) in _SPACED]
+    if not found:
+        return toks
+    values, starts, ends, types = [], [], [], []
+    S, E = toks.starts, toks.ends
+    i, n, joined = 0, len(V), set(found)
+    while i < n:
+        if i in joined and i + 1 < n:
+            name, value = _SPACED[(V[i], V[i + 1])]
+            values.append(value)
+            starts.append(S[i])
+            ends.append(E[i + 1])
+            types.append(c[name])
+            i += 2  # in `& & &` the third `&` stays on its own (an error, as in the reference)
+            continue
+        values.append(V[i])
+        starts.append(S[i])
+        ends.append(E[i])
+        types.append(code[i])
+        i += 1
+    return _Tokens(values, starts, ends, "".join(types))
 
 
 def _lex_fast(spec: _LexSpec, text: str, comments: list) -> _Tokens | None:
@@ -373,12 +410,8 @@ def _lex_fast(spec: _LexSpec, text: str, comments: list) -> _Tokens | None:
     memo = spec.code_memo
     try:
         code = "".join(map(memo.get, values))
-    except TypeError:  # values not seen before
-        code_of = spec.code_of
-        for v in values:
-            if v not in memo:
-                code_of(v)
-        code = "".join(map(memo.get, values))
+    except TypeError:  # values not seen before (code_of may clear the memo as it fills)
+        code = "".join(map(spec.code_of, values))
     if spec.comment_re is not None and spec.comment_re.search(code):
         idx = [m.start() for m in spec.comment_re.finditer(code)]
         for i in idx:

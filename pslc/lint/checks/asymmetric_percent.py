@@ -8,7 +8,7 @@ from pslc.diagnostics import Label
 from pslc.lint.context import LintContext
 from pslc.lint.registry import check
 from pslc.model import ir
-from pslc.model.resolve import _atom_key, rule_key
+from pslc.model.resolve import atom_key, rule_key
 from pslc.source import Span
 
 
@@ -29,7 +29,7 @@ def symmetric(rule: ir.Rule, a: int, b: int, drop: ir.RAtom | None = None) -> bo
         swapped[a], swapped[b] = swapped[b], swapped[a]
         for atoms in (rule.positive, rule.negative):
             atoms = [x for x in atoms if x is not drop]
-            if {_atom_key(x, names) for x in atoms} != {_atom_key(x, swapped) for x in atoms}:
+            if {atom_key(x, names) for x in atoms} != {atom_key(x, swapped) for x in atoms}:
                 return False
         return True
     base = _without(rule, drop) if drop is not None else rule

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pslc.diagnostics import Label
 from pslc.lint.context import LintContext
-from pslc.lint.policy import merged_weight
+from pslc.model.policy import merged_weight
 from pslc.lint.registry import check
 from pslc.source import Span
 from pslc.syntax import ast

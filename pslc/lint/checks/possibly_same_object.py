@@ -8,7 +8,7 @@ from pslc.diagnostics import Label
 from pslc.lint.context import LintContext
 from pslc.lint.registry import check
 from pslc.model import ir
-from pslc.syntax._fast import maker
+from pslc.syntax.makers import maker
 
 _CONST = ir.ArgKind.CONST
 _mk_label = maker(Label)

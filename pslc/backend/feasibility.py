@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from pslc.audit._text import (
+from pslc.ground.text import (
     binding_text,
     constraint_text,
     ground_rule_text,
