@@ -35,8 +35,13 @@ def lint_source(source: SourceFile, schema: SchemaArg = None,
     source whose declarations take part (see :func:`pslc.front.front_end`)."""
     cfg = _config_for(config, rules_path)
     with gc_paused():  # over the whole run; the model is freed (by reference counting) before it resumes
-        fe = front_end(source, schema=schema, rules_path=rules_path, data=data)
-        return lint_model(fe.model, fe.diagnostics, cfg, schema=fe.declarations)
+        return _lint_front(source, schema, cfg, rules_path, data)
+
+
+def _lint_front(source: SourceFile, schema: SchemaArg, cfg: PslcConfig, rules_path: str | None,
+                data) -> list[Diagnostic]:
+    fe = front_end(source, schema=schema, rules_path=rules_path, data=data)
+    return lint_model(fe.model, fe.diagnostics, cfg, schema=fe.declarations)
 
 
 def lint_text(text: str, path: str | None = None, schema: SchemaArg = None,
