@@ -20,7 +20,6 @@ FUNCTION_LINES = 120
 # entry is no longer needed, so the list only shrinks). Keep it empty where possible.
 KNOWN_LONG_MODULES = {
     "pslc.audit.symbolic",
-    "pslc.syntax.parse",
 }
 KNOWN_LONG_FUNCTIONS = {
     "pslc.data.config.read_runtime_config",

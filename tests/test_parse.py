@@ -12,6 +12,7 @@ import pytest
 from pslc.errors import ParseError
 from pslc.source import SourceFile, Span
 from pslc.syntax import ast
+from pslc.syntax import diagnose, lexer, shapes
 from pslc.syntax import parse as P
 from pslc.syntax.grammar import OPTIONS, grammar_text, parser
 from pslc.syntax.parse import parse, parse_source
@@ -324,23 +325,24 @@ def test_driver_matches_lark_trees():
     gen = pytest.importorskip("gen_rules", reason="benchmarks/ not on the path")
     text = gen.generate(300, seed=11)
     source = SourceFile("g", text)
-    toks = P._lex(source, [], [])
-    shape, ks, ke = P._fold_atoms(toks)
-    cuts = P._chunk_bounds(shape, ks, toks)
+    toks = lexer.lex(source, [], [])
+    shape, ks, ke = shapes.fold_atoms(toks)
+    cuts = shapes.chunk_bounds(shape, ks, toks)
+    cache = shapes.ShapeCache()
     for a, b in zip(cuts, cuts[1:]):
-        mine = P._parse_shape(shape, a, b, ks, ke, toks)
-        tree, err, _ = P._parse_chunk(source, toks.lark(ks[a], ke[b - 1] + 1))
+        mine = P.parse_shape(shape[a:b], cache)
+        tree, err, _ = diagnose.parse_chunk(source, toks.lark(ks[a], ke[b - 1] + 1))
         assert err is None
-        assert mine == P._shape_skeleton(tree, shape, a, b, ks, ke, toks)
+        assert mine == shapes.shape_skeleton(tree, shape, a, b, ks, ke, toks)
 
 
 def test_fast_and_slow_lexers_agree():
     gen = pytest.importorskip("gen_rules", reason="benchmarks/ not on the path")
     text = gen.generate(200, seed=3) + "\n/* c */ # x\n1: A(X) >> B(X) // y\n"
-    spec = P._spec()
+    spec = lexer.lex_spec()
     fast_comments, slow_comments = [], []
-    fast = P._lex_fast(spec, text, fast_comments)
-    slow = P._lex_slow(spec, SourceFile("t", text), [], slow_comments)
+    fast = lexer.lex_fast(spec, text, fast_comments)
+    slow = lexer.lex_slow(spec, SourceFile("t", text), [], slow_comments)
     assert fast is not None
     assert (fast.values, fast.starts, fast.ends, fast.code) == (
         slow.values, slow.starts, slow.ends, slow.code)

@@ -17,10 +17,10 @@ from pslc.diagnostics import Diagnostic
 from pslc.errors import DataError, PslcError
 from pslc.scenes.config import SceneConfig
 from pslc.scenes.depth import make_depth_provider
-from pslc.scenes.features import FrameFeatures, FrameResult, extract_features
+from pslc.scenes.features import FrameResult, extract_features
 from pslc.scenes.frame import Frame, SceneSource
 from pslc.scenes.imageio import data_error
-from pslc.scenes.objects import SceneObject, find_objects
+from pslc.scenes.objects import find_objects
 from pslc.scenes.segmentation import Segmentation, ground_truth, load_prediction
 
 

@@ -10,6 +10,10 @@ from pathlib import Path
 
 GRAMMAR_NAME = "grammar/psl.lark"
 
+#: the lark versions whose internals :func:`basic_lexer` and :func:`lalr_table` are tested
+#: with (pyproject.toml pins the same range; tests/test_parse.py fails loudly outside it)
+LARK_TESTED = ((1, 1, 9), (1, 4))
+
 
 def grammar_path() -> Path:
     """The grammar file: the wheel's copy, or the checkout's ``grammar/psl.lark``."""
@@ -61,3 +65,50 @@ def parser():
     import lark
 
     return lark.Lark(grammar_text(), source_path=GRAMMAR_NAME, cache=cache_file() or False, **OPTIONS)
+
+
+lark_parser = parser
+
+
+class LarkInternalsChanged(RuntimeError):
+    """lark no longer has the internals the fast lexer and the LALR driver read."""
+
+
+def _internals_error(what: str, e: Exception) -> LarkInternalsChanged:
+    import lark
+
+    lo, hi = LARK_TESTED
+    return LarkInternalsChanged(
+        f"lark {lark.__version__} has no {what} ({type(e).__name__}: {e}); pslc is tested with lark "
+        f">={'.'.join(map(str, lo))},<{'.'.join(map(str, hi))}: install a version in that range")
+
+
+def basic_lexer():
+    """lark's basic lexer for the grammar and its regex flags.
+
+    This and :func:`lalr_table` are the only places that read lark internals (there is
+    no public API for the terminals in the order the basic lexer tries them, nor for the
+    LALR table). Both have been stable across lark 1.x; the tested range is pinned.
+    """
+    p = parser()
+    try:
+        lexer = p.parser.lexer
+        lexer.scanner  # noqa: B018 - builds lark's callbacks (keyword-in-regex terminals)
+        lexer.terminals, lexer.ignore_types, lexer.callback  # noqa: B018 - what the lexer reads
+        return lexer, p.lexer_conf.g_regex_flags
+    except AttributeError as e:
+        raise _internals_error("basic lexer where pslc reads it", e) from None
+
+
+def lalr_table():
+    """``(parse_table, Shift, rules)``: lark's LALR table for the grammar, the class of its
+    shift actions and the grammar's rules (see :func:`basic_lexer`)."""
+    p = parser()
+    try:
+        from lark.parsers.lalr_analysis import Shift
+
+        table = p.parser.parser.parser.parse_table
+        table.states, table.start_states, table.end_states  # noqa: B018 - what the driver reads
+        return table, Shift, p.rules
+    except (ImportError, AttributeError) as e:
+        raise _internals_error("LALR parse table where pslc reads it", e) from None

@@ -14,6 +14,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Callable
 
+from pslc.source import Span
+from pslc.syntax import ast
+
 
 def maker(cls: type) -> Callable[..., Any]:
     fields = [f for f in dataclasses.fields(cls) if f.init]
@@ -50,3 +53,25 @@ def maker(cls: type) -> Callable[..., Any]:
     make = env["make"]
     make.__name__ = f"make_{cls.__name__}"
     return make
+
+
+# The makers of the nodes the parser builds (same objects as the dataclasses' own __init__).
+mk_span = maker(Span)
+mk_var = maker(ast.Variable)
+mk_const = maker(ast.Constant)
+mk_sumvar = maker(ast.SumVariable)
+mk_atom = maker(ast.Atom)
+mk_special = maker(ast.SpecialAtom)
+mk_literal = maker(ast.Literal)
+mk_number = maker(ast.Number)
+mk_logical = maker(ast.LogicalRule)
+mk_comment = maker(ast.Comment)
+mk_cardinality = maker(ast.Cardinality)
+mk_minmax = maker(ast.MinMax)
+mk_binarycoefficient = maker(ast.BinaryCoefficient)
+mk_summand = maker(ast.Summand)
+mk_filter = maker(ast.Filter)
+mk_filterand = maker(ast.FilterAnd)
+mk_filteror = maker(ast.FilterOr)
+mk_filternot = maker(ast.FilterNot)
+mk_arithmeticrule = maker(ast.ArithmeticRule)

@@ -1,0 +1,123 @@
+"""Skeleton queries and logical plans: a logical rule's skeleton walked once per shape."""
+
+from __future__ import annotations
+
+from pslc.syntax.lexer import CODE_CHARS
+from pslc.syntax.shapes import ATOM_KIND
+
+
+def node_kind(node) -> str | None:
+    return node[0] if type(node) is tuple else None
+
+
+def has_kind(node, kinds) -> bool:
+    if type(node) is not tuple:
+        return False
+    if node[0] in kinds:
+        return True
+    return any(has_kind(c, kinds) for c in node[3:])
+
+
+ATOMIC = ("atom", "special_atom")
+COMPOUND = ("and_", "or_", "implies", "implied_by")
+
+
+def is_compound(node) -> bool:
+    k = node_kind(node)
+    return k in COMPOUND or (k == "paren" and is_compound(node[3]))
+
+
+def has_atom(node) -> bool:
+    return has_kind(node, ATOMIC)
+
+
+# ----------------------------------------------------------- logical plans ----
+# A logical rule's skeleton, walked once per shape into a flat plan: the rule is then
+# built by a loop instead of a recursive walk. A plan exists only where the walk
+# cannot fail (the shape is a well-formed logical rule); a failure that depends on
+# the tokens (`+X` in a logical atom) is raised by the same atom, in the same order.
+class _NoPlan(Exception):
+    pass
+
+
+def logical_plan(node, shape: str):
+    """``(weight, body, head, head_first, arrow, exponent, first, last)`` or ``None``."""
+    try:
+        return _plan_rule(node, shape)
+    except _NoPlan:
+        return None
+
+
+def _plan_rule(node, shape: str):
+    kind = node[0]
+    kids = node[3:]
+    if kind == "weighted_rule":
+        sn = kids[0][3]
+        weight = (sn[1], sn[2], tuple(sn[3:]))
+        expr, rest = kids[1], kids[2:]
+    elif kind == "hard_rule":
+        weight, expr, rest = None, kids[0], kids[2:]
+    else:
+        raise _NoPlan()
+    exponent = None
+    for k in rest:
+        if type(k) is not int:
+            raise _NoPlan()  # a filter: the generic builder reports it
+        if shape[k] == CODE_CHARS["EXPONENT"]:
+            exponent = k
+    ek = node_kind(expr)
+    head_first = False
+    arrow = None
+    if ek == "implies":
+        body, head, arrow = _plan_conj(expr[3]), _plan_disj(expr[5]), expr[4]
+    elif ek == "implied_by":
+        head, body, arrow = _plan_disj(expr[3]), _plan_conj(expr[5]), expr[4]
+        head_first = True
+    elif ek == "relation" or (ek == "and_" and not has_kind(expr, ("or_",))):
+        raise _NoPlan()
+    else:
+        body, head = (), _plan_disj(expr)
+    return (weight, body, head, head_first, arrow, exponent, node[1], node[2])
+
+
+def _plan_conj(node) -> tuple:
+    kind = node_kind(node)
+    if kind == "and_":
+        return _plan_conj(node[3]) + _plan_conj(node[5])
+    if kind == "paren" and is_compound(node[3]):
+        return _plan_conj(node[3])
+    if kind in ("or_", "implies", "implied_by"):
+        raise _NoPlan()
+    return (_plan_literal(node),)
+
+
+def _plan_disj(node) -> tuple:
+    kind = node_kind(node)
+    if kind == "or_":
+        return _plan_disj(node[3]) + _plan_disj(node[5])
+    if kind == "paren" and is_compound(node[3]):
+        return _plan_disj(node[3])
+    if kind in ("and_", "implies", "implied_by"):
+        raise _NoPlan()
+    return (_plan_literal(node),)
+
+
+def _plan_literal(node) -> tuple:
+    lo = node[1]
+    negations = 0
+    while True:
+        kind = node_kind(node)
+        if kind == "negation":
+            negations += 1
+            node = node[4]
+        elif kind == "paren":
+            if negations and is_compound(node[3]):
+                raise _NoPlan()
+            node = node[3]
+        else:
+            break
+    if kind == ATOM_KIND:
+        return (True, node[1], negations, lo)
+    if kind == "special_atom":
+        return (False, node, negations, lo)
+    raise _NoPlan()

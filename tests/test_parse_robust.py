@@ -1,0 +1,133 @@
+"""Regressions of the lexer and parser on unusual but valid input (issues 12 §3 and 13)."""
+
+from __future__ import annotations
+
+import pytest
+
+import pslc
+from pslc.api import lint_text
+from pslc.source import SourceFile
+from pslc.syntax import lexer
+from pslc.syntax.parse import parse, parse_source
+from pslc.syntax.unparse import format_text
+
+
+def errors(text: str) -> list[str]:
+    return [d.code for d in lint_text(text) if d.severity.value == "error"]
+
+
+# ------------------------------------------------------------ spaced operators ----
+@pytest.mark.parametrize("spaced, usual", [
+    ("1: A(X) & & C(X) >> B(X)", "1: A(X) & C(X) >> B(X)\n"),
+    ("1: A(X) && C(X) >> B(X)", "1: A(X) & C(X) >> B(X)\n"),
+    ("1: A(X) >> B(X) | | C(X)", "1: A(X) >> B(X) | C(X)\n"),
+    ("1: A(X) & /* c */ & C(X) >> B(X)", "/* c */\n1: A(X) & C(X) >> B(X)\n"),
+    ("1: A(X) & A(Y) & (X = = Y) >> B(X)", "1: A(X) & A(Y) & (X == Y) >> B(X)\n"),
+    ("1: A(X) & A(Y) & (X ! = Y) >> B(X)", "1: A(X) & A(Y) & (X != Y) >> B(X)\n"),
+    ("1: A(X) & A(Y) & (X ~ = Y) >> B(X)", "1: A(X) & A(Y) & (X != Y) >> B(X)\n"),
+    ("B(+X) <= 1 . {X: A(X) | | C(X)}", "B(+X) <= 1 . {X: A(X) | C(X)}\n"),
+])
+def test_spaced_operators_are_accepted_and_formatted_the_usual_way(spaced, usual):
+    assert errors(spaced) == []
+    assert format_text(spaced) == usual
+    assert format_text(usual) == usual and len(parse(spaced).rules) == 1
+
+
+def test_spaced_operator_spans_cover_both_characters():
+    program = parse("1: A(X) & A(Y) & (X ! = Y) >> B(X)")
+    special = next(lit.atom for lit in program.rules[0].body if isinstance(lit.atom, pslc.syntax.ast.SpecialAtom))
+    assert special.op == "!="
+
+
+@pytest.mark.parametrize("text", ["1: A(X) & & & C(X) >> B(X)", "1: A(X) &&& C(X) >> B(X)",
+                                  "1: A(X) & A(Y) & (X = = = Y) >> B(X)"])
+def test_three_characters_are_still_an_error(text):
+    assert "PSL001" in errors(text) or "PSL011" in errors(text)
+
+
+# ------------------------------------------------------------------- line ends ----
+def test_a_lone_carriage_return_ends_a_line_comment():
+    text = "0.5: A(X) >> B(X) // c\r1: B(X) >> C(X)\r2: C(X) >> D(X)\r"
+    assert len(parse(text).rules) == 3
+    assert len(pslc.load_model_text(text).rules) == 3
+    assert format_text(text) == "0.5: A(X) >> B(X)  // c\n1: B(X) >> C(X)\n2: C(X) >> D(X)\n"
+
+
+def test_a_lone_carriage_return_counts_as_a_line_for_positions(tmp_path):
+    f = tmp_path / "cr.psl"
+    f.write_bytes(b"1: A(X) >> B(X)\r1: A(X) >> \r")
+    diags = pslc.lint(f)
+    bad = [d for d in diags if d.severity.value == "error"]
+    assert bad and bad[0].location()[0] == 2
+    src = SourceFile("x", "a\rb\r\nc\nd")
+    assert [src.line_text(i) for i in (1, 2, 3, 4)] == ["a", "b", "c", "d"]
+    assert src.line_col(2) == (2, 1) and src.line_col(5) == (3, 1)
+
+
+# ---------------------------------------------------------------------- digits ----
+@pytest.mark.parametrize("text", ["\u0661: A(X) >> B(X)", "\uff11: A(X) >> B(X)",
+                                  "1: A(X) >> B(X) ^\uff12", "1: A(X\u0661) >> B(X\u0661)"])
+def test_only_ascii_digits_are_digits(text):
+    assert "PSL004" in errors(text)
+
+
+def test_schema_arities_take_ascii_digits_only():
+    from pslc.errors import ConfigError
+    from pslc.model.schema import schema_from_runtime_config
+
+    with pytest.raises(ConfigError):
+        schema_from_runtime_config({"predicates": {"Knows/\u0662": {}}}, "c.json")
+    assert schema_from_runtime_config({"predicates": {"Knows/2": {}}}, "c.json").get("KNOWS").arity == 2
+
+
+# ------------------------------------------------------------------ token memo ----
+def test_the_token_memo_may_fill_up_in_the_middle_of_a_text(monkeypatch):
+    spec = lexer.lex_spec()
+    monkeypatch.setattr(spec, "memo_limit", 50)
+    spec.code_memo.clear()
+    text = "".join(f"1: A(X, 'c{i}') >> B(X)\n" for i in range(400))
+    program, diags = parse_source(SourceFile("<memo>", text))
+    assert not diags and len(program.rules) == 400
+    assert program.rules[399].body[0].atom.args[1].value == "c399"
+    assert len(spec.code_memo) <= 51
+
+
+# ------------------------------------------------------------------- long lines ----
+def test_many_rules_on_one_line_parse_like_separate_lines():
+    one = " ".join(f"1: A(X, 'c{i}') >> B(X)" for i in range(3000))
+    many = "\n".join(f"1: A(X, 'c{i}') >> B(X)" for i in range(3000))
+    assert errors(one) == []
+    assert len(parse(one).rules) == len(parse(many).rules) == 3000
+
+
+# --------------------------------------------------------------- lark internals ----
+def test_lark_is_in_the_tested_range_and_has_what_pslc_reads():
+    """Fails loudly on a lark upgrade that moves the internals the lexer and driver read."""
+    import re
+
+    import lark
+
+    from pslc.syntax import shapes
+    from pslc.syntax.grammar import LARK_TESTED, basic_lexer, lalr_table
+
+    version = tuple(int(x) for x in re.findall(r"\d+", lark.__version__)[:3])
+    lo, hi = LARK_TESTED
+    assert lo <= version < hi, f"lark {lark.__version__} is outside the tested range {LARK_TESTED}"
+    lexer_, flags = basic_lexer()
+    assert lexer_.terminals and isinstance(flags, int)
+    table, shift, rules = lalr_table()
+    assert table.states and "start" in table.start_states and rules
+    assert shapes.driver() is not None
+
+
+def test_without_the_driver_lark_parses_every_chunk_the_same(monkeypatch):
+    from pslc.syntax import parse as P
+    from pslc.syntax import shapes
+
+    text = "1: A(X) >> B(X) ^2\nA(X) + B(X) <= 1 .\nB(+X) = 1 . {X: C(X)}\n1: A(X) & & C(X) >> B(X)\n"
+    P.clear_cache()
+    fast = parse(text)
+    monkeypatch.setattr(P, "driver", lambda: None)
+    P.clear_cache()
+    assert parse(text) == fast
+    assert shapes.driver() is not None
