@@ -158,17 +158,32 @@ def render_concise(d: Diagnostic) -> str:
     return f"{where}: {d.code} {sev}{d.message}"
 
 
+_LONG_LINE = 200   # a source line longer than this is shown as a window around the span
+_CONTEXT = 60      # characters shown either side of the span in such a window
+
+
 def _excerpt(source: SourceFile, span: Span, marker: str, label: str) -> list[tuple[int, str, str]]:
-    """Lines of ``span`` with their caret rows: (line number, text, carets)."""
+    """Lines of ``span`` with their caret rows: (line number, text, carets). A long line
+    is cut to a window around the span (so that many diagnostics on one line of a large
+    file cost no more than on many short lines)."""
     l0, c0 = source.line_col(span.start)
     l1, c1 = source.line_col(span.end)
     rows = []
     for ln in range(l0, l1 + 1):
-        text = source.line_text(ln).expandtabs(1)
+        lo, hi = source.line_bounds(ln)
         start = c0 if ln == l0 else 1
-        end = c1 if ln == l1 else len(text) + 1
+        end = c1 if ln == l1 else hi - lo + 1
+        cut = 0
+        prefix = suffix = ""
+        if hi - lo > _LONG_LINE:
+            cut = max(0, start - 1 - _CONTEXT)
+            stop = min(hi - lo, max(end - 1, start) + _CONTEXT)
+            prefix = "…" if cut > 0 else ""
+            suffix = "…" if stop < hi - lo else ""
+            hi = lo + stop
+        text = prefix + source.text[lo + cut:hi].rstrip("\r\n").expandtabs(1) + suffix
         width = max(1, end - start)
-        carets = " " * (start - 1) + marker * width
+        carets = " " * (start - 1 - cut + len(prefix)) + marker * width
         if ln == l1 and label:
             carets += " " + label
         rows.append((ln, text, carets))
@@ -195,13 +210,13 @@ def render_full(d: Diagnostic) -> str:
     out.append(f"{' ' * gutter}--> {where}")
     if rows:
         out.append(f"{' ' * gutter} |")
-        seen: dict[int, int] = {}
+        seen: dict[tuple[int, str], int] = {}
         merged: list[tuple[int, str, list[str]]] = []
         for ln, text, carets in sorted(rows, key=lambda r: r[0]):
-            if ln in seen:
-                merged[seen[ln]][2].append(carets)
+            if (ln, text) in seen:  # one line (or one window of a long line) shown once
+                merged[seen[ln, text]][2].append(carets)
             else:
-                seen[ln] = len(merged)
+                seen[ln, text] = len(merged)
                 merged.append((ln, text, [carets]))
         prev = None
         for ln, text, carets_list in merged:

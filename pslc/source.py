@@ -57,6 +57,14 @@ class SourceFile:
             return self.text[start:self._line_starts[line]].rstrip("\r\n")
         return self.text[start:]
 
+    def line_bounds(self, line: int) -> tuple[int, int]:
+        """``[start, end)`` offsets of a 1-based line, its line end included."""
+        if line < 1 or line > len(self._line_starts):
+            return len(self.text), len(self.text)
+        start = self._line_starts[line - 1]
+        end = self._line_starts[line] if line < len(self._line_starts) else len(self.text)
+        return start, end
+
     @property
     def n_lines(self) -> int:
         return len(self._line_starts)

@@ -131,3 +131,18 @@ def test_without_the_driver_lark_parses_every_chunk_the_same(monkeypatch):
     P.clear_cache()
     assert parse(text) == fast
     assert shapes.driver() is not None
+
+
+def test_diagnostics_on_one_long_line_show_a_window_of_it(tmp_path, capsys):
+    """Issue 13 #15: each diagnostic printed the whole (10 MB) line: quadratic output."""
+    from pslc.cli import main
+
+    n = 2000
+    f = tmp_path / "one.psl"
+    f.write_text(" ".join(f"1: A(X, Y{i}) >> B(X)" for i in range(n)) + "\n")
+    assert main(["lint", str(f)]) == 0
+    out = capsys.readouterr()
+    text = out.out + out.err
+    assert text.count("PSL201") == n
+    assert len(text) < 600 * n  # a window per diagnostic, not the whole line
+    assert "1: A(X, Y1999) >> B(X)" in text and "…" in text
