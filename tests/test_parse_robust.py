@@ -146,3 +146,45 @@ def test_diagnostics_on_one_long_line_show_a_window_of_it(tmp_path, capsys):
     assert text.count("PSL201") == n
     assert len(text) < 600 * n  # a window per diagnostic, not the whole line
     assert "1: A(X, Y1999) >> B(X)" in text and "…" in text
+
+
+# ------------------------------------------------------------------- recursion ----
+def _chain(op: str, n: int) -> str:
+    return f" {op} ".join(f"A{i % 50}(X)" for i in range(n))
+
+
+def test_a_100k_atom_rule_parses():
+    program = parse("1: " + _chain("&", 100_000) + " >> B(X)")
+    assert len(program.rules[0].body) == 100_000
+    program = parse(_chain("+", 100_000) + " <= 1 .")
+    assert len(program.rules[0].lhs) == 100_000
+
+
+@pytest.mark.parametrize("text", [
+    "1: " + _chain("&", 5_000) + " >> B(X)",
+    "1: A(X) >> " + _chain("|", 5_000),
+    _chain("+", 5_000) + " <= 1 .",
+    "1: " + "(" * 10_000 + "A(X)" + ")" * 10_000 + " >> B(X)",
+    "(" * 10_000 + "A(X)" + ")" * 10_000 + " <= 1 .",
+])
+def test_long_and_deep_rules_lint_and_format(text):
+    assert errors(text) == []
+    assert len(pslc.load_model_text(text).rules) == 1
+    assert format_text(format_text(text)) == format_text(text)
+
+
+@pytest.mark.parametrize("text", [
+    "1: " + "(" * 10_000 + "A(X)" + ")" * 9_999 + " >> B(X)",
+    "1: " + _chain("&", 5_000) + " >> ",
+    "1: " + _chain("&", 5_000) + " >> B(X) = 2\nB(X) >> C(X) .",  # the lark path (juxtaposition)
+])
+def test_long_and_deep_broken_rules_get_positioned_errors(text):
+    diags = [d for d in lint_text(text) if d.severity.value == "error"]
+    assert diags and all(d.location()[0] is not None for d in diags)
+
+
+def test_a_filter_too_deep_is_a_positioned_error():
+    text = "B(+X) <= 1 . {X: " + _chain("&", 2_000) + "}"
+    diags = [d for d in lint_text(text) if d.severity.value == "error"]
+    assert [d.code for d in diags] == ["PSL018"] and diags[0].location()[:2] == (1, 14)
+    assert errors("B(+X) <= 1 . {X: " + _chain("&", 150) + "}") == []

@@ -22,6 +22,22 @@ from pslc.syntax.plans import ATOMIC, has_atom, node_kind
 from pslc.syntax.shapes import ATOM_KIND
 
 
+#: the deepest filter formula read (the AST keeps a filter's `&`/`|` binary, as the
+#: reference does, so a chain of N operators nests N deep)
+FILTER_DEPTH_MAX = 200
+
+
+def _depth(node) -> int:
+    deepest = 0
+    stack = [(node, 1)]
+    while stack:
+        node, d = stack.pop()
+        if type(node) is tuple:
+            deepest = max(deepest, d)
+            stack.extend((c, d + 1) for c in node[3:])
+    return deepest
+
+
 class Builder(RuleBuilder):
     """Turns rule skeletons into AST rules, raising :class:`~pslc.syntax.builder.Failure`."""
 
@@ -95,16 +111,30 @@ class Builder(RuleBuilder):
         return tuple(out)
 
     def _flatten_sum(self, node, sign: int, out: list, groups: list, group: int, gsign: int) -> None:
-        kind = node_kind(node)
-        if kind in ("plus", "minus"):
-            self._flatten_sum(node[3], sign, out, groups, group, gsign)
-            self._flatten_sum(node[5], sign if kind == "plus" else -sign, out, groups, group, gsign)
-        elif kind == "paren" and has_atom(node[3]) and node_kind(node[3]) not in ATOMIC:
-            # `( linear expression )` as an operand: its own group for the greedy rules
-            groups[0] += 1
-            self._flatten_sum(node[3], sign, out, groups, groups[0], sign)
-        else:
-            out.append((sign, node, group, gsign))
+        stack = [(node, sign, group, gsign)]  # iterative, left to right: a sum may be long
+        while stack:
+            node, sign, group, gsign = stack.pop()
+            kind = node_kind(node)
+            if kind in ("plus", "minus"):
+                stack.append((node[5], sign if kind == "plus" else -sign, group, gsign))
+                stack.append((node[3], sign, group, gsign))
+            elif kind == "paren" and node_kind(node[3]) == "paren":
+                # `((...))`: each level whose content has atoms is a group of its own (as one
+                # level at a time would give), found without rescanning the content per level
+                inner, levels = node, 0
+                while node_kind(inner[3]) == "paren":
+                    inner, levels = inner[3], levels + 1
+                if not has_atom(inner[3]):
+                    out.append((sign, node, group, gsign))
+                    continue
+                groups[0] += levels
+                stack.append((inner, sign, groups[0], sign))
+            elif kind == "paren" and has_atom(node[3]) and node_kind(node[3]) not in ATOMIC:
+                # `( linear expression )` as an operand: its own group for the greedy rules
+                groups[0] += 1
+                stack.append((node[3], sign, groups[0], sign))
+            else:
+                out.append((sign, node, group, gsign))
 
     def product(self, node):
         """(coefficient, atom | None, coefficient written before the atom?, span, divisor):
@@ -237,6 +267,10 @@ class Builder(RuleBuilder):
     # -- filters ----------------------------------------------------------------
     def filter(self, node) -> ast.Filter:
         var = node[3]
+        if _depth(node[4]) > FILTER_DEPTH_MAX:
+            raise Failure("PSL018", f"filter nested deeper than {FILTER_DEPTH_MAX} levels", self.span(node),
+                          help="a filter is a short formula; observe the combined condition as one "
+                               "predicate and filter on it")
         formula = self.filter_formula(node[4])
         return mk_filter(self.value(var), self.span(var), formula, self.span(node))
 

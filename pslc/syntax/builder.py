@@ -231,23 +231,26 @@ class RuleBuilder:
         return tuple(out)
 
     def _conj(self, node, out: list) -> None:
-        kind = node_kind(node)
-        if kind == "and_":
-            self._conj(node[3], out)
-            self._conj(node[5], out)
-            return
-        if kind == "paren" and is_compound(node[3]):
-            self._conj(node[3], out)
-            return
-        if kind == "or_":
-            raise Failure("PSL003", "`|` in a rule body", self.span(node),
-                           label="the body must be a conjunction",
-                           help="split the rule into one rule per alternative, or move the "
-                                "alternatives to the head as negated literals")
-        if kind in ("implies", "implied_by"):
-            raise Failure("PSL016", "nested implication", self.span(node),
-                           help="a rule has one `>>` (or `<<`)")
-        out.append(self.literal(node))
+        stack = [node]  # iterative, left to right: a body may have any number of literals
+        while stack:
+            node = stack.pop()
+            kind = node_kind(node)
+            if kind == "and_":
+                stack.append(node[5])
+                stack.append(node[3])
+                continue
+            if kind == "paren" and is_compound(node[3]):
+                stack.append(node[3])
+                continue
+            if kind == "or_":
+                raise Failure("PSL003", "`|` in a rule body", self.span(node),
+                              label="the body must be a conjunction",
+                              help="split the rule into one rule per alternative, or move the "
+                                   "alternatives to the head as negated literals")
+            if kind in ("implies", "implied_by"):
+                raise Failure("PSL016", "nested implication", self.span(node),
+                              help="a rule has one `>>` (or `<<`)")
+            out.append(self.literal(node))
 
     def disjunction(self, node) -> tuple[ast.Literal, ...]:
         out: list[ast.Literal] = []
@@ -255,22 +258,25 @@ class RuleBuilder:
         return tuple(out)
 
     def _disj(self, node, out: list) -> None:
-        kind = node_kind(node)
-        if kind == "or_":
-            self._disj(node[3], out)
-            self._disj(node[5], out)
-            return
-        if kind == "paren" and is_compound(node[3]):
-            self._disj(node[3], out)
-            return
-        if kind == "and_":
-            raise Failure("PSL003", "`&` in a rule head", self.span(node),
-                           label="the head must be a disjunction",
-                           help="use one rule per head atom: `A >> B & C` means `A >> B` and `A >> C`")
-        if kind in ("implies", "implied_by"):
-            raise Failure("PSL016", "nested implication", self.span(node),
-                           help="a rule has one `>>` (or `<<`)")
-        out.append(self.literal(node))
+        stack = [node]  # iterative, left to right
+        while stack:
+            node = stack.pop()
+            kind = node_kind(node)
+            if kind == "or_":
+                stack.append(node[5])
+                stack.append(node[3])
+                continue
+            if kind == "paren" and is_compound(node[3]):
+                stack.append(node[3])
+                continue
+            if kind == "and_":
+                raise Failure("PSL003", "`&` in a rule head", self.span(node),
+                              label="the head must be a disjunction",
+                              help="use one rule per head atom: `A >> B & C` means `A >> B` and `A >> C`")
+            if kind in ("implies", "implied_by"):
+                raise Failure("PSL016", "nested implication", self.span(node),
+                              help="a rule has one `>>` (or `<<`)")
+            out.append(self.literal(node))
 
     def literal(self, node) -> ast.Literal:
         if node[0] == ATOM_KIND:  # the common case: a plain atom

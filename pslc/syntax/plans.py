@@ -11,11 +11,17 @@ def node_kind(node) -> str | None:
 
 
 def has_kind(node, kinds) -> bool:
-    if type(node) is not tuple:
-        return False
-    if node[0] in kinds:
-        return True
-    return any(has_kind(c, kinds) for c in node[3:])
+    """Whether a node of one of ``kinds`` is in the skeleton ``node`` (iterative: a
+    skeleton may nest as deep as a rule is long)."""
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if type(n) is not tuple:
+            continue
+        if n[0] in kinds:
+            return True
+        stack.extend(n[3:])
+    return False
 
 
 ATOMIC = ("atom", "special_atom")
@@ -24,7 +30,10 @@ COMPOUND = ("and_", "or_", "implies", "implied_by")
 
 def is_compound(node) -> bool:
     k = node_kind(node)
-    return k in COMPOUND or (k == "paren" and is_compound(node[3]))
+    while k == "paren":
+        node = node[3]
+        k = node_kind(node)
+    return k in COMPOUND
 
 
 def has_atom(node) -> bool:
@@ -80,26 +89,31 @@ def _plan_rule(node, shape: str):
     return (weight, body, head, head_first, arrow, exponent, node[1], node[2])
 
 
+def _plan_chain(node, op: str, others: tuple[str, ...]) -> tuple:
+    """The literal plans of a chain of ``op`` (``and_`` or ``or_``), left to right."""
+    out = []
+    stack = [node]
+    while stack:
+        node = stack.pop()
+        kind = node_kind(node)
+        if kind == op:
+            stack.append(node[5])
+            stack.append(node[3])
+        elif kind == "paren" and is_compound(node[3]):
+            stack.append(node[3])
+        elif kind in others:
+            raise _NoPlan()
+        else:
+            out.append(_plan_literal(node))
+    return tuple(out)
+
+
 def _plan_conj(node) -> tuple:
-    kind = node_kind(node)
-    if kind == "and_":
-        return _plan_conj(node[3]) + _plan_conj(node[5])
-    if kind == "paren" and is_compound(node[3]):
-        return _plan_conj(node[3])
-    if kind in ("or_", "implies", "implied_by"):
-        raise _NoPlan()
-    return (_plan_literal(node),)
+    return _plan_chain(node, "and_", ("or_", "implies", "implied_by"))
 
 
 def _plan_disj(node) -> tuple:
-    kind = node_kind(node)
-    if kind == "or_":
-        return _plan_disj(node[3]) + _plan_disj(node[5])
-    if kind == "paren" and is_compound(node[3]):
-        return _plan_disj(node[3])
-    if kind in ("and_", "implies", "implied_by"):
-        raise _NoPlan()
-    return (_plan_literal(node),)
+    return _plan_chain(node, "or_", ("and_", "implies", "implied_by"))
 
 
 def _plan_literal(node) -> tuple:

@@ -81,29 +81,60 @@ class Inconsistent(Exception):
 def skeleton(tree, at_start: dict, at_end: dict):
     """A lark tree as nested tuples ``(kind, first, last, *children)``: ``first`` and
     ``last`` are the positions of its first and last token (lark's span), a child is a
-    node or the position of a token; an atom is ``("atom", first, last)``."""
-    if not hasattr(tree, "data"):
+    node or the position of a token; an atom is ``("atom", first, last)``. Iterative: a
+    tree may nest as deep as a rule is long."""
+    def head(t):
+        if not hasattr(t, "data"):
+            try:
+                return at_start[t.start_pos], None
+            except KeyError:
+                raise Inconsistent() from None
+        meta = t.meta
         try:
-            return at_start[tree.start_pos]
-        except KeyError:
+            lo = at_start[meta.start_pos]
+            hi = at_end[meta.end_pos]
+        except (KeyError, AttributeError):
             raise Inconsistent() from None
-    meta = tree.meta
-    try:
-        lo = at_start[meta.start_pos]
-        hi = at_end[meta.end_pos]
-    except (KeyError, AttributeError):
-        raise Inconsistent() from None
-    if tree.data == ATOM_KIND:
-        return (ATOM_KIND, lo, hi)
-    return (tree.data, lo, hi) + tuple(skeleton(c, at_start, at_end) for c in tree.children)
+        if t.data == ATOM_KIND:
+            return (ATOM_KIND, lo, hi), None
+        return (t.data, lo, hi), t.children
+
+    value, kids = head(tree)
+    if kids is None:
+        return value
+    stack = [(value, iter(kids), [])]
+    while True:
+        node, rest, done = stack[-1]
+        child = next(rest, _END)
+        if child is _END:
+            stack.pop()
+            built = node + tuple(done)
+            if not stack:
+                return built
+            stack[-1][2].append(built)
+            continue
+        value, kids = head(child)
+        if kids is None:
+            done.append(value)
+        else:
+            stack.append((value, iter(kids), []))
+
+
+_END = object()
 
 
 def _count_atoms(node) -> int:
-    if type(node) is int:
-        return 0
-    if node[0] == ATOM_KIND:
-        return 1
-    return sum(_count_atoms(c) for c in node[3:])
+    n = 0
+    stack = [node]
+    while stack:
+        node = stack.pop()
+        if type(node) is int:
+            continue
+        if node[0] == ATOM_KIND:
+            n += 1
+        else:
+            stack.extend(node[3:])
+    return n
 
 
 def shape_skeleton(tree, shape: str, a: int, b: int, ks: list[int], ke: list[int],
@@ -124,13 +155,17 @@ def shape_skeleton(tree, shape: str, a: int, b: int, ks: list[int], ke: list[int
 
 
 def _atoms_folded(node, shape: str, a: int) -> bool:
-    if type(node) is int:
-        return True
-    if node and type(node[0]) is tuple:  # a tuple of rules
-        return all(_atoms_folded(r, shape, a) for r in node)
-    if node[0] == ATOM_KIND:
-        return node[1] == node[2] and shape[a + node[1]] == "A"
-    return all(_atoms_folded(c, shape, a) for c in node[3:])
+    stack = list(node) if node and type(node[0]) is tuple else [node]  # a tuple of rules, or one
+    while stack:
+        node = stack.pop()
+        if type(node) is int:
+            continue
+        if node[0] == ATOM_KIND:
+            if not (node[1] == node[2] and shape[a + node[1]] == "A"):
+                return False
+        else:
+            stack.extend(node[3:])
+    return True
 
 
 class Driver:
