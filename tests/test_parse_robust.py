@@ -188,3 +188,17 @@ def test_a_filter_too_deep_is_a_positioned_error():
     diags = [d for d in lint_text(text) if d.severity.value == "error"]
     assert [d.code for d in diags] == ["PSL018"] and diags[0].location()[:2] == (1, 14)
     assert errors("B(+X) <= 1 . {X: " + _chain("&", 150) + "}") == []
+
+
+# ------------------------------------------------------------ fmt and noqa ----
+@pytest.mark.parametrize("text", [
+    "1: A(X) # noqa: PSL999\n   & B(X, Y) # noqa: PSL201\n   >> C(X) ^2\n",
+    "1: A(X) & B(X, Y) # noqa: PSL201\n   >> C(X) ^2 # noqa: PSL999\n",
+    "1: A(X) & B(X, Y) // noqa: singleton-variable\n   >> C(X) ^2 // noqa: nonsense\n",
+])
+def test_fmt_keeps_what_the_noqa_comments_of_a_multiline_rule_mean(text):
+    """Issue 13 #18: fmt joins them on one line; the second one must still count (PSL291)."""
+    formatted = format_text(text)
+    assert formatted.count("\n") == 1
+    codes = lambda t: sorted(d.code for d in lint_text(t) if d.code != "PSL120")
+    assert codes(formatted) == codes(text) == ["PSL291"]

@@ -175,25 +175,25 @@ def parse_noqa(program: ast.Program) -> list[Noqa]:
     src = program.source
     ranges = lasts = None
     for c in program.comments:
-        m = _NOQA.search(c.text)
-        if m is None:
-            continue
-        if ranges is None:
-            ranges = _rule_lines(program)
-            lasts = _sorted_lasts(ranges)
-        line = src.line_col(c.span.start)[0]
-        first, last = _rule_range(ranges, lasts, line)
-        if not m.group("codes"):
-            out.append(Noqa(first, last, None, c.span))
-            continue
-        known, unknown = set(), []
-        for tok in _CODE_SEP.split(m.group("codes").strip()):
-            code = lookup(tok)
-            if code is None:
-                unknown.append(tok)
-            else:
-                known.add(code.code)
-        out.append(Noqa(first, last, frozenset(known), c.span, tuple(unknown)))
+        # every `noqa` of the comment: `pslc fmt` joins the comments of a rule's lines
+        # into one (`# noqa: PSL201  # noqa: PSL999`), which must mean what the lines meant
+        for m in _NOQA.finditer(c.text):
+            if ranges is None:
+                ranges = _rule_lines(program)
+                lasts = _sorted_lasts(ranges)
+            line = src.line_col(c.span.start)[0]
+            first, last = _rule_range(ranges, lasts, line)
+            if not m.group("codes"):
+                out.append(Noqa(first, last, None, c.span))
+                continue
+            known, unknown = set(), []
+            for tok in _CODE_SEP.split(m.group("codes").strip()):
+                code = lookup(tok)
+                if code is None:
+                    unknown.append(tok)
+                else:
+                    known.add(code.code)
+            out.append(Noqa(first, last, frozenset(known), c.span, tuple(unknown)))
     return out
 
 
