@@ -25,7 +25,7 @@ from pslc.data.load import load_database
 from pslc.errors import DataError
 from pslc.learn import LearnConfig, learn
 from pslc.learn.bilevel import map_gradient, supervised_loss
-from pslc.learn.mapsolve import FastMap, Projector, Structure
+from pslc.learn.mapsolve import FastMap, Projector, Structure, Unsupported
 from pslc.learn.mple import PseudoLikelihood
 from pslc.learn.problem import LearningProblem
 from pslc.learn.rewrite import format_weight
@@ -79,7 +79,7 @@ def test_clarabel_path_grounds_once(paper, monkeypatch):
 def test_fast_map_matches_clarabel(paper):
     _, _, compiled = paper
     fm = FastMap.build(compiled.program)
-    assert fm is not None
+    assert isinstance(fm, FastMap), fm
     rng = np.random.default_rng(0)
     w0 = np.nan_to_num(compiled.weights)
     x = None
@@ -338,7 +338,7 @@ def test_fast_solver_handles_linear_terms_and_bounds():
     db.add_targets("U", [("a",), ("b",), ("c",)])
     compiled = pipeline.compile(model, db)
     fm = FastMap.build(compiled.program)
-    assert fm is not None, FastMap.reason
+    assert isinstance(fm, FastMap), fm
     for w in ([0.3, 2.0, 1.0, 0.2], [1.5, 0.4, 3.0, 0.1], [0.0, 1.0, 0.0, 2.0]):
         wr = np.array(w + [np.nan, np.nan])
         res = fm.solve(np.nan_to_num(wr))
@@ -357,7 +357,7 @@ def test_linear_hinges_fall_back_to_clarabel():
     db.add_targets("U", names)
     db.add_truth("T", names, [1.0, 1.0, 0.0, 0.0])
     db.add_truth("U", names, [1.0, 0.0, 0.0, 0.0])
-    assert FastMap.build(pipeline.compile(model, db).program) is None
+    assert isinstance(FastMap.build(pipeline.compile(model, db).program), Unsupported)
     res = learn(model, db, LearnConfig(method="mle", steps=5))
     assert res.solver.startswith("clarabel") and res.stats["clarabel_solves"] == 5
     res = learn(model, db, LearnConfig(method="bilevel-mse", steps=5))

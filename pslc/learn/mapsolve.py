@@ -85,9 +85,19 @@ class Structure:
         return int(self.rhs.shape[0])
 
 
-def block_structure(prog: GroundProgram) -> Structure | None:
-    """Bounds and disjoint unit-coefficient sums, or ``None`` with the reason in
-    :data:`LAST_REASON` when the hard constraints have another shape."""
+@dataclass(frozen=True)
+class Unsupported:
+    """Why a program's hard constraints do not have the block shape (false as a condition)."""
+
+    reason: str
+
+    def __bool__(self) -> bool:
+        return False
+
+
+def block_structure(prog: GroundProgram) -> Structure | Unsupported:
+    """Bounds and disjoint unit-coefficient sums, or :class:`Unsupported` with the reason
+    when the hard constraints have another shape."""
     n = prog.n_atoms
     lo = np.zeros(n)
     hi = np.ones(n)
@@ -153,11 +163,8 @@ def block_structure(prog: GroundProgram) -> Structure | None:
     return st
 
 
-LAST_REASON = [""]
-
-
-def _unsupported(reason: str) -> None:
-    LAST_REASON[0] = reason
+def _unsupported(reason: str) -> Unsupported:
+    return Unsupported(reason)
 
 
 class Projector:
@@ -262,10 +269,8 @@ class Projector:
 class FastMap:
     """Warm-started projected Newton MAP solver for a program with block structure.
 
-    Use :meth:`build` (``None`` when the program has another shape; the reason is in
-    ``FastMap.reason``)."""
-
-    reason = ""
+    Use :meth:`build` (:class:`Unsupported`, with the reason, when the program has
+    another shape)."""
 
     def __init__(self, prog: GroundProgram, st: Structure):
         self.prog = prog
@@ -303,15 +308,13 @@ class FastMap:
         self._w = None
 
     @classmethod
-    def build(cls, prog: GroundProgram) -> FastMap | None:
+    def build(cls, prog: GroundProgram) -> FastMap | Unsupported:
         st = block_structure(prog)
-        if st is None:
-            cls.reason = LAST_REASON[0]
-            return None
+        if isinstance(st, Unsupported):
+            return st
         fm = cls(prog, st)
         if not fm.ok:
-            cls.reason = "a linear (not squared) hinge that can be active or not"
-            return None
+            return Unsupported("a linear (not squared) hinge that can be active or not")
         return fm
 
     # -- components ------------------------------------------------------------------

@@ -42,7 +42,7 @@ import scipy.sparse as sp
 from pslc.diagnostics import Diagnostic
 from pslc.errors import DataError
 from pslc.learn.config import LearnConfig
-from pslc.learn.mapsolve import LAST_REASON, block_structure
+from pslc.learn.mapsolve import Unsupported, block_structure
 from pslc.learn.mle import voted_perceptron
 from pslc.learn.problem import LearningProblem
 from pslc.learn.result import Callback, LearnResult
@@ -355,10 +355,10 @@ def learn_mple(problem: LearningProblem, config: LearnConfig, callback: Callback
     pseudo-likelihood's conditionals at the truth."""
     prog = problem.program
     st = problem.fast.st if problem.fast is not None else block_structure(prog)
-    if st is None:
+    if isinstance(st, Unsupported):
         raise DataError(Diagnostic(
             "PSL711", f"pseudo-likelihood needs hard constraints of the constraint blocker's shape: "
-            f"{LAST_REASON[0]}", source=prog.model.source,
+            f"{st.reason}", source=prog.model.source,
             span=prog.model.rules[0].span if prog.model.rules else None,
             help="every hard constraint must be a bound or a sum over atoms in no other sum "
                  "(the reference's ConstraintBlocker has the same restriction); use --method mle"))

@@ -120,9 +120,10 @@ class LearningProblem:
                 "labelled targets fixed (latent variables)", severity=Severity.WARNING,
                 help="give their truth if they are meant to be labelled"))
         if self.config.solver != "clarabel":
-            self.fast = FastMap.build(prog)
+            built = FastMap.build(prog)
+            self.fast = built if isinstance(built, FastMap) else None
             if self.fast is None:
-                self.fast_reason = FastMap.reason
+                self.fast_reason = built.reason
                 if self.config.solver == "fast":
                     raise SolverError(Diagnostic(
                         "PSL707", f"the warm-started solver does not apply: {self.fast_reason}",
