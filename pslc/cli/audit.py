@@ -10,12 +10,20 @@ from pathlib import Path
 
 import click
 
+from pslc.cli._options import (
+    DATA_HELP,
+    data_option,
+    duplicates_option,
+    max_ground_rules_option,
+    missing_targets_option,
+    schema_option,
+)
+
 
 @click.command("audit")
 @click.argument("model", metavar="MODEL.psl|CONFIG")
-@click.option("--data", "data", default=None,
-              help="a PSL 2.4 config, a PSL 2.3 .data file or a folder of TSV files (enables the data checks)")
-@click.option("--schema", default=None, help="predicate declarations (.toml/.json/.yaml)")
+@data_option(help=DATA_HELP + " (enables the data checks)")
+@schema_option()
 @click.option("--format", "fmt", type=click.Choice(["text", "concise", "json", "html"]), default="text",
               show_default=True, help="lint-style text with a per-rule table (concise: one line per "
                                       "diagnostic), JSON, or a self-contained HTML page")
@@ -25,12 +33,9 @@ import click
 @click.option("--no-solve", "no_solve", is_flag=True, help="skip the MAP state (no objective shares)")
 @click.option("--max-conflicts", type=int, default=5, show_default=True,
               help="minimal conflicting subsets to extract when the hard constraints are infeasible")
-@click.option("--max-ground-rules", type=int, default=50_000_000, show_default=True,
-              help="refuse a rule estimated to ground to more than this")
-@click.option("--missing-targets", type=click.Choice(["error", "drop"]), default="error", show_default=True,
-              help="a ground rule needs an open atom that is not a target")
-@click.option("--duplicates", type=click.Choice(["first", "sum"]), default="first", show_default=True,
-              help="duplicate rules: keep the first (the reference) or sum their weights")
+@max_ground_rules_option()
+@missing_targets_option()
+@duplicates_option()
 def command(model, data, schema, fmt, output, strict, no_lint, no_solve, max_conflicts, max_ground_rules,
             missing_targets, duplicates):
     """Audit MODEL: contradicting rules, hard rules that cannot hold together, targets no rule

@@ -9,11 +9,18 @@ from __future__ import annotations
 
 import click
 
+from pslc.cli._options import (
+    blocks_option,
+    data_option,
+    duplicates_option,
+    missing_targets_option,
+    schema_option,
+)
+
 
 @click.command("explain")
 @click.argument("model", metavar="MODEL.psl|CONFIG|CODE")
-@click.option("--data", "data", default=None,
-              help="a PSL 2.4 config, a PSL 2.3 .data file or a folder of TSV files")
+@data_option()
 @click.option("--atom", "atom", default=None, help="the target atom, e.g. \"ISTYPE('o03', 'ped', 'img0007')\"")
 @click.option("--all-classes", "all_classes", is_flag=True,
               help="explain every atom that differs from --atom only in its class (the arguments with a "
@@ -22,13 +29,10 @@ import click
 @click.option("--image", "image", default=None, help="with --object: only the atoms of this image")
 @click.option("--top", type=int, default=None, help="show only the N largest pulls")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
-@click.option("--schema", default=None, help="predicate declarations (.toml/.json/.yaml)")
-@click.option("--duplicates", type=click.Choice(["first", "sum"]), default="first", show_default=True,
-              help="duplicate rules: keep the first (the reference) or sum their weights")
-@click.option("--missing-targets", type=click.Choice(["error", "drop"]), default="error", show_default=True,
-              help="a ground rule needs an open atom that is not a target")
-@click.option("--blocks", type=click.Choice(["auto", "whole", "split"]), default="auto", show_default=True,
-              help="solve independent blocks separately or all at once")
+@schema_option()
+@duplicates_option()
+@missing_targets_option()
+@blocks_option()
 def command(model, data, atom, all_classes, obj, image, top, fmt, schema, duplicates, missing_targets, blocks):
     """Explain why ATOM has its MAP value: every ground rule and hard constraint that touches
     it, with its binding, the values of its other atoms, its distance to satisfaction and its

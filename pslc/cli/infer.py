@@ -8,6 +8,14 @@ from pathlib import Path
 import click
 
 from pslc.cli._inputs import prepare_output_dir, stage, write_atomic, write_json
+from pslc.cli._options import (
+    blocks_option,
+    data_option,
+    duplicates_option,
+    max_ground_rules_option,
+    missing_targets_option,
+    schema_option,
+)
 
 
 def solver_options(f):
@@ -15,17 +23,12 @@ def solver_options(f):
                      help="the solver's gap and feasibility tolerance")(f)
     f = click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
                      help="seconds the solver may take (per block when solving blocks)")(f)
-    f = click.option("--max-ground-rules", type=int, default=50_000_000, show_default=True,
-                     help="refuse a rule estimated to ground to more than this")(f)
-    f = click.option("--blocks", type=click.Choice(["auto", "whole", "split"]), default="auto",
-                     show_default=True, help="solve independent blocks separately or all at once")(f)
-    f = click.option("--missing-targets", type=click.Choice(["error", "drop"]), default="error",
-                     show_default=True, help="a ground rule needs an open atom that is not a target")(f)
-    f = click.option("--duplicates", type=click.Choice(["first", "sum"]), default="first", show_default=True,
-                     help="duplicate rules: keep the first (the reference) or sum their weights")(f)
-    f = click.option("--schema", type=str, default=None, help="predicate declarations (.toml/.json/.yaml)")(f)
-    f = click.option("--data", "data", type=str, default=None,
-                     help="a PSL 2.4 config, a PSL 2.3 .data file or a folder of TSV files")(f)
+    f = max_ground_rules_option()(f)
+    f = blocks_option()(f)
+    f = missing_targets_option()(f)
+    f = duplicates_option()(f)
+    f = schema_option()(f)
+    f = data_option()(f)
     return f
 
 

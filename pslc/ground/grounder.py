@@ -18,6 +18,7 @@ import scipy.sparse as sp
 from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic, Label
 from pslc.errors import DataError, GroundingError
+from pslc.ground import DEFAULT_MAX_GROUND_RULES
 from pslc.ground.program import EQ, LE, AtomTable, GroundProgram
 from pslc.ground.relations import AtomIndex, Relation, encode_pair, expand_matches, join, unique_rows
 from pslc.model import ir
@@ -37,7 +38,7 @@ class GroundConfig:
             ``"drop"`` (drop ground rules that need an unlisted target atom).
     """
 
-    max_ground_rules: int = 50_000_000
+    max_ground_rules: int = DEFAULT_MAX_GROUND_RULES
     missing_targets: str = "error"
 
 
