@@ -64,7 +64,8 @@ def generate(size: str, out: Path, seed: int = 0) -> str:
 
 
 def import_rss() -> int:
-    code = "import pslc.cli.infer, pslc.pipeline, pslc.data.load, clarabel, scipy.sparse"
+    code = ("import pslc._lazy; pslc._lazy.defer_unused_imports()  # as `pslc ...` does\n"
+            "import pslc.cli.infer, pslc.pipeline, pslc.data.load, clarabel, scipy.sparse")
     _, rss, _ = run_measured([sys.executable, "-c", code])
     return rss
 

@@ -12,9 +12,7 @@ Example:
 
 from __future__ import annotations
 
-from pslc._lazy import defer_unused_imports, lazy_getattr
-
-defer_unused_imports()
+from pslc._lazy import lazy_getattr
 
 __version__ = "0.1.0"
 

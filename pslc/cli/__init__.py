@@ -67,8 +67,16 @@ def cli() -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: runs the CLI, turning any unexpected failure into exit code 2."""
+    """Entry point: runs the CLI, turning any unexpected failure into exit code 2.
+
+    The command line (not ``import pslc``) chooses to defer the numpy submodules that
+    scipy touches but pslc never uses (:func:`pslc._lazy.defer_unused_imports`): a
+    library import does not change the interpreter it runs in.
+    """
+    from pslc._lazy import defer_unused_imports
     from pslc.cli._common import run_cli
+
+    defer_unused_imports()
 
     return run_cli(cli, argv)
 
