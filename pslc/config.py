@@ -6,8 +6,10 @@ Sources, nearest first, searching upwards from the rule file's folder:
 * ``pyproject.toml`` that has a ``[tool.pslc]`` table (``[tool.pslc.lint]``).
 
 Lint keys may also sit directly in ``[tool.pslc]`` (or at the top of
-``pslc.toml``). Keys are written with dashes or underscores. Other sections
-(``solver``, ...) are kept as extra fields for the stages that own them.
+``pslc.toml``). Keys are written with dashes or underscores. Only the ``lint``
+settings are read from a configuration file; the grounding, solver and learning
+settings are command-line options (and arguments of the library calls). Other
+sections are accepted and ignored.
 
 Example:
     >>> cfg = PslcConfig.model_validate({"lint": {"ignore": ["PSL201"], "duplicates": "sum"}})
@@ -76,7 +78,7 @@ class LintConfig(BaseModel):
 
 
 class PslcConfig(BaseModel):
-    """All of pslc's settings; sections other than ``lint`` belong to later stages."""
+    """pslc's configuration file: the ``lint`` section (other sections are accepted and ignored)."""
 
     model_config = ConfigDict(extra="allow")
 
