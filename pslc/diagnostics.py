@@ -6,8 +6,8 @@ Stages return or raise diagnostics; only the CLI prints them.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field, fields, replace
-from typing import Iterable, Sequence
+from dataclasses import dataclass, fields
+from typing import Sequence
 
 from pslc.codes import Severity, lookup
 from pslc.source import SourceFile, Span
@@ -66,32 +66,8 @@ class Diagnostic:
             return line, col, end_line, end_col
         return self.line, self.column, self.line, self.column
 
-    def with_severity(self, severity: Severity) -> "Diagnostic":
-        return replace(self, severity=severity)
-
     def one_line(self) -> str:
         return render_concise(self)
-
-
-# -- sink ---------------------------------------------------------------------
-@dataclass
-class DiagnosticSink:
-    """Collects diagnostics; stages keep going after an error and raise once."""
-
-    items: list[Diagnostic] = field(default_factory=list)
-
-    def add(self, diagnostic: Diagnostic) -> None:
-        self.items.append(diagnostic)
-
-    def extend(self, diagnostics: Iterable[Diagnostic]) -> None:
-        self.items.extend(diagnostics)
-
-    @property
-    def has_errors(self) -> bool:
-        return any(d.severity is Severity.ERROR for d in self.items)
-
-    def errors(self) -> list[Diagnostic]:
-        return [d for d in self.items if d.severity is Severity.ERROR]
 
 
 def sort_key(d: Diagnostic) -> tuple:

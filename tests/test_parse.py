@@ -320,6 +320,22 @@ def _shifted(node, by: int):
     return node
 
 
+def _shape_skeleton(tree, shape: str, a: int, b: int, ks, ke, toks):
+    """The skeleton of a lark tree for shape positions ``a:b`` (relative to ``a``), or
+    ``None`` when it does not fit the shape: what the driver must give."""
+    S, E = toks.starts, toks.ends
+    at_start = {S[ks[k]]: k - a for k in range(a, b)}
+    at_end = {E[ke[k]]: k - a for k in range(a, b)}
+    try:
+        skel = tuple(shapes.skeleton(r, at_start, at_end) for r in tree.children)
+    except shapes.Inconsistent:
+        return None
+    if sum(shapes._count_atoms(r) for r in skel) != shape.count("A", a, b) or \
+            not shapes._atoms_folded(skel, shape, a):
+        return None
+    return skel
+
+
 def test_driver_matches_lark_trees():
     """The LALR driver over lark's table builds the skeleton lark's own tree gives."""
     gen = pytest.importorskip("gen_rules", reason="benchmarks/ not on the path")
@@ -333,7 +349,7 @@ def test_driver_matches_lark_trees():
         mine = P.parse_shape(shape[a:b], cache)
         tree, err, _ = diagnose.parse_chunk(source, toks.lark(ks[a], ke[b - 1] + 1))
         assert err is None
-        assert mine == shapes.shape_skeleton(tree, shape, a, b, ks, ke, toks)
+        assert mine == _shape_skeleton(tree, shape, a, b, ks, ke, toks)
 
 
 def test_fast_and_slow_lexers_agree():

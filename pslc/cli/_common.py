@@ -22,14 +22,6 @@ def echo_diagnostics(diags: Sequence[Diagnostic], fmt: str = "full", err: bool =
     click.echo(text, err=err and fmt in ("full", "concise"))
 
 
-def fail(diags: Sequence[Diagnostic] | Diagnostic, fmt: str = "full") -> "click.exceptions.Exit":
-    """Print diagnostics and return an exception that exits with code 1."""
-    if isinstance(diags, Diagnostic):
-        diags = [diags]
-    echo_diagnostics(diags, fmt)
-    return click.exceptions.Exit(EXIT_INPUT)
-
-
 def exit_code(diags: Sequence[Diagnostic], strict: bool = False) -> int:
     worst = max((d.severity.rank for d in diags), default=-1)
     if worst >= Severity.ERROR.rank or (strict and worst >= Severity.WARNING.rank):

@@ -195,10 +195,4 @@ def table_from_rows(rows: Any, arity: int | None, partition: str, *, label: str,
     return Table(label, arity, arg_cols, values, lines, errs.finish(), row_word=word)
 
 
-def sniff_arity(rows: Any, partition: str) -> int | None:
-    """The arity the first row of a Python object suggests (see :func:`table_from_rows`)."""
-    t = table_from_rows(rows, None, partition, label="<sniff>", max_errors=0)
-    return t.arity or None
-
-
-__all__: Sequence[str] = ("sniff_arity", "table_from_rows")
+__all__: Sequence[str] = ("table_from_rows",)

@@ -139,11 +139,6 @@ def write_csv(path: Path, rows: list[dict], columns) -> None:
             w.writerow({k: _fmt(r.get(k)) for k in columns})
 
 
-def read_csv(path: Path) -> list[dict]:
-    with open(path, encoding="utf-8", newline="") as fh:
-        return list(csv.DictReader(fh))
-
-
 # ------------------------------------------------------------------ the claims ----
 def claims(summary_rows: list[dict], config) -> list[dict]:
     """Check the paper's three claims on the measured means (per object class).

@@ -10,13 +10,13 @@ over integer id arrays; the only Python loops are over rules and atoms.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
 from pslc.data.database import ObjectDatabase
-from pslc.diagnostics import Diagnostic, Label
+from pslc.diagnostics import Diagnostic
 from pslc.errors import DataError, GroundingError
 from pslc.ground import DEFAULT_MAX_GROUND_RULES
 from pslc.ground.program import EQ, LE, AtomTable, GroundProgram
@@ -40,15 +40,6 @@ class GroundConfig:
 
     max_ground_rules: int = DEFAULT_MAX_GROUND_RULES
     missing_targets: str = "error"
-
-
-@dataclass
-class _Rows:
-    """Ground rows of one rule before assembly (COO)."""
-
-    row: list = field(default_factory=list)
-    col: list = field(default_factory=list)
-    val: list = field(default_factory=list)
 
 
 class _Context:

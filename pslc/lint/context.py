@@ -92,19 +92,12 @@ class LintContext:
 
     # -- shared analyses ---------------------------------------------------------
     @functools.cached_property
-    def slot_types(self) -> dict[tuple[int, int], int]:
-        """Argument positions ``(predicate id, index)`` grouped into types.
+    def _slot_table(self) -> list[list[int]]:
+        """Argument positions grouped into types, as ``table[predicate id][index]``.
 
         Two positions have the same type when one variable fills both in some
         rule, or two variables filling them are compared with ``==``/``!=``/``%``.
         """
-        preds = self.model.predicates
-        table = self._slot_table
-        return {(p.id, i): table[p.id][i] for p in preds for i in range(p.arity)}
-
-    @functools.cached_property
-    def _slot_table(self) -> list[list[int]]:
-        """:attr:`slot_types` as ``table[predicate id][index]``."""
         offset = self._offsets
         n = offset[-1] + self.model.predicates[-1].arity if offset else 0
         parent = list(range(n))
@@ -133,7 +126,7 @@ class LintContext:
     def _index(self) -> tuple[dict[int, dict[int, int]], set[tuple[int, int]]]:
         """One pass over every rule's atoms: the variable counts of each rule (by
         ``id(rule.node)``, see :meth:`variable_counts`) and the pairs of argument
-        positions that some rule joins (see :attr:`slot_types`; rules repeat the
+        positions that some rule joins (see :attr:`_slot_table`; rules repeat the
         same joins, so they are collected once and merged afterwards)."""
         offset = self._offsets
         counts_of: dict[int, dict[int, int]] = {}
@@ -179,23 +172,6 @@ class LintContext:
             counts_of[id(rule.node)] = counts
         return counts_of, joins
 
-    @functools.cached_property
-    def _facts_cache(self) -> dict[int, RuleFacts]:
-        return {}
-
-    def facts(self, rule: ir.Rule) -> RuleFacts:
-        """Variable counts, types and pairings of one rule (computed once)."""
-        cache = self._facts_cache
-        key = id(rule.node)
-        found = cache.get(key)
-        if found is None:
-            found = cache[key] = _facts(rule, self._slot_table)
-        return found
-
-    def variable_types(self, rule: ir.Rule) -> dict[int, int]:
-        """Each variable of a rule mapped to the type of the positions it fills."""
-        return self.facts(rule).types
-
     def variable_counts(self, rule: ir.Rule) -> dict[int, int]:
         """How often each plain (non-summation) variable occurs in a rule's atoms."""
         found = self._index[0].get(id(rule.node))
@@ -217,62 +193,12 @@ class LintContext:
         return found
 
 
-@dataclass
-class RuleFacts:
-    """Per-rule variable facts: ``counts`` of plain variables, their ``types``, the
-    pairs that share a predicate atom (``together``) and the pairs compared by
-    ``==``/``!=``/``%`` (``apart``); pairs are ``(a, b)`` with ``a < b``."""
-
-    counts: dict[int, int]
-    types: dict[int, int]
-    together: set[tuple[int, int]]
-    apart: set[tuple[int, int]]
-
-
 _VAR, _CONST = ir.ArgKind.VAR, ir.ArgKind.CONST
 _NO_SUMS: frozenset[int] = frozenset()
 
 
-def _facts(rule: ir.Rule, table: list[list[int]]) -> RuleFacts:
-    sums = getattr(rule, "sum_variables", _NO_SUMS)
-    counts: dict[int, int] = {}
-    types: dict[int, int] = {}
-    together: set[tuple[int, int]] = set()
-    apart: set[tuple[int, int]] = set()
-    get = counts.get
-    for atom in rule_atoms(rule):
-        p = atom.predicate
-        vs = []
-        if p >= 0:
-            row = table[p]
-            for i, arg in enumerate(atom.args):
-                kind = arg.kind
-                if kind is not _CONST:
-                    v = arg.var
-                    vs.append(v)
-                    if kind is _VAR and v not in sums:
-                        counts[v] = get(v, 0) + 1
-                    if v not in types:
-                        types[v] = row[i]
-        else:
-            for arg in atom.args:
-                kind = arg.kind
-                if kind is not _CONST:
-                    v = arg.var
-                    vs.append(v)
-                    if kind is _VAR and v not in sums:
-                        counts[v] = get(v, 0) + 1
-        if len(vs) > 1:
-            pairs = together if p >= 0 else apart
-            for j, a in enumerate(vs):
-                for b in vs[j + 1:]:
-                    if a != b:
-                        pairs.add((a, b) if a < b else (b, a))
-    return RuleFacts(counts, types, together, apart)
-
-
 def _counts(rule: ir.Rule) -> dict[int, int]:
-    """``_facts(rule).counts`` alone (it needs no types)."""
+    """How often each plain (non-summation) variable occurs in the rule's atoms."""
     sums = getattr(rule, "sum_variables", _NO_SUMS)
     counts: dict[int, int] = {}
     get = counts.get

@@ -73,16 +73,6 @@ class RAtom:
         return self.predicate < 0
 
 
-class PotentialKind(enum.IntEnum):
-    """PSL's term kinds."""
-
-    LINEAR_CONSTRAINT = 0
-    LINEAR = 1
-    HINGE = 2
-    SQUARED_LINEAR = 3
-    SQUARED_HINGE = 4
-
-
 @dataclass(frozen=True)
 class LogicalRule:
     """A logical rule as the negated DNF clause ``P & ~N``.

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -150,8 +149,3 @@ class SceneSource(Protocol):
         """The main file of a frame (for messages before it is loaded)."""
         ...
 
-
-def iter_frames(source: SceneSource) -> Iterator[Frame]:
-    """Load every frame of a source in order (errors propagate)."""
-    for fid in source.ids():
-        yield source.load(fid)

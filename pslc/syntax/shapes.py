@@ -137,23 +137,6 @@ def _count_atoms(node) -> int:
     return n
 
 
-def shape_skeleton(tree, shape: str, a: int, b: int, ks: list[int], ke: list[int],
-                    toks: Tokens):
-    """The cacheable skeleton of a parsed chunk (shape positions relative to ``a``),
-    or ``None`` if the tree does not fit the shape."""
-    S, E = toks.starts, toks.ends
-    at_start = {S[ks[k]]: k - a for k in range(a, b)}
-    at_end = {E[ke[k]]: k - a for k in range(a, b)}
-    try:
-        skel = tuple(skeleton(r, at_start, at_end) for r in tree.children)
-    except Inconsistent:
-        return None
-    n_atoms = shape.count("A", a, b)
-    if sum(_count_atoms(r) for r in skel) != n_atoms or not _atoms_folded(skel, shape, a):
-        return None
-    return skel
-
-
 def _atoms_folded(node, shape: str, a: int) -> bool:
     stack = list(node) if node and type(node[0]) is tuple else [node]  # a tuple of rules, or one
     while stack:
