@@ -11,7 +11,7 @@ from pathlib import Path
 GRAMMAR_NAME = "grammar/psl.lark"
 
 #: the lark versions whose internals :func:`basic_lexer` and :func:`lalr_table` are tested
-#: with (pyproject.toml pins the same range; tests/test_parse.py fails loudly outside it)
+#: with (pyproject.toml pins the same range; tests/test_parse_robust.py fails loudly outside it)
 LARK_TESTED = ((1, 1, 9), (1, 4))
 
 

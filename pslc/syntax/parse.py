@@ -13,15 +13,17 @@ Parsing runs in four steps:
    token *types*, and an atom ``Name(arg, ...)`` always parses the same way
    wherever it occurs, so a chunk's *shape* is its type sequence with each
    atom folded into one symbol. The first chunk of each shape is parsed over
-   lark's LALR table (:class:`_Driver`, resuming from the longest shape prefix
+   lark's LALR table (:class:`~pslc.syntax.shapes.Driver`, resuming from the longest shape prefix
    parsed before); the result is a *skeleton* (nested tuples whose leaves are
    positions in the shape) that every later chunk of that shape reuses with
    its own tokens. Only successful parses are cached: a chunk that does not
    parse always goes through lark, so diagnostics are exactly lark's;
-4. turn each skeleton into AST rules (:class:`_Builder`), checking the shape
+4. turn each skeleton into AST rules (:class:`~pslc.syntax.arith.Builder`), checking the shape
    the reference grammar imposes.
 
-Only this module knows lark trees.
+The steps live in :mod:`~pslc.syntax.lexer`, :mod:`~pslc.syntax.shapes`,
+:mod:`~pslc.syntax.diagnose` and :mod:`~pslc.syntax.builder` / :mod:`~pslc.syntax.arith`;
+this module chains them. Only :mod:`pslc.syntax.grammar` reads lark internals.
 """
 
 
