@@ -18,9 +18,7 @@ FUNCTION_LINES = 120
 
 # Known excesses, each to be removed when its module is split (a test below fails when an
 # entry is no longer needed, so the list only shrinks). Keep it empty where possible.
-KNOWN_LONG_MODULES = {
-    "pslc.audit.symbolic",
-}
+KNOWN_LONG_MODULES: set[str] = set()
 KNOWN_LONG_FUNCTIONS = {
     "pslc.data.config.read_runtime_config",
     "pslc.data.config.read_data_file",

@@ -15,6 +15,10 @@ Example:
     ['PSL202', 'PSL203', 'PSL204', 'PSL205', 'PSL304']
 """
 
+from pslc.audit.report import render_html, render_json, render_report, render_text, to_json_dict
+from pslc.audit.run import AuditReport, audit, audit_data, audit_model
+from pslc.audit.stats import RuleStats
+from pslc.audit.symbolic import symbolic_diagnostics
 from pslc.backend.feasibility import (
                                     Conflict,
                                     ConflictRow,
@@ -23,10 +27,6 @@ from pslc.backend.feasibility import (
                                     feasibility_diagnostics,
                                     infeasibility_diagnostics,
 )
-from pslc.audit.report import render_html, render_json, render_report, render_text, to_json_dict
-from pslc.audit.run import AuditReport, audit, audit_data, audit_model
-from pslc.audit.stats import RuleStats
-from pslc.audit.symbolic import symbolic_diagnostics
 
 __all__ = ["AuditReport", "Conflict", "ConflictRow", "Feasibility", "RuleStats", "audit", "audit_data",
            "audit_model", "check_feasibility", "feasibility_diagnostics", "infeasibility_diagnostics",

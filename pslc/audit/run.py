@@ -6,7 +6,6 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-from pslc.backend.feasibility import Feasibility, check_feasibility, feasibility_diagnostics
 from pslc.audit.stats import (
     RuleStats,
     base_stats,
@@ -17,12 +16,12 @@ from pslc.audit.stats import (
     predicates_without_data,
 )
 from pslc.audit.symbolic import symbolic_diagnostics
+from pslc.backend.feasibility import Feasibility, check_feasibility, feasibility_diagnostics
 from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic, Severity, sort_key
 from pslc.errors import PslcError
 from pslc.model import ir
 from pslc.pipeline import CONFIG_SUFFIXES
-
 
 
 @dataclass

@@ -7,9 +7,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from pslc.ground.text import rule_source
 from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic
+from pslc.ground.text import rule_source
 from pslc.model import ir
 
 VIOLATED = 1e-6  # a distance (or a constraint violation) above this counts as violated
