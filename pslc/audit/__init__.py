@@ -16,7 +16,7 @@ Example:
 """
 
 from pslc.audit.report import render_html, render_json, render_report, render_text, to_json_dict
-from pslc.audit.run import AuditReport, audit, audit_data, audit_model
+from pslc.audit.run import AuditReport, DataAudit, audit, audit_data, audit_model
 from pslc.audit.stats import RuleStats
 from pslc.audit.symbolic import symbolic_diagnostics
 from pslc.backend.feasibility import (
@@ -28,7 +28,7 @@ from pslc.backend.feasibility import (
                                     infeasibility_diagnostics,
 )
 
-__all__ = ["AuditReport", "Conflict", "ConflictRow", "Feasibility", "RuleStats", "audit", "audit_data",
+__all__ = ["AuditReport", "Conflict", "ConflictRow", "DataAudit", "Feasibility", "RuleStats", "audit", "audit_data",
            "audit_model", "check_feasibility", "feasibility_diagnostics", "infeasibility_diagnostics",
            "render_html", "render_json", "render_report", "render_text", "symbolic_diagnostics",
            "to_json_dict"]

@@ -72,14 +72,29 @@ def audit_model(model: ir.Model) -> list[Diagnostic]:
     return symbolic_diagnostics(model)
 
 
-def audit_data(model: ir.Model, database: ObjectDatabase, report: AuditReport, *, ground_config=None,
-               solver=None, solve: bool = True, max_conflicts: int = 5) -> None:
-    """Ground, decide feasibility, solve and fill ``report`` (diagnostics, rules, figures)."""
+@dataclass
+class DataAudit:
+    """What the data checks found: diagnostics, per-rule figures, feasibility, the MAP state."""
+
+    rules: list[RuleStats]
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+    feasibility: Feasibility | None = None
+    map_status: str | None = None
+    objective: float | None = None
+    atoms: int | None = None
+    ground_rules: int | None = None
+    timings: dict = field(default_factory=dict)
+
+
+def audit_data(model: ir.Model, database: ObjectDatabase, *, rules: list[RuleStats] | None = None,
+               ground_config=None, solver=None, solve: bool = True, max_conflicts: int = 5) -> DataAudit:
+    """Ground, decide feasibility and solve; ``rules``: the per-rule figures to extend
+    (by default the model's base figures)."""
     from pslc.pipeline import compile as compile_program
 
     t0 = time.perf_counter()
-    stats = report.rules or base_stats(model)
-    report.rules = stats
+    stats = rules or base_stats(model)
+    report = DataAudit(stats)
     for s, est in zip(stats, estimates(model, database)):
         s.estimated = est
     no_data = predicates_without_data(model, database)
@@ -94,7 +109,7 @@ def audit_data(model: ir.Model, database: ObjectDatabase, report: AuditReport, *
         report.diagnostics.append(Diagnostic("PSL309", "data checks skipped: grounding failed",
                                              source=model.source, span=model.rules[0].span if model.rules else None,
                                              help="fix the problems above and run the audit again"))
-        return
+        return report
     report.timings["ground_s"] = time.perf_counter() - t0
     prog = compiled.program
     report.atoms = prog.n_atoms
@@ -109,9 +124,9 @@ def audit_data(model: ir.Model, database: ObjectDatabase, report: AuditReport, *
     if not solve:
         report.diagnostics.append(Diagnostic("PSL309", "MAP figures skipped (`--no-solve`)", source=model.source,
                                              span=model.rules[0].span if model.rules else None))
-        return
+        return report
     if not feas.feasible:
-        return
+        return report
     t2 = time.perf_counter()
     sol = compiled.solve(check=False)
     report.timings["solve_s"] = time.perf_counter() - t2
@@ -124,6 +139,7 @@ def audit_data(model: ir.Model, database: ObjectDatabase, report: AuditReport, *
             "PSL309", f"MAP figures skipped: the solver stopped with `{sol.status.value}`",
             source=model.source, span=model.rules[0].span if model.rules else None,
             help="raise the solver's `max_iter`, or check the model's scale"))
+    return report
 
 
 def _lint(path: str, schema, model: ir.Model | None, data: str | None) -> list[Diagnostic]:
@@ -179,8 +195,13 @@ def audit(model_path: str, data: str | None = None, schema: str | None = None, *
         report.rules = base_stats(model)
         report.diagnostics += audit_model(model)
         if dataset is not None:
-            audit_data(model, dataset.infer, report, ground_config=ground_config, solver=solver,
-                       solve=solve, max_conflicts=max_conflicts)
+            found = audit_data(model, dataset.infer, rules=report.rules, ground_config=ground_config,
+                               solver=solver, solve=solve, max_conflicts=max_conflicts)
+            report.rules = found.rules
+            report.diagnostics += found.diagnostics
+            report.timings.update(found.timings)
+            for name in ("feasibility", "map_status", "objective", "atoms", "ground_rules"):
+                setattr(report, name, getattr(found, name))
     report.diagnostics = _dedupe(report.diagnostics)
     report.timings["total_s"] = time.perf_counter() - t0
     return report
