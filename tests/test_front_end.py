@@ -151,3 +151,26 @@ def test_data_declarations_of_each_source(root):
         assert decls.get("B").open is True and decls.get("A").open is False
     assert data_declarations(root / "tsv") == (None, [])
     assert data_declarations({"A/1": {"observations": [("a",)]}}) == (None, [])
+
+
+def test_the_collector_is_restored_when_a_stage_fails(monkeypatch):
+    import gc
+
+    import pslc.model.resolve as resolve_module
+
+    def boom(*a, **k):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(resolve_module, "resolve", boom)
+    assert gc.isenabled()
+    for call in (lambda: pslc.lint_text("1: A(X) >> B(X)"), lambda: pslc.load_model_text("1: A(X) >> B(X)")):
+        with pytest.raises(RuntimeError, match="boom"):
+            call()
+        assert gc.isenabled()
+    gc.disable()
+    try:
+        with pytest.raises(RuntimeError):
+            pslc.lint_text("1: A(X) >> B(X)")
+        assert not gc.isenabled()  # a caller's choice is kept
+    finally:
+        gc.enable()

@@ -2,8 +2,32 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 from pslc.syntax.lexer import CODE_CHARS
 from pslc.syntax.shapes import ATOM_KIND
+
+
+class LiteralPlan(NamedTuple):
+    """One literal of a logical plan (built once per shape, unpacked per rule)."""
+
+    is_atom: bool      # a plain atom (then ``node`` is its shape position), else a special atom
+    node: object       # the atom's shape position, or the special atom's skeleton
+    negations: int
+    first: int         # shape position where the literal starts (its first `~` or `(`)
+
+
+class LogicalPlan(NamedTuple):
+    """A logical rule's skeleton as a flat plan (see :func:`logical_plan`)."""
+
+    weight: tuple | None            # (first, last, number positions) of the weight
+    body: tuple[LiteralPlan, ...]
+    head: tuple[LiteralPlan, ...]
+    head_first: bool                # written `head << body`
+    arrow: int | None               # shape position of `>>`/`<<`
+    exponent: int | None            # shape position of `^2`/`^1`
+    first: int
+    last: int
 
 
 def node_kind(node) -> str | None:
@@ -86,7 +110,7 @@ def _plan_rule(node, shape: str):
         raise _NoPlan()
     else:
         body, head = (), _plan_disj(expr)
-    return (weight, body, head, head_first, arrow, exponent, node[1], node[2])
+    return LogicalPlan(weight, body, head, head_first, arrow, exponent, node[1], node[2])
 
 
 def _plan_chain(node, op: str, others: tuple[str, ...]) -> tuple:
@@ -131,7 +155,7 @@ def _plan_literal(node) -> tuple:
         else:
             break
     if kind == ATOM_KIND:
-        return (True, node[1], negations, lo)
+        return LiteralPlan(True, node[1], negations, lo)
     if kind == "special_atom":
-        return (False, node, negations, lo)
+        return LiteralPlan(False, node, negations, lo)
     raise _NoPlan()
