@@ -52,7 +52,7 @@ def _train_step_seconds(config: TrainConfig, n_classes: int, steps: int) -> floa
         images,
         labels,
         [f"c{i}" for i in range(n_classes)],
-        config.model_copy(update={"epochs": 1, "max_seconds": None}),
+        config.model_copy(update={"epochs": 1, "max_steps": None}),
         progress=lambda e: marks.append(e.seconds),
     )
     deltas = np.diff(marks)  # the first step (warm-up, data preparation) is left out

@@ -36,10 +36,13 @@ network:
     crops: true
     crops_per_frame: 2
     width: 0.25
-    max_seconds: 45.0
-    poly_by: budget
+    max_steps: 300
+    poly_by: step
     class_weight_c: 1.02
     seed: 0
+  quality:
+    min_miou: 0.15
+    min_object_iou: null
   batch_size: 8
   predict_size: null
 rules:

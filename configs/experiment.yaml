@@ -38,10 +38,13 @@ network:
     crops: true
     crops_per_frame: 2
     width: 0.5
-    max_seconds: 330.0
-    poly_by: budget
+    max_steps: 700
+    poly_by: step
     class_weight_c: 1.02
     seed: 0
+  quality:
+    min_miou: 0.4
+    min_object_iou: 0.1
   batch_size: 8
   predict_size: null
 rules:

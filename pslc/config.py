@@ -75,12 +75,24 @@ class LintConfig(BaseModel):
         return {k: check_code_patterns(codes, f"lint.per-file-ignores.{k}") for k, codes in v.items()}
 
 
+class FmtConfig(BaseModel):
+    """``[tool.pslc.fmt]``: which files ``pslc fmt`` leaves as they are."""
+
+    model_config = ConfigDict(extra="forbid", alias_generator=_kebab, populate_by_name=True)
+
+    exclude: list[str] = Field(
+        default_factory=list,
+        description="glob patterns, relative to the config file's folder, of rule files kept "
+                    "verbatim (e.g. a rule set copied from a paper); fmt skips them with a note")
+
+
 class PslcConfig(BaseModel):
-    """All of pslc's settings; sections other than ``lint`` belong to later stages."""
+    """All of pslc's settings; sections other than ``lint`` and ``fmt`` belong to later stages."""
 
     model_config = ConfigDict(extra="allow")
 
     lint: LintConfig = Field(default_factory=LintConfig)
+    fmt: FmtConfig = Field(default_factory=FmtConfig)
     path: str | None = Field(default=None, exclude=True)
 
     @property

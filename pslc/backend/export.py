@@ -107,11 +107,14 @@ def write_json(path: Path, prog: GroundProgram, cp_: ConicProgram, inv: InverseD
 
 
 CVXPY_SCRIPT = '''"""Rebuild the MAP problem exported by `pslc compile --to cvxpy` and solve it."""
+from pathlib import Path
+
 import numpy as np
 import scipy.sparse as sp
 import cvxpy as cp
 
-d = np.load({npz!r}, allow_pickle=False)
+# the data file lies beside this script, wherever it is run from
+d = np.load(Path(__file__).resolve().with_name({npz!r}), allow_pickle=False)
 P = sp.csc_matrix((d["P_data"], d["P_indices"], d["P_indptr"]), shape=tuple(d["P_shape"]))
 A = sp.csc_matrix((d["A_data"], d["A_indices"], d["A_indptr"]), shape=tuple(d["A_shape"]))
 P = P + sp.triu(P, 1).T  # the file stores the upper triangle

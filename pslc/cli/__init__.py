@@ -8,6 +8,7 @@ warnings with ``--strict``), 2 the tool itself failed.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import sys
 
 import click
@@ -17,6 +18,7 @@ COMMANDS: dict[str, str] = {
     "lint": "pslc.cli.lint:command",
     "fmt": "pslc.cli.fmt:command",
     "rule": "pslc.cli.rule:command",
+    "rules": "pslc.cli.rules:command",
     "infer": "pslc.cli.infer:command",
     "compile": "pslc.cli.compile:command",
     "learn": "pslc.cli.learn:command",

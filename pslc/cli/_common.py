@@ -11,6 +11,8 @@ from pslc.diagnostics import Diagnostic, Severity, render
 from pslc.errors import PslcError
 
 EXIT_OK, EXIT_INPUT, EXIT_TOOL = 0, 1, 2
+EXIT_WEAK_NETWORK = 3
+"""``pslc experiment``: the run completed but its network is below the quality gate."""
 
 FORMATS = click.Choice(["full", "concise", "json", "sarif"])
 

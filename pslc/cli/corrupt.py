@@ -17,7 +17,8 @@ import click
               help="ice photos for frost (default: procedural textures)")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="output PNG")
-def command(image, corruption, severity, seed, frost_dir, output):
+@click.option("-q", "--quiet", is_flag=True, help="print nothing on success")
+def command(image, corruption, severity, seed, frost_dir, output, quiet):
     """Corrupt IMAGE as Michaelis et al. (imagecorruptions), deterministically for a seed."""
     from pslc.scenes.corruptions import corrupt
     from pslc.scenes.imageio import read_image, write_png
@@ -25,3 +26,6 @@ def command(image, corruption, severity, seed, frost_dir, output):
     rgb = read_image(image)
     write_png(output, corrupt(rgb, corruption, severity, seed=seed, frost_dir=frost_dir,
                               path=str(image)))
+    if not quiet:
+        h, w = rgb.shape[:2]
+        click.echo(f"wrote {output} ({w}x{h}, {corruption} severity {severity}, seed {seed})", err=True)

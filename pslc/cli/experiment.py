@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from pslc.cli._common import EXIT_WEAK_NETWORK
+
 
 @click.command("experiment")
 @click.argument("config", required=False, type=click.Path(dir_okay=False, path_type=Path))
@@ -18,8 +20,10 @@ import click
 @click.option("--force", is_flag=True,
               help="write into a non-empty folder that is not an earlier experiment output")
 @click.option("--print-config", is_flag=True, help="print the resolved configuration and exit")
+@click.option("--allow-weak-network", is_flag=True,
+              help="exit 0 even when the network is below the configured quality gate")
 @click.option("-q", "--quiet", is_flag=True, help="no progress bars or messages")
-def command(config, quick, output, resume, force, print_config, quiet):
+def command(config, quick, output, resume, force, print_config, allow_weak_network, quiet):
     """Run the paper's experiment: network vs rules vs rules + network prior.
 
     Data (generated street scenes by default) -> train or load ERFNet -> oracle
@@ -28,6 +32,9 @@ def command(config, quick, output, resume, force, print_config, quiet):
     features, MAP inference with the rules alone and with the network's prior ->
     CSV/JSON of every number, figures and report.html in the output folder.
     CONFIG is a YAML file with any subset of the keys (see docs/experiment.md).
+
+    Exits with code 3 when the network is below the quality gate (`network.quality`),
+    unless --allow-weak-network is given; the outputs are written either way.
     """
     from pslc.experiment.config import dump_yaml, load_config
 
@@ -50,3 +57,14 @@ def command(config, quick, output, resume, force, print_config, quiet):
                    f"{result.cache.misses()} stage(s) computed, {result.cache.hits()} cached, "
                    f"{result.seconds:.0f} s", err=True)
         click.echo(str(result.out / "report.html"))
+    gate = result.summary.get("quality") or {}
+    if gate and not gate.get("passed", True):
+        # loud even with --quiet: a weak network makes the comparison meaningless
+        click.secho("warning: the network is below the quality gate (network.quality):",
+                    fg="red", bold=True, err=True)
+        for text in gate["failures"]:
+            click.secho(f"  - {text}", fg="red", err=True)
+        if not allow_weak_network:
+            click.echo("help: train longer (network.train.max_steps), or pass "
+                       "--allow-weak-network to accept this run", err=True)
+            raise click.exceptions.Exit(EXIT_WEAK_NETWORK)

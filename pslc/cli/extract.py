@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import click
@@ -46,8 +45,6 @@ def command(dataset, path, output, segmentation, corruption, severity, seed, fro
     hascolor_obs.tsv, istype_targets.tsv, istype_truth.tsv, objects.json and
     meta.json, ready for `pslc infer rules/street/paper.psl --data OUTDIR`.
     """
-    from tqdm import tqdm
-
     from pslc.diagnostics import Diagnostic
     from pslc.errors import ConfigError
     from pslc.scenes.adapters import open_source
@@ -67,8 +64,9 @@ def command(dataset, path, output, segmentation, corruption, severity, seed, fro
     corr = Corruption(corruption, severity, seed, frost_dir) if corruption else None
 
     def bar(ids):
-        return tqdm(ids, desc="extract", unit="frame", file=sys.stderr, disable=quiet,
-                    leave=False)
+        from pslc.progress import progress
+
+        return progress(ids, desc="extract", unit="frame", disable=quiet)
 
     report = extract(source, output, cfg, prediction_dir=pred, corruption=corr,
                      overlay_dir=overlay, keep_going=keep_going, force=force, limit=limit,

@@ -2,12 +2,15 @@
 
 ``--check`` exits 1 when a file would change, ``--diff`` prints the changes
 instead of writing them, and ``-`` formats standard input to standard output.
+A folder stands for the ``*.psl`` files below it. Files matching ``exclude`` in
+``[tool.pslc.fmt]`` (kept verbatim on purpose) are skipped with a note.
 A file with syntax errors is never rewritten.
 """
 
 from __future__ import annotations
 
 import difflib
+import fnmatch
 import os
 import sys
 import tempfile
@@ -36,8 +39,42 @@ def write_atomically(path: Path, text: str) -> None:
 
 
 def _diff(name: str, before: str, after: str) -> str:
+    shown = name.lstrip("/")  # git's a/ b/ prefixes: `a/tmp/x.psl`, not `a//tmp/x.psl`
     return "".join(difflib.unified_diff(before.splitlines(keepends=True), after.splitlines(keepends=True),
-                                        fromfile=f"a/{name}", tofile=f"b/{name}"))
+                                        fromfile=f"a/{shown}", tofile=f"b/{shown}"))
+
+
+def _expand(files: tuple[str, ...]) -> tuple[list[str], list[str]]:
+    """Folders become the ``*.psl`` files below them (sorted); files stay as given.
+    Returns (files, folders that hold no rule file)."""
+    out: list[str] = []
+    empty: list[str] = []
+    for f in files:
+        p = Path(f)
+        if f != "-" and p.is_dir():
+            found = [str(q) for q in sorted(p.rglob("*.psl")) if q.is_file()]
+            out.extend(found)
+            if not found:
+                empty.append(f)
+        else:
+            out.append(f)
+    return out, empty
+
+
+def _excluded_by(f: str) -> str | None:
+    """The config file whose ``[fmt] exclude`` matches ``f``, or None."""
+    from pslc.config import load_config
+
+    cfg = load_config(start=Path(f).resolve().parent)
+    if not cfg.fmt.exclude or cfg.root is None:
+        return None
+    try:
+        rel = Path(f).resolve().relative_to(cfg.root.resolve()).as_posix()
+    except ValueError:
+        return None
+    if any(fnmatch.fnmatchcase(rel, pat) for pat in cfg.fmt.exclude):
+        return cfg.path
+    return None
 
 
 def _format(name: str, text: str, width: int):
@@ -56,12 +93,30 @@ def _format(name: str, text: str, width: int):
 @click.option("--diff", "show_diff", is_flag=True, help="print a unified diff instead of writing")
 @click.option("--line-width", "width", type=click.IntRange(40, 1000), default=100, show_default=True,
               help="wrap rules longer than this")
-def command(files, check, show_diff, width):
-    """Format rule files in place (deterministic, idempotent, comments kept)."""
+@click.option("--no-exclude", is_flag=True, help="format files that `[tool.pslc.fmt] exclude` keeps verbatim too")
+def command(files, check, show_diff, width, no_exclude):
+    """Format rule files in place (deterministic, idempotent, comments kept).
+
+    FILES are rule files, folders (their `*.psl` files) or `-` for standard input."""
     from pslc.api import read_rule_file
 
-    status, changed, failed = EXIT_OK, 0, 0
+    status, changed, failed, skipped = EXIT_OK, 0, 0, 0
+    expanded, empty = _expand(files)
+    for folder in empty:
+        from pslc.diagnostics import Diagnostic
+
+        echo_diagnostics([Diagnostic("PSL280", f"`{folder}` is a directory with no `*.psl` rule "
+                                     "file below it", path=folder,
+                                     help="give rule files, or a folder that holds some")])
+        status, failed = EXIT_INPUT, failed + 1
+    files = tuple(expanded)
     for f in files:
+        if f != "-" and not no_exclude:
+            where = _excluded_by(f)
+            if where is not None:
+                click.echo(f"skipped {f}: kept verbatim (`exclude` in {where})", err=True)
+                skipped += 1
+                continue
         if f == "-":
             raw = sys.stdin.read()
             before = raw.replace("\r\n", "\n")
@@ -96,6 +151,7 @@ def command(files, check, show_diff, width):
     if files != ("-",):
         verb = "would be reformatted" if check or show_diff else "reformatted"
         click.echo(f"{changed} file{'s' if changed != 1 else ''} {verb}, "
-                   f"{len(files) - changed - failed} unchanged"
+                   f"{len(files) + len(empty) - changed - failed - skipped} unchanged"
+                   + (f", {skipped} skipped" if skipped else "")
                    + (f", {failed} failed" if failed else ""), err=True)
     raise click.exceptions.Exit(status)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import click
@@ -21,8 +20,7 @@ import click
 @click.option("-q", "--quiet", is_flag=True, help="no progress bar")
 def command(count, seed, output, size, config, force, quiet):
     """Render N street scenes into OUTPUT (readable with --dataset generated)."""
-    from tqdm import tqdm
-
+    from pslc.progress import progress
     from pslc.scenes.config import load_config
     from pslc.scenes.generator.config import GeneratorConfig
     from pslc.scenes.generator.render import generate_scene
@@ -35,8 +33,7 @@ def command(count, seed, output, size, config, force, quiet):
                                               "width": size[1]})
     check_outdir(output, force)
     frames = (generate_scene(seed, i, cfg) for i in
-              tqdm(range(count), desc="generate", unit="scene", file=sys.stderr, disable=quiet,
-                   leave=False))
+              progress(range(count), desc="generate", unit="scene", disable=quiet))
     write_scenes(frames, output, seed=seed, config=cfg, force=force)
     if not quiet:
         click.echo(f"{count} scene(s) -> {output}", err=True)

@@ -102,6 +102,25 @@ def _progress(quiet: bool):
     return cb
 
 
+def _weights_changed(result) -> str:
+    """What happened to the weights, in words (a learner may rescale them without a step)."""
+    import numpy as np
+
+    w, w0 = np.asarray(result.weights, float), np.asarray(result.initial_weights, float)
+    soft = np.isfinite(w) & np.isfinite(w0)
+    changed = soft & ~np.isclose(w, w0, rtol=1e-9, atol=0.0)
+    n, total = int(changed.sum()), int(soft.sum())
+    if n == 0:
+        return "weights unchanged"
+    pos = soft & (w0 > 0)
+    ratio = w[pos] / w0[pos]
+    zero_kept = bool(np.all(w[soft & ~pos] == w0[soft & ~pos]))
+    if zero_kept and ratio.size and np.allclose(ratio, ratio[0], rtol=1e-9, atol=0.0):
+        return (f"weights rescaled by {ratio[0]:.4g} (normalised; the MAP state does not depend "
+                f"on their scale), none changed relative to the others")
+    return f"{n} of {total} weights changed"
+
+
 @click.command("learn")
 @click.argument("model", metavar="MODEL.psl|CONFIG")
 @solver_options
@@ -179,6 +198,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
         if not result.converged and result.stop_reason == "steps":
             click.echo(f"note: stopped at the step limit ({len(result.history)} steps) [PSL716]", err=True)
         msg = f"{result.method}: {len(result.history)} steps ({result.stop_reason}), loss {result.loss:.6g}, " \
+              f"{_weights_changed(result)}, " \
               f"{result.seconds:.2f} s learning, {timings['total_s']:.2f} s in all -> {out}"
         if n_disc:
             msg += f"; {n_disc} rule{'s' if n_disc > 1 else ''} discarded by the data [PSL715]"

@@ -82,7 +82,7 @@ class DataConfig(_Strict):
 class NetworkTrainConfig(_Strict):
     """ERFNet training (pslc.vision.train.TrainConfig; unlisted fields keep its defaults)."""
 
-    epochs: int = Field(60, ge=1, description="Planned epochs (the budget may stop earlier).")
+    epochs: int = Field(60, ge=1, description="Planned epochs (`max_steps` may stop earlier).")
     batch_size: int = Field(8, ge=1)
     lr: float = Field(2e-3, gt=0,
                       description="Adam learning rate (the paper's recipe has 5e-4 for 200 "
@@ -99,10 +99,23 @@ class NetworkTrainConfig(_Strict):
     width: float = Field(0.5, gt=0, le=1.0,
                          description="ERFNet channel multiplier (1.0 = the paper's network; "
                                      "0.5 learns much more within a CPU budget).")
-    max_seconds: float | None = Field(
-        330.0, gt=0, description="Wall-clock budget of training (null: no limit).")
-    poly_by: Literal["epoch", "budget"] = Field(
-        "budget", description="Poly learning-rate decay over the epochs or over the budget.")
+    max_steps: int | None = Field(
+        700, ge=1, description="Budget of training in optimiser steps (null: all the planned "
+                               "epochs). Steps, not seconds: the network is the same on a busy "
+                               "machine as on a quiet one (700 steps take about 5.5 minutes on "
+                               "a quiet 2-core machine).")
+    poly_by: Literal["epoch", "step"] = Field(
+        "step", description="Poly learning-rate decay over the epochs, or over the steps of "
+                            "the budget (reaching ~0 at its end).")
+    @model_validator(mode="before")
+    @classmethod
+    def _no_time_budget(cls, values: Any) -> Any:
+        if isinstance(values, dict) and "max_seconds" in values:
+            raise ValueError("`max_seconds` was removed: training is budgeted in optimiser steps "
+                             "(`max_steps`), so that the network does not depend on how busy the "
+                             "machine is; 700 steps take about 5.5 minutes on a quiet 2-core machine")
+        return values
+
     class_weight_c: float = Field(
         1.02, gt=1.0, description="c of the class weights 1/ln(c + p_k) (ERFNet: 1.10); "
                                   "smaller weighs the rare object classes more.")
@@ -111,12 +124,27 @@ class NetworkTrainConfig(_Strict):
     def train_config(self, device: str, num_threads: int | None):
         from pslc.vision.train import TrainConfig
 
-        poly = self.poly_by if self.max_seconds is not None else "epoch"
         return TrainConfig(epochs=self.epochs, batch_size=self.batch_size, lr=self.lr,
                            input_size=self.input_size, width=self.width,
-                           max_seconds=self.max_seconds, poly_by=poly, seed=self.seed,
+                           max_steps=self.max_steps, poly_by=self.poly_by, seed=self.seed,
                            class_weight_c=self.class_weight_c, device=device,
                            num_threads=num_threads)
+
+
+class QualityGate(_Strict):
+    """The least the network must reach on the clean test split for the run to count.
+
+    Below it the run still writes every output, but says so on stderr and in a red box at
+    the top of the report, and ``pslc experiment`` exits with code 3 unless
+    ``--allow-weak-network`` is given: rules compared with a network that learned nothing
+    say nothing about the paper's claim."""
+
+    min_miou: float | None = Field(0.40, ge=0, le=1,
+                                   description="Least clean mIoU (null: not checked).")
+    min_object_iou: float | None = Field(
+        0.10, ge=0, le=1, description="Least clean IoU of each object class the rules reason "
+                                      "about (pedestrian, traffic sign, traffic signal; null: "
+                                      "not checked).")
 
 
 class NetworkConfig(_Strict):
@@ -132,6 +160,7 @@ class NetworkConfig(_Strict):
                           "holding `<frame id>.npy` probabilities or `.png` label maps "
                           "(source: predictions; see pslc.vision.predictions).")
     train: NetworkTrainConfig = Field(default_factory=NetworkTrainConfig)
+    quality: QualityGate = Field(default_factory=QualityGate)
     batch_size: int = Field(8, ge=1, description="Images per forward pass at prediction.")
     predict_size: tuple[int, int] | None = Field(
         None, description="Network input (height, width) at prediction, multiples of 8 "
@@ -264,11 +293,13 @@ QUICK_OVERRIDES: dict[str, Any] = {
     "data": {"train": {"source": "generated", "count": 40, "seed": 0, "size": [256, 512]},
              "test": {"source": "generated", "count": 6, "seed": 1, "size": [256, 512]}},
     "network": {"train": {"epochs": 30, "input_size": [128, 256], "width": 0.25,
-                          "max_seconds": 45.0}},
+                          "max_steps": 300},
+                "quality": {"min_miou": 0.15, "min_object_iou": None}},
     "learn": {"method": "mle", "steps": 10},
 }
 """What ``--quick`` changes: 40 training and 6 test scenes, a quarter-width ERFNet
-trained for at most 45 s, 10 learning steps. All 4 corruptions x 5 severities run."""
+trained for 300 steps (30 epochs), 10 learning steps, a lower quality gate (such a small
+network does not separate the three object classes). All 4 corruptions x 5 severities run."""
 
 
 def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:

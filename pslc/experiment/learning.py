@@ -9,7 +9,6 @@ MaxLikelihoodMPE with its 25 steps).
 
 from __future__ import annotations
 
-import sys
 
 import numpy as np
 
@@ -29,11 +28,10 @@ def learn_weights(model: ir.Model, db, config, quiet: bool = True) -> dict:
     bar = None
     cb = None
     if not quiet:
-        from tqdm import tqdm
+        from pslc.progress import progress
 
         steps = config.resolved().steps
-        bar = tqdm(total=steps, desc="learn weights", file=sys.stderr, leave=False,
-                   dynamic_ncols=True)
+        bar = progress(total=steps, desc="learn weights", unit="step")
 
         def cb(it) -> None:
             bar.update(1)

@@ -123,6 +123,33 @@ def segmentation_rows(confusions: dict[str, np.ndarray]) -> list[dict]:
     return rows
 
 
+OBJECT_SEGMENTS = {"ped": "pedestrian", "tr_sign": "traffic_sign", "tr_signal": "traffic_signal"}
+
+
+def quality_gate(seg: list[dict], gate) -> dict:
+    """Whether the network reaches ``gate`` (a QualityGate) on the clean test split.
+
+    Returns ``{"passed", "failures": [text...], "clean_miou", "object_iou": {class: iou},
+    "min_miou", "min_object_iou"}``; a NaN IoU (a class absent from the test split) fails."""
+    clean = next((r for r in seg if r["condition"] == "clean"), None)
+    failures: list[str] = []
+    miou = clean["miou"] if clean else float("nan")
+    ious = {c: (clean.get(f"iou_{n}", float("nan")) if clean else float("nan"))
+            for c, n in OBJECT_SEGMENTS.items()}
+    if clean is None:
+        failures.append("the conditions do not include `clean`, so the gate cannot be checked")
+    else:
+        if gate.min_miou is not None and not miou >= gate.min_miou:
+            failures.append(f"clean mIoU {miou:.3f} is below {gate.min_miou:g}")
+        if gate.min_object_iou is not None:
+            for c, v in ious.items():
+                if not v >= gate.min_object_iou:
+                    failures.append(f"clean IoU of {OBJECT_SEGMENTS[c].replace('_', ' ')} "
+                                    f"{v:.3f} is below {gate.min_object_iou:g}")
+    return {"passed": not failures, "failures": failures, "clean_miou": miou,
+            "object_iou": ious, "min_miou": gate.min_miou, "min_object_iou": gate.min_object_iou}
+
+
 def _fmt(v):
     if isinstance(v, float):
         return "" if np.isnan(v) else f"{v:.6g}"
@@ -212,13 +239,15 @@ def write_all(out: Path, config, records: list[dict], confusions: dict, info: di
     if w.get("learned_text"):
         (out / "learned.psl").write_text(w["learned_text"], encoding="utf-8")
     checks = claims(summ, config)
+    gate = quality_gate(seg, config.network.quality)
     fig_dir = out / "figures"
     fig_dir.mkdir(exist_ok=True)
     for old in fig_dir.glob("*"):
         if old.suffix in (".png", ".json"):
             old.unlink()
     figs = figures.make_all(fig_dir, records, config)
-    summary = {"summary": summ, "segmentation": seg, "claims": checks, "figures": figs,
+    summary = {"summary": summ, "segmentation": seg, "claims": checks, "quality": gate,
+               "figures": figs,
                "info": info, "timings_s": {k: round(v, 2) for k, v in timings.items()},
                "stages": cache.summary(), "stages_cached": cache.hits(),
                "stages_computed": cache.misses(),

@@ -16,23 +16,13 @@ from typing import ClassVar
 import numpy as np
 
 from pslc.model import ir
+from pslc.shipped import rules_root
 from pslc.scenes.classes import COLOURS, PSL_CLASSES, REGIONS
 
 PRIOR = "PRIOR"
 """The prior predicate: PRIOR(object, class, image) = the network's score of the class."""
 
 
-def rules_root() -> Path:
-    """The folder holding ``street/*.psl``: the installed package's copy, else the repo's."""
-    from importlib import resources
-
-    try:
-        packaged = resources.files("pslc").joinpath("_rules")
-        if packaged.is_dir():
-            return Path(str(packaged))
-    except (ModuleNotFoundError, TypeError):
-        pass
-    return Path(__file__).resolve().parents[2] / "rules"
 
 
 def rule_path(name: str) -> Path:

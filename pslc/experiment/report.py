@@ -24,6 +24,8 @@ img{max-width:100%;border:1px solid #eee;margin:.4em 0}
 .figs{display:grid;grid-template-columns:repeat(auto-fill,minmax(340px,1fr));gap:.6em}
 pre{background:#f7f7f7;padding:.8em;overflow-x:auto;font-size:.8em}
 .small{font-size:.85em;color:#555}
+.gate{border:3px solid #b42318;background:#fef3f2;color:#7a271a;padding:.8em 1.1em;margin:1em 0;
+border-radius:6px}.gate h2{margin-top:0;border:0;color:#b42318}
 """
 
 
@@ -70,6 +72,16 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
                  f"{sum(summary['objects_per_class'].values())} test objects "
                  f"({', '.join(f'{c}: {n}' for c, n in summary['objects_per_class'].items())})"
                  f"; {summary['timings_s'].get('total', 0):.0f} s to compute.</p>")
+
+    gate = summary.get("quality") or {}
+    if gate and not gate.get("passed", True):
+        items = "".join(f"<li>{html.escape(t)}</li>" for t in gate["failures"])
+        parts.append("<div class='gate' id='quality-gate'><h2>Warning: the network is below "
+                     "the quality gate</h2><ul>" + items + "</ul><p>The comparison below is "
+                     "of rules with a network that has not learned its classes well enough; "
+                     "it does not test the paper's claim. Train longer "
+                     "(<code>network.train.max_steps</code>) or lower "
+                     "<code>network.quality</code> deliberately.</p></div>")
 
     # --- the paper's comparison
     parts.append("<h2>The paper's comparison</h2>"

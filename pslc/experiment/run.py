@@ -92,10 +92,9 @@ def _progress_factory(quiet: bool):
     def bar(it, desc: str, total: int | None = None):
         if quiet:
             return it
-        from tqdm import tqdm
+        from pslc.progress import progress
 
-        return tqdm(it, desc=desc, total=total, file=sys.stderr, leave=False,
-                    dynamic_ncols=True)
+        return progress(it, desc=desc, total=total)
     return bar
 
 
@@ -187,7 +186,7 @@ def stage_network(ctx: Context):
                     images = [f.rgb for f in small]
                     labels = [f.labels13 for f in small]
                 images, labels = np.stack(images), np.stack(labels)
-            bar = None if ctx.quiet else _train_bar(tc)
+            bar = None if ctx.quiet else _train_bar(tc, len(images))
             try:
                 model, report = train_segmenter(images, labels, list(NAMES), tc,
                                                 bar.update if bar is not None else None)
@@ -239,32 +238,27 @@ def stage_network(ctx: Context):
 
 
 class _TrainBar:
-    def __init__(self, bar, total: float | None):
+    """Training progress in optimiser steps (the budget's unit)."""
+
+    def __init__(self, bar):
         self.bar = bar
-        self.total = total
-        self.last = 0.0
 
     def update(self, p) -> None:
-        if self.total:
-            now = min(p.seconds, self.total)
-            self.bar.update(now - self.last)
-            self.last = now
-        else:
-            self.bar.update(1)
+        self.bar.update(1)
         self.bar.set_postfix(epoch=p.epoch + 1, loss=f"{p.loss:.3f}", refresh=False)
 
     def close(self) -> None:
         self.bar.close()
 
 
-def _train_bar(tc) -> _TrainBar:
-    from tqdm import tqdm
+def _train_bar(tc, n_samples: int) -> _TrainBar:
+    import math
 
-    total = tc.max_seconds
-    bar = tqdm(total=total, desc="train network", unit="s" if total else "step",
-               file=sys.stderr, leave=False, dynamic_ncols=True,
-               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f}s {postfix}" if total else None)
-    return _TrainBar(bar, total)
+    from pslc.progress import progress
+
+    planned = (tc.epochs + tc.encoder_epochs) * math.ceil(n_samples / tc.batch_size)
+    total = min(planned, tc.max_steps) if tc.max_steps else planned
+    return _TrainBar(progress(total=total, desc="train network", unit="step"))
 
 
 def _meta_summary(meta: dict) -> dict:

@@ -36,6 +36,7 @@ def render_overlay(rgb: np.ndarray, result: FrameResult, labels13: np.ndarray | 
         img = cv2.addWeighted(img, 1 - tint, palette()[labels13], tint, 0)
     scale = max(0.4, rgb.shape[0] / 2600)
     thick = max(1, round(rgb.shape[0] / 700))
+    labels = []
     for obj in result.objects:
         col = CLASS_COLOURS[obj.cls]
         m = np.pad(obj.mask, 1).astype(np.uint8)
@@ -55,14 +56,59 @@ def render_overlay(rgb: np.ndarray, result: FrameResult, labels13: np.ndarray | 
             z = obj.position[1]
             if np.isfinite(z):
                 text.append(f"Z {z:.1f} m")
-        y = max(10, obj.y0 - 4 - int(14 * scale) * (len(text) - 1))
-        for line in text:
-            cv2.putText(img, line, (obj.x0, y), cv2.FONT_HERSHEY_SIMPLEX, scale, (0, 0, 0),
-                        thick + 2, cv2.LINE_AA)
-            cv2.putText(img, line, (obj.x0, y), cv2.FONT_HERSHEY_SIMPLEX, scale, col, thick,
-                        cv2.LINE_AA)
-            y += int(16 * scale) + 2
+        labels.append((obj, col, text))
+    placed: list[tuple[int, int, int, int]] = []
+    for obj, col, text in labels:
+        _draw_label(img, obj, col, text, scale, thick, placed)
     return img
+
+
+def _overlaps(box, boxes) -> bool:
+    x0, y0, x1, y1 = box
+    return any(x0 < b[2] and b[0] < x1 and y0 < b[3] and b[1] < y1 for b in boxes)
+
+
+def _draw_label(img: np.ndarray, obj, col, text: list[str], scale: float, thick: int,
+                placed: list[tuple[int, int, int, int]]) -> None:
+    """Draw a label block where it overlaps no label drawn before: above the object, else
+    below it, else further up or down (with a leader line); the id alone if nowhere fits."""
+    import cv2
+
+    h_img, w_img = img.shape[:2]
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    (_, text_h), base = cv2.getTextSize("Ay", font, scale, thick)
+    line_h = text_h + base + 2
+
+    def box_for(lines, top):
+        width = max(cv2.getTextSize(t, font, scale, thick)[0][0] for t in lines) + 4
+        x0 = int(min(max(0, obj.x0), max(0, w_img - width - 1)))
+        return (x0, top, x0 + width, top + line_h * len(lines))
+
+    bottom = int(obj.y1)
+    for lines in (text, text[:1]):
+        block = line_h * len(lines)
+        tops = [obj.y0 - 2 - block, bottom + 2]
+        for k in range(1, 12):
+            tops += [obj.y0 - 2 - block - k * line_h, bottom + 2 + k * line_h]
+        for top in tops:
+            if top < 0 or top + block > h_img:
+                continue
+            box = box_for(lines, top)
+            if _overlaps(box, placed):
+                continue
+            placed.append(box)
+            if top not in (obj.y0 - 2 - block, bottom + 2):  # displaced: a leader line
+                anchor = (box[0] + 2, box[3] if top < obj.y0 else box[1])
+                cv2.line(img, anchor, (int(obj.x0), int(obj.y0 if top < obj.y0 else bottom)),
+                         col, 1, cv2.LINE_AA)
+            # a dark panel under the text (readable on any background; no fat outline)
+            panel = img[box[1]:box[3], box[0]:box[2]]
+            panel[:] = (panel.astype(np.float32) * 0.3).astype(np.uint8)
+            y = top + text_h + 1
+            for line in lines:
+                cv2.putText(img, line, (box[0] + 2, y), font, scale, col, thick, cv2.LINE_AA)
+                y += line_h
+            return
 
 
 def write_overlay(path: str | Path, rgb: np.ndarray, result: FrameResult,

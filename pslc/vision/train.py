@@ -15,13 +15,14 @@ ERFNet training script described in ``data-vision.md`` §3.4:
 * an optional encoder-only first stage (labels subsampled to 1/8), as in the
   reference two-stage training; off by default (the paper trains one network).
 
-Training stops early, between two steps, when the wall-clock budget
-``config.max_seconds`` would be exceeded (the next step is predicted from the
-recent step times). With ``poly_by="epoch"`` (default) the poly schedule follows
-the planned epochs, so a run is a deterministic function of the seed and of how
-many steps fit (on CPU with a fixed thread count); with ``poly_by="budget"`` the
-learning rate also decays with the time used, so that it reaches ~0 at the end of
-the budget.
+Training is budgeted in optimiser steps, never in seconds: ``config.max_steps``
+(if set) caps the steps of the whole call, shared between the two stages in
+proportion to their planned steps. With ``poly_by="epoch"`` (default) the poly
+schedule follows the planned epochs; with ``poly_by="step"`` the learning rate
+decays with every step over the steps the budget allows, reaching ~0 at its end.
+Either way a run is a deterministic function of the configuration and the data
+(seeded shuffling, augmentation, initialisation and dropout; on CPU with a fixed
+thread count, bit for bit), whatever the machine's load.
 """
 
 from __future__ import annotations
@@ -72,17 +73,16 @@ class TrainConfig(BaseModel):
         weight_decay: Adam weight decay (reference: 1e-4).
         lr_power: Exponent of the poly schedule.
         poly_by: "epoch": the poly factor is ``(1 − epoch/epochs)^power``, stepped per
-            epoch (reference recipe, deterministic). "budget" (needs
-            ``max_seconds``): the progress is the larger of the epoch fraction and
-            the fraction of the time budget used, updated every step, so the
-            learning rate decays fully within the budget (not bit-reproducible:
-            it depends on the machine's speed).
+            epoch (reference recipe). "step": ``(1 − step/total)^power`` updated every
+            step, ``total`` being the steps the budget allows, so the learning rate
+            decays fully within ``max_steps``.
         input_size: (height, width) the network is trained and run at; both must
             be multiples of 8.
         width: ERFNet channel multiplier (1.0 = the paper's network).
         seed: Seed of the initialisation, shuffling, dropout and augmentation.
         device: "auto" (CUDA when available, else CPU), "cpu", "cuda" or "cuda:N".
-        max_seconds: Wall-clock budget of the whole call, or None for no limit.
+        max_steps: Optimiser steps of the whole call (both stages), or None for all
+            the planned epochs.
         class_weight_c: The c of ``1/ln(c + p_k)`` for the full network.
         encoder_class_weight_c: The same for the encoder stage.
         hflip: Random horizontal flips.
@@ -98,12 +98,12 @@ class TrainConfig(BaseModel):
     lr: float = Field(5e-4, gt=0)
     weight_decay: float = Field(1e-4, ge=0)
     lr_power: float = Field(0.9, ge=0)
-    poly_by: Literal["epoch", "budget"] = "epoch"
+    poly_by: Literal["epoch", "step"] = "epoch"
     input_size: tuple[int, int] = (256, 512)
     width: float = Field(1.0, gt=0)
     seed: int = 0
     device: str = "auto"
-    max_seconds: float | None = Field(None, gt=0)
+    max_steps: int | None = Field(None, ge=1)
     class_weight_c: float = Field(1.10, gt=1.0)
     encoder_class_weight_c: float = Field(1.20, gt=1.0)
     hflip: bool = True
@@ -118,11 +118,13 @@ class TrainConfig(BaseModel):
             raise ValueError(f"input_size must be positive multiples of 8, got {h}x{w}")
         return value
 
-    @model_validator(mode="after")
-    def _budget_needs_seconds(self) -> TrainConfig:
-        if self.poly_by == "budget" and self.max_seconds is None:
-            raise ValueError("poly_by='budget' needs max_seconds")
-        return self
+    @model_validator(mode="before")
+    @classmethod
+    def _no_time_budget(cls, values: object) -> object:
+        if isinstance(values, dict) and "max_seconds" in values:
+            raise ValueError("max_seconds was removed: training is budgeted in steps "
+                             "(max_steps), so that a result does not depend on the machine's load")
+        return values
 
     @field_validator("device")
     @classmethod
@@ -136,9 +138,8 @@ class TrainConfig(BaseModel):
         """CPU-friendly settings for a whole experiment within ~15 minutes on 2 cores.
 
         A half-width ERFNet (``width=0.5``, 520 k parameters for 13 classes) at
-        128×256, batch 8, 30 epochs, stopped after at most 6 minutes. On a busy
-        2-core machine the full-width network manages only about a quarter as many
-        steps in the same time and learns much less. Keyword arguments override
+        128×256, batch 8, 30 epochs, at most 700 steps (about 6 minutes on a quiet
+        2-core machine). The full-width network costs about four times as much per step. Keyword arguments override
         any field (e.g. ``width=1.0`` for the paper's network).
 
         Returns:
@@ -149,7 +150,7 @@ class TrainConfig(BaseModel):
             "batch_size": 8,
             "input_size": (128, 256),
             "width": 0.5,
-            "max_seconds": 360.0,
+            "max_steps": 700,
         }
         values.update(overrides)
         return cls(**values)
@@ -160,13 +161,13 @@ class TrainReport(BaseModel):
 
     Attributes:
         epoch_losses: Mean training loss of each full-network epoch; the last one
-            covers only the steps run if the budget stopped that epoch.
+            covers only the steps run if the step budget stopped that epoch.
         encoder_epoch_losses: The same for the encoder stage.
         epochs_completed: Full-network epochs that ran to their end.
         steps: Optimiser steps taken (both stages).
-        seconds: Wall-clock seconds of the call.
+        seconds: Wall-clock seconds of the call (information only: nothing depends on it).
         device: The torch device used.
-        stopped_early: Whether the ``max_seconds`` budget ended training.
+        stopped_early: Whether ``max_steps`` ended training before the planned epochs.
         class_weights: Per-class loss weights of the full-network stage.
         n_params: Parameter count of the network.
         input_size: (height, width) trained at.
@@ -360,27 +361,14 @@ def _augment(
     return torch.stack(xs), torch.stack(ys)
 
 
-class _Budget:
-    """Wall-clock budget: stop before a step that would probably not fit."""
+class _Clock:
+    """Seconds since training started (reported, never used to decide anything)."""
 
-    def __init__(self, max_seconds: float | None):
+    def __init__(self) -> None:
         self.start = time.perf_counter()
-        self.max_seconds = max_seconds
-        self.step_seconds: float = 0.0
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.start
-
-    def allows_step(self) -> bool:
-        if self.max_seconds is None:
-            return True
-        return self.elapsed() + self.step_seconds <= self.max_seconds
-
-    def record(self, seconds: float) -> None:
-        # Running estimate that follows slow-downs quickly but ignores one-off stalls.
-        self.step_seconds = (
-            seconds if self.step_seconds == 0 else (0.7 * self.step_seconds + 0.3 * seconds)
-        )
 
 
 def _run_stage(
@@ -392,15 +380,12 @@ def _run_stage(
     config: TrainConfig,
     device: torch.device,
     gen: torch.Generator,
-    budget: _Budget,
-    share: float | None,
+    clock: _Clock,
+    max_steps: int,
     progress: ProgressCallback | None,
 ) -> tuple[list[float], int, int, bool]:
-    """Train one stage; returns (epoch losses, completed epochs, steps, stopped).
-
-    ``share`` is the stage's time share in seconds for ``poly_by="budget"`` (the
-    stage ends when it is used up, and the poly schedule follows it), else None.
-    """
+    """Train one stage for at most ``max_steps`` steps; returns (epoch losses, completed
+    epochs, steps, stopped early)."""
     x_all, y_all = data
     n = x_all.shape[0]
     criterion = nn.CrossEntropyLoss(
@@ -413,33 +398,24 @@ def _run_stage(
         eps=1e-8,
         weight_decay=config.weight_decay,
     )
-    stage_start = budget.elapsed()
-
-    def share_used() -> float:
-        return (budget.elapsed() - stage_start) / share if share else 0.0
-
-    def allowed() -> bool:
-        if not budget.allows_step():
-            return False
-        return share is None or budget.elapsed() - stage_start + budget.step_seconds <= share
-
     steps_per_epoch = math.ceil(n / config.batch_size)
     losses: list[float] = []
-    steps = completed = 0
+    steps = completed = taken = 0
     for epoch in range(n_epochs):
         model.train()
         order = torch.randperm(n, generator=gen)
         total, count, stopped = 0.0, 0, False
         for b in range(steps_per_epoch):
-            if not allowed():
+            if taken >= max_steps:
                 stopped = True
                 break
-            progress_done = epoch / n_epochs
-            if share is not None:
-                progress_done = max(progress_done, share_used())
+            taken += 1  # a batch counts against the budget even if it has no loss
+            if config.poly_by == "step":
+                progress_done = (taken - 1) / max_steps
+            else:
+                progress_done = epoch / n_epochs
             for group in optimizer.param_groups:
                 group["lr"] = config.lr * max(0.0, 1.0 - min(progress_done, 1.0)) ** config.lr_power
-            t0 = time.perf_counter()
             idx = order[b * config.batch_size : (b + 1) * config.batch_size]
             x, y = _augment(x_all[idx], y_all[idx], gen, config.hflip, config.max_shift)
             if stage == "encoder":
@@ -457,7 +433,6 @@ def _run_stage(
             total += value * idx.numel()
             count += idx.numel()
             steps += 1
-            budget.record(time.perf_counter() - t0)
             last = b == steps_per_epoch - 1
             if progress is not None:
                 progress(
@@ -469,7 +444,7 @@ def _run_stage(
                         steps_per_epoch=steps_per_epoch,
                         loss=value,
                         lr=optimizer.param_groups[0]["lr"],
-                        seconds=budget.elapsed(),
+                        seconds=clock.elapsed(),
                         epoch_loss=total / count if last else None,
                     )
                 )
@@ -481,11 +456,15 @@ def _run_stage(
     return losses, completed, steps, False
 
 
-def _share(config: TrainConfig, budget: _Budget, fraction: float) -> float | None:
-    """Seconds of the remaining budget given to a stage under ``poly_by="budget"``."""
-    if config.poly_by != "budget" or config.max_seconds is None:
-        return None
-    return max(0.0, config.max_seconds - budget.elapsed()) * fraction
+def _stage_steps(config: TrainConfig, steps_per_epoch: int) -> tuple[int, int]:
+    """Steps allowed to the encoder and the full stage: the planned epochs' steps, scaled
+    down together in proportion when ``max_steps`` is smaller."""
+    enc = config.encoder_epochs * steps_per_epoch
+    full = config.epochs * steps_per_epoch
+    if config.max_steps is None or config.max_steps >= enc + full:
+        return enc, full
+    enc_allowed = (config.max_steps * enc) // (enc + full)
+    return enc_allowed, config.max_steps - enc_allowed
 
 
 def train_segmenter(
@@ -520,7 +499,7 @@ def train_segmenter(
     _check_images(images)
     _check_labels(labels, images, len(names))
     device = resolve_device(config.device)
-    budget = _Budget(config.max_seconds)
+    clock = _Clock()
     old_threads = torch.get_num_threads()
     if config.num_threads is not None:
         torch.set_num_threads(config.num_threads)
@@ -537,18 +516,18 @@ def train_segmenter(
             input_size=size,
             class_weights=class_weights(freq, config.class_weight_c).tolist(),
         )
+        enc_steps, full_steps = _stage_steps(config, math.ceil(len(data[0]) / config.batch_size))
         enc_stopped = False
-        if config.encoder_epochs:
+        if config.encoder_epochs and enc_steps:
             enc_w = class_weights(freq, config.encoder_class_weight_c)
-            fraction = config.encoder_epochs / (config.encoder_epochs + config.epochs)
             losses, _, steps, enc_stopped = _run_stage(
                 "encoder", model, data, enc_w, config.encoder_epochs, config, device, gen,
-                budget, _share(config, budget, fraction), progress,
+                clock, enc_steps, progress,
             )  # fmt: skip
             report.encoder_epoch_losses, report.steps = losses, steps
         losses, completed, steps, stopped = _run_stage(
             "full", model, data, np.asarray(report.class_weights), config.epochs, config,
-            device, gen, budget, _share(config, budget, 1.0), progress,
+            device, gen, clock, full_steps, progress,
         )  # fmt: skip
         report.epoch_losses, report.epochs_completed = losses, completed
         report.steps += steps
@@ -560,7 +539,7 @@ def train_segmenter(
     model.class_names = names
     model.input_size = (int(size[0]), int(size[1]))
     report.stopped_early = stopped
-    report.seconds = budget.elapsed()
+    report.seconds = clock.elapsed()
     return model, report
 
 

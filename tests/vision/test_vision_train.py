@@ -63,11 +63,35 @@ def test_training_is_deterministic_for_a_seed(scenes):
     assert rc.epoch_losses != ra.epoch_losses
 
 
-def test_budget_stops_training(scenes):
-    _, report = train_segmenter(*scenes, CLASS_NAMES, _config(epochs=1000, max_seconds=1.0))
+def test_step_budget_stops_training_at_exactly_that_many_steps(scenes):
+    n = len(scenes[0])
+    per_epoch = -(-n // 8)
+    _, report = train_segmenter(*scenes, CLASS_NAMES, _config(epochs=1000, max_steps=per_epoch + 1))
     assert report.stopped_early
-    assert report.epochs_completed < 1000
-    assert report.seconds < 5.0
+    assert report.steps == per_epoch + 1
+    assert report.epochs_completed == 1 and len(report.epoch_losses) == 2
+    # a budget at least the planned steps changes nothing
+    _, full = train_segmenter(*scenes, CLASS_NAMES, _config(epochs=1, max_steps=10_000))
+    assert not full.stopped_early and full.steps == per_epoch
+
+
+def test_step_budget_is_independent_of_machine_load(scenes):
+    """The same budget gives the same network whatever the wall-clock speed: a slow step
+    (simulated with a progress callback that sleeps) changes nothing."""
+    import time
+
+    images, labels = scenes[0][:8], scenes[1][:8]
+    a, ra = train_segmenter(images, labels, CLASS_NAMES, _config(epochs=50, max_steps=3))
+    b, rb = train_segmenter(images, labels, CLASS_NAMES, _config(epochs=50, max_steps=3),
+                            progress=lambda e: time.sleep(0.2))
+    assert ra.steps == rb.steps == 3 and ra.epoch_losses == rb.epoch_losses
+    for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items()):
+        assert torch.equal(va, vb)
+
+
+def test_time_budget_is_refused_with_a_reason():
+    with pytest.raises(ValueError, match="budgeted in steps"):
+        TrainConfig(max_seconds=10.0)
 
 
 def test_encoder_stage_runs_first(scenes):
@@ -141,24 +165,24 @@ def test_predictions_have_the_input_size_and_sum_to_one(scenes):
 
 def test_quick_config_is_cpu_friendly():
     cfg = TrainConfig.quick(seed=3)
-    assert cfg.input_size == (128, 256) and cfg.max_seconds and cfg.seed == 3
+    assert cfg.input_size == (128, 256) and cfg.max_steps == 700 and cfg.seed == 3
     assert cfg.width == 0.5 and TrainConfig().width == 1.0
     assert TrainConfig().lr == 5e-4 and TrainConfig().lr_power == 0.9
 
 
-def test_budget_schedule_decays_within_the_budget(scenes):
+def test_step_schedule_decays_within_the_budget(scenes):
     lrs = []
     _, report = train_segmenter(
         *scenes,
         CLASS_NAMES,
-        _config(epochs=1000, encoder_epochs=1000, max_seconds=3.0, poly_by="budget"),
+        _config(epochs=1000, encoder_epochs=1000, max_steps=8, poly_by="step"),
         progress=lambda e: lrs.append((e.stage, e.lr)),
     )
     assert report.stopped_early and report.encoder_epoch_losses and report.epoch_losses
+    assert report.steps == 8
     for stage in ("encoder", "full"):
         values = [lr for s, lr in lrs if s == stage]
-        assert values[0] == pytest.approx(5e-3, rel=0.2)
-        assert len(values) >= 2 and values[-1] < values[0]
-        assert all(b <= a for a, b in itertools.pairwise(values))
-    with pytest.raises(ValueError, match="needs max_seconds"):
-        TrainConfig(poly_by="budget")
+        assert len(values) == 4          # the budget is shared in proportion to the epochs
+        assert values[0] == pytest.approx(5e-3)
+        assert values[-1] == pytest.approx(5e-3 * (1 / 4) ** 0.9)
+        assert all(b < a for a, b in itertools.pairwise(values))
