@@ -41,7 +41,7 @@ network:
     class_weight_c: 1.02
     seed: 0
   quality:
-    min_miou: 0.15
+    min_miou: 0.06
     min_object_iou: null
   batch_size: 8
   predict_size: null

@@ -3,7 +3,8 @@
 Logs and CI capture stderr; tqdm's nested bars write cursor-movement codes (``ESC[A``)
 and carriage returns there, which read as garbage. When stderr is not a terminal, a
 :class:`LineProgress` writes one plain line at the start, at every tenth of the way
-(by count, so the output is the same on every machine) and at the end.
+(by count, so the output is the same on every machine) and at the end; a task of
+fewer than ten steps gets only its end line.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ class LineProgress:
         self.postfix = ""
         self._next_tenth = 1
         self._closed = False
-        if not disable and total:
+        if not disable and total and total >= 10:
             self._line(f"0/{total} {unit}")
 
     def _line(self, text: str) -> None:
@@ -37,7 +38,7 @@ class LineProgress:
 
     def update(self, n: int | float = 1) -> None:
         self.n += n
-        if self.disable or not self.total:
+        if self.disable or not self.total or self.total < 10:
             return
         while self._next_tenth <= 9 and self.n * 10 >= self._next_tenth * self.total:
             self._next_tenth += 1

@@ -294,12 +294,14 @@ QUICK_OVERRIDES: dict[str, Any] = {
              "test": {"source": "generated", "count": 6, "seed": 1, "size": [256, 512]}},
     "network": {"train": {"epochs": 30, "input_size": [128, 256], "width": 0.25,
                           "max_steps": 300},
-                "quality": {"min_miou": 0.15, "min_object_iou": None}},
+                "quality": {"min_miou": 0.06, "min_object_iou": None}},
     "learn": {"method": "mle", "steps": 10},
 }
 """What ``--quick`` changes: 40 training and 6 test scenes, a quarter-width ERFNet
-trained for 300 steps (30 epochs), 10 learning steps, a lower quality gate (such a small
-network does not separate the three object classes). All 4 corruptions x 5 severities run."""
+trained for 300 steps (30 epochs), 10 learning steps. Its quality gate only catches a
+network that learned nothing (clean mIoU 0.06; predicting one class everywhere gives about
+0.03): such a small network does not separate the three object classes (it reaches mIoU 0.09),
+so the quick run tests the pipeline, not the paper's claim. All 4 corruptions x 5 severities run."""
 
 
 def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:

@@ -56,6 +56,19 @@ def _yes(b: bool) -> str:
     return "<span class='ok'>yes</span>" if b else "<span class='no'>no</span>"
 
 
+def gate_box(gate: dict | None) -> str:
+    """The red warning box shown at the top of the report when the network is below the
+    quality gate ("" when it passed or was not checked)."""
+    if not gate or gate.get("passed", True):
+        return ""
+    items = "".join(f"<li>{html.escape(t)}</li>" for t in gate["failures"])
+    return ("<div class='gate' id='quality-gate'><h2>Warning: the network is below the quality "
+            "gate</h2><ul>" + items + "</ul><p>The comparison below is of rules with a network "
+            "that has not learned its classes well enough; it does not test the paper's claim. "
+            "Train longer (<code>network.train.max_steps</code>) or lower "
+            "<code>network.quality</code> deliberately.</p></div>")
+
+
 def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
     from pslc.experiment.config import dump_yaml
 
@@ -73,15 +86,7 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
                  f"({', '.join(f'{c}: {n}' for c, n in summary['objects_per_class'].items())})"
                  f"; {summary['timings_s'].get('total', 0):.0f} s to compute.</p>")
 
-    gate = summary.get("quality") or {}
-    if gate and not gate.get("passed", True):
-        items = "".join(f"<li>{html.escape(t)}</li>" for t in gate["failures"])
-        parts.append("<div class='gate' id='quality-gate'><h2>Warning: the network is below "
-                     "the quality gate</h2><ul>" + items + "</ul><p>The comparison below is "
-                     "of rules with a network that has not learned its classes well enough; "
-                     "it does not test the paper's claim. Train longer "
-                     "(<code>network.train.max_steps</code>) or lower "
-                     "<code>network.quality</code> deliberately.</p></div>")
+    parts.append(gate_box(summary.get("quality")))
 
     # --- the paper's comparison
     parts.append("<h2>The paper's comparison</h2>"
