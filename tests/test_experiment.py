@@ -328,6 +328,26 @@ def test_weights_are_learned_and_reported(quick):
     assert strip.sub("W:", text) == strip.sub("W:", paper)
 
 
+def test_a_second_run_from_scratch_is_byte_identical_next_to_a_busy_process(quick, tmp_path):
+    """Training is budgeted in steps and everything is seeded: a run that shares the machine
+    with a CPU-bound process gets the same network and the same numbers, byte for byte."""
+    import subprocess
+    import sys
+
+    hog = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        again = tmp_path / "again"
+        assert main(["experiment", "--quick", "-q", "-o", str(again)]) == 0
+    finally:
+        hog.kill()
+        hog.wait()
+    for name in ("summary.csv", "scores.csv", "objects.csv", "segmentation.csv", "weights.csv"):
+        assert (again / name).read_bytes() == (quick / name).read_bytes(), name
+    a = json.loads((quick / "summary.json").read_text())["info"]["network"]["meta"]
+    b = json.loads((again / "summary.json").read_text())["info"]["network"]["meta"]
+    assert a["steps"] == b["steps"] == 300 and a["epoch_losses"] == b["epoch_losses"]
+
+
 def test_resume_reuses_every_stage(quick):
     before = (quick / "scores.csv").read_bytes()
     assert main(["experiment", "--quick", "-q", "-o", str(quick), "--resume"]) == 0

@@ -204,3 +204,22 @@ def test_experiment_exits_3_below_the_gate(tmp_path, monkeypatch, capsys, allow,
     assert main(argv + (["--allow-weak-network"] if allow else [])) == code
     err = capsys.readouterr().err
     assert "below the quality gate" in err and "pedestrian 0.020" in err   # loud even with -q
+
+
+# --- concise output and the summary line
+
+@pytest.mark.parametrize("command", ["lint", "audit"])
+def test_concise_lines_and_the_summary_are_separate_lines(tmp_path, command):
+    f = tmp_path / "b.psl"
+    f.write_text("1.0: Knows(A, B) & >> Knows(B, A)\n1: A(X) >> B(Y)")   # no final newline
+    script = Path(sys.executable).with_name("pslc")
+    argv = [str(script)] if script.is_file() else [sys.executable, "-m", "pslc"]
+    r = subprocess.run(argv + [command, str(f), "--format", "concise"], capture_output=False,
+                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=120)
+    lines = r.stdout.splitlines()
+    diag = [ln for ln in lines if ": PSL" in ln]
+    assert len(diag) >= 2
+    for ln in diag:   # a diagnostic line never carries the summary, nor another diagnostic
+        assert ln.count(": PSL") == 1 and "errors," not in ln, ln
+    assert any(ln.split(": ", 1)[-1].startswith(("2 errors", "1 file checked")) or
+               ln.startswith("1 file checked") for ln in lines), lines

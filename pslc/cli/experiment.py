@@ -12,7 +12,7 @@ from pslc.cli._common import EXIT_WEAK_NETWORK
 @click.command("experiment")
 @click.argument("config", required=False, type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--quick", is_flag=True,
-              help="start from the quick preset (few small scenes, a small network: ~2 min)")
+              help="start from the quick preset (few small scenes, a small network: about 3 min on a quiet 2-core machine)")
 @click.option("-o", "--output", "output", type=click.Path(path_type=Path), default=None,
               help="output folder (default: runs/experiment, or runs/experiment-quick)")
 @click.option("--resume", is_flag=True,
