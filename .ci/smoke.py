@@ -74,7 +74,7 @@ def main() -> None:
     run("audit", "rules/paper.psl", "--data", "data")
     run("explain", "rules/paper.psl", "--data", "data", "--atom", "ISTYPE('o00', 'ped', 'img0000')")
     run("learn", "rules/paper.psl", "--data", "data", "-o", "learned.psl")
-    run("eval", "out", "--data", "data")
+    run("eval", "out", "--truth", "data", "--category", "ISTYPE:1")
 
     run("generate", "-n", "3", "--size", "128", "256", "-o", "scenes", "-q")
     run("extract", "--dataset", "generated", "scenes", "-o", "scene-data", "-q")
