@@ -6,7 +6,7 @@ Sources, nearest first, searching upwards from the rule file's folder:
 * ``pyproject.toml`` that has a ``[tool.pslc]`` table (``[tool.pslc.lint]``).
 
 Lint keys may also sit directly in ``[tool.pslc]`` (or at the top of
-``pslc.toml``). Keys are written with dashes or underscores. Only the ``lint``
+``pslc.toml``). Keys are written with dashes or underscores. Only the ``lint`` and ``fmt``
 settings are read from a configuration file; the grounding, solver and learning
 settings are command-line options (and arguments of the library calls). Other
 sections are accepted and ignored.
@@ -77,12 +77,24 @@ class LintConfig(BaseModel):
         return {k: check_code_patterns(codes, f"lint.per-file-ignores.{k}") for k, codes in v.items()}
 
 
+class FmtConfig(BaseModel):
+    """``[tool.pslc.fmt]``: which files ``pslc fmt`` leaves as they are."""
+
+    model_config = ConfigDict(extra="forbid", alias_generator=_kebab, populate_by_name=True)
+
+    exclude: list[str] = Field(
+        default_factory=list,
+        description="glob patterns, relative to the config file's folder, of rule files kept "
+                    "verbatim (e.g. a rule set copied from a paper); fmt skips them with a note")
+
+
 class PslcConfig(BaseModel):
-    """pslc's configuration file: the ``lint`` section (other sections are accepted and ignored)."""
+    """pslc's configuration file: the ``lint`` and ``fmt`` sections (others are accepted and ignored)."""
 
     model_config = ConfigDict(extra="allow")
 
     lint: LintConfig = Field(default_factory=LintConfig)
+    fmt: FmtConfig = Field(default_factory=FmtConfig)
     path: str | None = Field(default=None, exclude=True)
 
     @property
