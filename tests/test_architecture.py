@@ -16,13 +16,14 @@ MODULE_LINES = 800          # any module of pslc/
 SYNTAX_MODULE_LINES = 500   # a module of pslc/syntax/
 FUNCTION_LINES = 120
 
-# Known excesses, each to be removed when its module is split (a test below fails when an
-# entry is no longer needed, so the list only shrinks). Keep it empty where possible.
+# Known excesses, each to be removed when its function is split (a test below fails when an
+# entry is no longer needed, so the list only shrinks). These are the data readers and the
+# experiment report, which other branches are changing at the time of writing: split them
+# once those are merged.
 KNOWN_LONG_MODULES: set[str] = set()
 KNOWN_LONG_FUNCTIONS = {
     "pslc.data.config.read_runtime_config",
     "pslc.data.config.read_data_file",
-    "pslc.data.load._load",
     "pslc.data.rows.table_from_rows",
     "pslc.data.tsv.parse_table",
     "pslc.experiment.report.write_report",

@@ -400,12 +400,9 @@ def _arity_from_data(ps: PredicateSpec, reader: _Reader) -> int | None:
     return None
 
 
-def _load(spec: DataSpec, model, partition: str, max_errors: int) -> DataSet:
-    diags: list[Diagnostic] = list(spec.diagnostics)
-    reader = _Reader(max_errors)
-    origin = str(spec.origin) if spec.origin else None
-
-    # -- declarations against the model ------------------------------------------------------
+def _check_declarations(spec: DataSpec, model, origin: str | None, diags: list[Diagnostic]) -> None:
+    """The data's predicates against the model's: arities (taken from the model where the
+    data has none), open/closed for a folder or dict, predicates the rules do not use."""
     strict = spec.kind in ("directory", "python")
     for ps in spec.predicates.values():
         mp = model.predicate(ps.name) if model is not None else None
@@ -435,6 +432,14 @@ def _load(spec: DataSpec, model, partition: str, max_errors: int) -> DataSet:
                 diags.append(Diagnostic(
                     "PSL419", f"{ps.key} has data, but the rules do not use {ps.name}", path=origin,
                     line=ps.line, help=hint + "remove it from the config if it is not needed"))
+
+
+def _load(spec: DataSpec, model, partition: str, max_errors: int) -> DataSet:
+    diags: list[Diagnostic] = list(spec.diagnostics)
+    reader = _Reader(max_errors)
+    origin = str(spec.origin) if spec.origin else None
+
+    _check_declarations(spec, model, origin, diags)
 
     # -- arities from the first row where nothing else gives one --------------------------------
     for ps in spec.predicates.values():
