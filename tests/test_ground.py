@@ -67,7 +67,10 @@ def test_tautology_dropped_and_single_literal_is_linear():
     m = model("1: A(X) & B(X) >> A(X)\n0.5: ~A(X) ^2")
     db = db_from({"B": {"obs": [("x", 1.0)]}, "A": {"targets": [("x",)]}})
     prog = ground(m, db)
-    assert prog.ground_counts().tolist() == [0, 1]
+    # pslc drops the tautology; the reference keeps it, and the count is the reference's
+    assert prog.row_counts().tolist() == [0, 1]
+    assert prog.ground_counts().tolist() == [1, 1]
+    assert prog.dropped["tautologies"].tolist() == [1, 0]
     assert not prog.pot_hinge[0] and prog.pot_power[0] == 2
 
 

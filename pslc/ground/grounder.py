@@ -105,6 +105,16 @@ class _Context:
                                np.concatenate(truth) if truth else np.zeros(0),
                                np.concatenate(init) if init else np.zeros(0))
         self.missing: list[Diagnostic] = []
+        n_rules = len(model.rules)
+        self.reference_counts = np.zeros(n_rules, np.int64)
+        self.dropped = {"tautologies": np.zeros(n_rules, np.int64),
+                        "constants_true": np.zeros(n_rules, np.int64)}
+
+    def count(self, rule: ir.Rule, reference: int, **dropped: int) -> None:
+        """Add to a rule's ground-rule count as the reference counts, and to what pslc dropped."""
+        self.reference_counts[rule.index] += reference
+        for k, v in dropped.items():
+            self.dropped[k][rule.index] += v
 
     # -- helpers ---------------------------------------------------------------
     def const_id(self, value: str) -> int:
@@ -339,6 +349,7 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
                     for i in np.flatnonzero(miss)[:3]:
                         ctx.missing_target(rule, atom, args[i])
     keep &= ~unlisted
+    counted = int(np.count_nonzero(keep))  # the reference keeps tautologies (and counts them)
     if n_lit >= 2:
         # tautology: one free atom as a positive and a negative literal; only pairs of
         # literals over the same predicate whose constants agree can be that atom
@@ -350,6 +361,7 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
                     continue
                 keep &= ~((kind_p == AtomIndex.FREE) & (kind_n == AtomIndex.FREE) & (var_p == var_n))
     rows_idx = np.flatnonzero(keep)
+    ctx.count(rule, counted, tautologies=counted - len(rows_idx))
     if len(rows_idx) == 0:
         return None
     # COO of the free atoms of the kept rows (rows renumbered 0..)
@@ -401,11 +413,13 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
         term_parts.append((t, b_idx, kind, var, value, None))
     coef_cache = _CoefficientEvaluator(rule, card, n)
     n_terms = np.zeros(n, dtype=np.int64)  # atoms per ground rule, observed ones included
+    n_free = np.zeros(n, dtype=np.int64)  # target atoms per ground rule, whatever their coefficient
     for t, b_idx, kind, var, value, args in term_parts:
         n_terms += np.bincount(b_idx, minlength=n)
         coef = coef_cache.term(t)[b_idx]
         free = kind == AtomIndex.FREE
         obs = kind == AtomIndex.OBSERVED
+        n_free += np.bincount(b_idx[free], minlength=n)
         np.add.at(obs_sum, b_idx[obs], coef[obs] * value[obs])
         if not ctx.closed[t.atom.predicate]:
             miss = kind == AtomIndex.MISSING
@@ -418,26 +432,16 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
         r_list.append(b_idx[nz])
         c_list.append(var[nz])
         v_list.append(coef[nz])
-    rhs = coef_cache.constant() - obs_sum
+    constant = coef_cache.constant()
+    rhs = constant - obs_sum
     rr = np.concatenate(r_list) if r_list else np.zeros(0, np.int64)
     cc = np.concatenate(c_list) if c_list else np.zeros(0, np.int64)
     vv = np.concatenate(v_list) if v_list else np.zeros(0)
     mat = sp.csr_matrix((vv, (rr, cc)), shape=(n, ctx.atoms.n))
-    mat.sum_duplicates()
+    mat.sum_duplicates()  # the same atom twice: its coefficients add up (and may cancel)
+    mat.data[np.abs(mat.data) <= ZERO_COEFFICIENT] = 0.0  # cancellation up to rounding
     mat.eliminate_zeros()
-    nnz = np.diff(mat.indptr)
-    keep = (nnz > 0) & ~unlisted
-    # single-atom rules that no value in [0, 1] can violate (the reference counts
-    # observed atoms too: a ground rule with more atoms is kept)
-    single = keep & (nnz == 1) & (n_terms == 1)
-    if single.any():
-        a = np.zeros(n)
-        a[single] = mat.data[mat.indptr[:-1][single]]
-        lo, hi = np.minimum(a, 0.0), np.maximum(a, 0.0)
-        if rule.comparator == ">=":
-            keep &= ~(single & (rhs <= lo))
-        elif rule.comparator == "<=":
-            keep &= ~(single & (rhs >= hi))
+    keep = _keep_arithmetic(ctx, rule, mat, rhs, constant, n_terms, n_free, unlisted)
     rows_idx = np.flatnonzero(keep)
     if len(rows_idx) == 0:
         return None
@@ -446,6 +450,77 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
     for j, v in enumerate(rel.vars):
         binding[:, v] = rel.data[rows_idx, j]
     return mat, rhs[rows_idx], binding
+
+
+# A coefficient this small after the coefficients of one atom are added up is a cancellation
+# (`0.1 + 0.2 - 0.3`), and a ground rule left without atoms is a constant comparison.
+ZERO_COEFFICIENT = 1e-12
+# A hard constant comparison holds when it is off by at most this (sums of observed values).
+CONSTANT_TOLERANCE = 1e-9
+
+
+def _keep_arithmetic(ctx: _Context, rule: ir.ArithmeticRule, mat, rhs, constant, n_terms, n_free,
+                     unlisted) -> np.ndarray:
+    """Which ground rows of an arithmetic rule to keep; counts them as the reference does.
+
+    A row whose atoms all cancelled (or were observed) is a constant comparison ``0 cmp rhs``:
+    a hard one is kept (as a row without atoms, which no point satisfies) only when it is
+    false; a weighted one is kept for its constant penalty when the reference keeps it too
+    (it has a target atom, whatever its coefficient). A single-atom row that no value in
+    [0, 1] can violate is dropped.
+    """
+    n = len(rhs)
+    nnz = np.diff(mat.indptr)
+    ok = ~unlisted
+    has_free = n_free > 0
+    cmp = rule.comparator
+    empty = ok & (nnz == 0)
+    if rule.is_hard:
+        if cmp == "=":
+            false = np.abs(rhs) > CONSTANT_TOLERANCE
+        elif cmp == "<=":
+            false = rhs < -CONSTANT_TOLERANCE
+        else:
+            false = rhs > CONSTANT_TOLERANCE
+        keep = ok & ((nnz > 0) | false)
+        ctx.count(rule, 0, constants_true=int(np.count_nonzero(empty & ~false)))
+    else:
+        keep = ok & ((nnz > 0) | has_free)
+    a = np.zeros(n)
+    one = nnz == 1
+    a[one] = mat.data[mat.indptr[:-1][one]]
+    # single-atom rules that no value in [0, 1] can violate (the reference counts
+    # observed atoms too: a ground rule with more atoms is kept)
+    single = keep & one & (n_terms == 1)
+    if single.any():
+        lo, hi = np.minimum(a, 0.0), np.maximum(a, 0.0)
+        if cmp == ">=":
+            keep &= ~(single & (rhs <= lo))
+        elif cmp == "<=":
+            keep &= ~(single & (rhs >= hi))
+    ctx.count(rule, _reference_arithmetic_count(rule, a, constant, n_terms, has_free & ok))
+    return keep
+
+
+def _reference_arithmetic_count(rule: ir.ArithmeticRule, coef, constant, n_terms, has_free) -> int:
+    """Ground rules the reference keeps: one per grounding with a target atom (two for a
+    weighted ``=``, one per side), less single-atom ones it deems trivial. Its test is in
+    float32 and assumes a coefficient of ±1 (``x <= c`` is trivial for ``c >= 1``, ``-x >= c``
+    for ``c <= -1``), so it also drops some that are not (``-2 x >= -1.5``); pslc keeps those."""
+    c32 = np.asarray(constant, dtype=np.float32)
+    neg = coef < 0
+    single = n_terms == 1
+    sides = (">=", "<=") if (rule.comparator == "=" and not rule.is_hard) else (rule.comparator,)
+    total = 0
+    for side in sides:
+        if side == ">=":
+            trivial = single & (c32 <= np.where(neg, -1.0, 0.0).astype(np.float32))
+        elif side == "<=":
+            trivial = single & (c32 >= np.where(neg, 0.0, 1.0).astype(np.float32))
+        else:
+            trivial = np.zeros(len(coef), dtype=bool)
+        total += int(np.count_nonzero(has_free & ~trivial))
+    return total
 
 
 def _summation_candidates(ctx: _Context, rule: ir.ArithmeticRule, atom: ir.RAtom, rel: Relation):
@@ -571,7 +646,7 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
         pot_matrix=pot_matrix, pot_constant=pot_constant, pot_rule=pot_rule, pot_power=pot_power,
         pot_hinge=pot_hinge, pot_binding=pot_binding,
         con_matrix=con_matrix, con_rhs=con_rhs, con_sense=con_sense, con_rule=con_rule, con_binding=con_binding,
-        bindings=bindings,
+        bindings=bindings, reference_counts=ctx.reference_counts, dropped=ctx.dropped,
         weights=np.array([np.nan if r.weight is None else r.weight for r in model.rules], dtype=np.float64),
     )
     prog.timings["ground_s"] = time.perf_counter() - t0

@@ -73,6 +73,9 @@ class GroundProgram:
     bindings: list[np.ndarray]  # per rule: int32 [n_groundings, n_vars]
     weights: np.ndarray  # float64 [n_rules] (NaN for hard rules)
     timings: dict = field(default_factory=dict)
+    # per rule: ground rules as the reference counts them, and what pslc dropped that it keeps
+    reference_counts: np.ndarray | None = None  # int64 [n_rules]
+    dropped: dict = field(default_factory=dict)  # name -> int64 [n_rules]
 
     @property
     def n_atoms(self) -> int:
@@ -87,10 +90,22 @@ class GroundProgram:
         return int(self.con_rhs.shape[0])
 
     def ground_counts(self) -> np.ndarray:
-        """Ground rules per rule, as the reference counts them (a weighted
-        arithmetic ``=`` counts as two, like its two hinge terms)."""
+        """Ground rules per rule, as the reference counts them: tautologies and true
+        constant comparisons included, a weighted arithmetic ``=`` as one ground rule per
+        side it keeps (see docs/inference.md, "Counting ground rules")."""
+        if self.reference_counts is not None:
+            return self.reference_counts.astype(np.int64, copy=True)
+        return self.row_counts()
+
+    def row_counts(self) -> np.ndarray:
+        """Rows of the program per rule: potentials plus constraints (pslc's own count)."""
         n = len(self.model.rules)
         return (np.bincount(self.pot_rule, minlength=n) + np.bincount(self.con_rule, minlength=n)).astype(np.int64)
+
+    def constant_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Potential rows and constraint rows without atoms (constant comparisons)."""
+        return (np.flatnonzero(np.diff(self.pot_matrix.indptr) == 0),
+                np.flatnonzero(np.diff(self.con_matrix.indptr) == 0))
 
     def with_weights(self, weights) -> "GroundProgram":
         """The same program with another weight vector (one entry per rule)."""
