@@ -105,3 +105,23 @@ def test_compile_exports(data, tmp_path, fmt):
         assert int(d["n_atoms"]) == 4 * 6 * 3
     # refuses to overwrite without --force
     assert main(["compile", PAPER, "--data", str(data), "--to", fmt, "-o", str(out), "-q"]) == 1
+
+
+def test_summary_counts_ground_rules_as_the_reference(tmp_path):
+    # tautologies (X = Y) counted; `1: 2 * B(X) = 1` one ground rule per grounding, `B(X) = 0.5` two
+    (tmp_path / "m.psl").write_text("1: Link(X, Y) & B(Y) >> B(X)\n1: 2 * B(X) = 1 ^2\n1: B(X) = 0.5\n")
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / "link_obs.tsv").write_text("".join(f"{x}\t{y}\n" for x in "abc" for y in "abc"))
+    (d / "b_targets.tsv").write_text("a\nb\nc\n")
+    out = tmp_path / "out"
+    assert main(["infer", str(tmp_path / "m.psl"), "--data", str(d), "-o", str(out), "-q"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    per_rule = summary["ground_rules_per_rule"]
+    assert [r["ground_rules"] for r in per_rule] == [9, 3, 6]
+    assert [r["tautologies_dropped"] for r in per_rule] == [3, 0, 0]
+    assert [r["potentials"] for r in per_rule] == [6, 6, 6]
+    assert summary["ground_rules"] == 18
+    assert summary["pslc_counts"]["tautologies_dropped"] == 3
+    assert summary["pslc_counts"]["potentials"] == summary["potentials"] == 18
+    assert summary["pslc_counts"]["hinges_screened_out"] >= 0

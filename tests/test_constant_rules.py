@@ -90,3 +90,14 @@ def test_weighted_constant_penalty_without_a_target_atom_is_left_out():
     sol = compile_program(m, db_from(WITH_SINGLE)).solve()
     assert sol.objective == pytest.approx(0.0, abs=1e-7)
     assert sol.program.ground_counts().tolist() == [0, 4]
+
+
+def test_hard_logical_rule_violated_by_observations_alone_is_infeasible():
+    m = model("Single(X) >> Nice(X) .")  # Single(b) = 0.5 and Nice(b) missing (closed: 0)
+    prog = ground(m, db_from(WITH_SINGLE))
+    assert prog.ground_counts().tolist() == [0]  # the reference drops them (no target atom)
+    feas = check_feasibility(prog)
+    assert feas.status == INFEASIBLE
+    assert [c.rows[0].binding for c in feas.conflicts] == [{"X": "b"}]
+    m = model("Nice(X) >> Single(X) .")  # holds: Nice(a) = 1 <= Single(a) = 1
+    assert ground(m, db_from(WITH_SINGLE)).n_constraints == 0

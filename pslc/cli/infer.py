@@ -46,23 +46,26 @@ def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, data
 def summary(inputs, compiled, sol, timings: dict) -> dict:
     prog = compiled.program
     model = inputs.model
-    counts = prog.ground_counts()
+    counts = prog.count_report()  # ground_rules as the reference counts; pslc's own figures beside
+    solved, cand = sol.stats.get("hinges_solved"), sol.stats.get("hinge_candidates")
     return {
         "status": sol.status.value,
         "objective": sol.objective,
-        "ground_rules": int(counts.sum()),
+        "ground_rules": counts["ground_rules"],
         "ground_rules_per_rule": [
             {"rule": i, "line": model.rule_line(r), "kind": r.kind,
-             "weight": r.weight, "squared": r.squared, "ground_rules": int(counts[i])}
+             "weight": r.weight, "squared": r.squared, **counts["per_rule"][i]}
             for i, r in enumerate(model.rules)],
         "max_constraint_violation": sol.max_constraint_violation,
         "atoms": prog.n_atoms,
         "potentials": prog.n_potentials,
         "constraints": prog.n_constraints,
+        "pslc_counts": {**counts["pslc"], "hinges_screened_out":
+                        None if solved is None or cand is None else int(cand) - int(solved)},
         "blocks": sol.blocks,
         "iterations": sol.iterations,
-        "screening": {"rounds": sol.stats.get("rounds"), "hinges_solved": sol.stats.get("hinges_solved"),
-                      "hinge_candidates": sol.stats.get("hinge_candidates")},
+        "screening": {"rounds": sol.stats.get("rounds"), "hinges_solved": solved,
+                      "hinge_candidates": cand},
         "model": inputs.model_path,
         "data": inputs.data_path,
         "duplicates_dropped": [{"line": model.source.line_col(d.node.span.start)[0], "weight": d.weight,

@@ -336,6 +336,9 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
     for atom, sign, kind, var, args, closed in entries:
         # an open atom that is not listed would be a random variable too
         free_any |= (kind == AtomIndex.FREE) | ((kind == AtomIndex.MISSING) & (not closed))
+    # a hard ground rule of observed atoms only that they violate: a row without atoms, which
+    # no point satisfies (the reference drops ground rules without a target atom)
+    violated = keep & ~free_any & (const > CONSTANT_TOLERANCE) if rule.is_hard else None
     keep &= free_any
     n_lit = len(p_std) + len(n_std)
     # open atoms that are not targets: the reference's PersistedAtomManagementException
@@ -360,8 +363,10 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
                 if sign_n > 0 or not _may_be_same_atom(atom_p, atom_n):
                     continue
                 keep &= ~((kind_p == AtomIndex.FREE) & (kind_n == AtomIndex.FREE) & (var_p == var_n))
+    ctx.count(rule, counted, tautologies=counted - int(np.count_nonzero(keep)))
+    if violated is not None:
+        keep |= violated
     rows_idx = np.flatnonzero(keep)
-    ctx.count(rule, counted, tautologies=counted - len(rows_idx))
     if len(rows_idx) == 0:
         return None
     # COO of the free atoms of the kept rows (rows renumbered 0..)

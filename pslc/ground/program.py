@@ -102,6 +102,23 @@ class GroundProgram:
         n = len(self.model.rules)
         return (np.bincount(self.pot_rule, minlength=n) + np.bincount(self.con_rule, minlength=n)).astype(np.int64)
 
+    def count_report(self) -> dict:
+        """Ground-rule counts for ``summary.json``: the reference's count, and pslc's own figures
+        beside it (per rule and in total)."""
+        n = len(self.model.rules)
+        ref = self.ground_counts()
+        pots = np.bincount(self.pot_rule, minlength=n)
+        cons = np.bincount(self.con_rule, minlength=n)
+        zero = np.zeros(n, np.int64)
+        taut = self.dropped.get("tautologies", zero)
+        true = self.dropped.get("constants_true", zero)
+        per_rule = [{"ground_rules": int(ref[i]), "potentials": int(pots[i]), "constraints": int(cons[i]),
+                     "tautologies_dropped": int(taut[i]), "true_constants_dropped": int(true[i])}
+                    for i in range(n)]
+        total = {"potentials": self.n_potentials, "constraints": self.n_constraints,
+                 "tautologies_dropped": int(taut.sum()), "true_constants_dropped": int(true.sum())}
+        return {"ground_rules": int(ref.sum()), "per_rule": per_rule, "pslc": total}
+
     def constant_rows(self) -> tuple[np.ndarray, np.ndarray]:
         """Potential rows and constraint rows without atoms (constant comparisons)."""
         return (np.flatnonzero(np.diff(self.pot_matrix.indptr) == 0),
