@@ -99,6 +99,50 @@ def test_verdict(rec):
         _compare_arithmetic(rec, model)
 
 
+# ------------------------------------------------------- ground-rule counts ----
+TOY_CONSTANTS = ("a", "b", "c")  # refpsl check-batch --ground's toy data (refpsl.py, toy_rows)
+TOY_VALUES = (0.9, 0.4, 1.0, 0.7, 0.0, 0.6)
+
+
+def toy_database(predicates: dict[str, str]):
+    """Every arity-tuple over a, b, c: closed predicates observed with the values cycling, open
+    ones as targets (the data the reference grounded each case on)."""
+    import itertools
+
+    from pslc.data.database import ObjectDatabase
+
+    db = ObjectDatabase()
+    for key, kind in sorted(predicates.items()):
+        name, arity = key.rsplit("/", 1)
+        rows = list(itertools.product(TOY_CONSTANTS, repeat=int(arity)))
+        if kind == "open":
+            db.add_targets(name, rows)
+        else:
+            db.add_observations(name, rows, [TOY_VALUES[i % len(TOY_VALUES)] for i in range(len(rows))])
+    return db
+
+
+GROUNDED = [r for r in RECORDS if r["accepted"] and (r.get("ground") or {}).get("ok")]
+
+
+@pytest.mark.parametrize("rec", GROUNDED, ids=[r["id"] for r in GROUNDED])
+def test_ground_count(rec):
+    """pslc counts the ground rules of the toy data as the reference does (issue 12 §5)."""
+    from pslc.ground.grounder import GroundConfig, ground
+
+    _, model, diags = run(rec)
+    if any(d.severity.value == "error" for d in diags):
+        pytest.skip("rejected (test_verdict checks why)")
+    prog = ground(model, toy_database(rec.get("predicates", {})), GroundConfig(missing_targets="drop"))
+    assert int(prog.ground_counts().sum()) == rec["ground"]["ground_rules"]
+
+
+def test_ground_counts_cover_the_kinds():
+    ids = {r["id"] for r in GROUNDED}
+    for kind in ("const-", "count-taut", "count-w-", "weight-"):
+        assert sum(i.startswith(kind) for i in ids) >= 2, kind
+
+
 # ------------------------------------------------ the reference's printed form ----
 def _split_top(text: str, sep: str) -> list[str]:
     """Split at ``sep`` outside brackets and quotes."""

@@ -15,7 +15,8 @@ CODES = (
          instead="1: Lived(P1, L) & Knows(P1, P2) >> Knows(P2, P1)"),
     Code("PSL103", "unbound-variable", E, "a variable that no positive literal binds",
          what="Every variable must appear in a non-negated body atom or a negated head atom of a real "
-              "predicate (the positive literals of the negated clause). Comparisons do not bind.",
+              "predicate (the positive literals of the negated clause); in an arithmetic rule, in an "
+              "atom of a real predicate. Comparisons (`==`, `!=`, `-`, `%`) do not bind.",
          why="Grounding joins over those literals; an unbound variable has no constants to range over.",
          example="1: Friend(A, B) >> Knows(A, C)", instead="1: Friend(A, B) & Lives(B, C) >> Knows(A, C)"),
     Code("PSL104", "no-variables", E, "a rule without variables",

@@ -265,6 +265,7 @@ class _Resolver:
             raise self.err("PSL114", "the same atom in every term", rule.span,
                            help="the reference cannot ground this rule (its grounding query merges the "
                                 "repeated atom and fails); combine the terms: `2 * A(X)` for `A(X) + A(X)`")
+        self.check_bound(rule, terms, names, sum_vars)
         for name in sum_vars:
             if name in plain:
                 raise self.err("PSL108", f"summation variable `+{name}` also used as `{name}`", plain[name],
@@ -317,6 +318,24 @@ class _Resolver:
                                          rule.relation, constant, constant_value, tuple(combo),
                                          rule.span, rule, split_of=index if len(combos) > 1 else None))
         return out
+
+    def check_bound(self, rule: ast.ArithmeticRule, terms, names: dict, sum_vars) -> None:
+        """Every variable of an arithmetic rule occurs in an atom of a real predicate (the
+        reference rejects the rule when it grounds it)."""
+        bound = {a.var for t in terms if not t.atom.is_special for a in t.atom.args if a.kind is not _CONST}
+        unbound = [v for v, i in names.items() if i not in bound and v not in sum_vars]
+        if not unbound:
+            return
+        spans = [t.span for s in (*rule.lhs, *rule.rhs) if isinstance(s.atom, ast.SpecialAtom)
+                 for t in _terms(s.atom) if isinstance(t, ast.Variable) and t.name in unbound]
+        listed = ", ".join(f"`{v}`" for v in unbound)
+        raise _RuleError(Diagnostic(
+            "PSL103", f"variable{'s' if len(unbound) > 1 else ''} {listed} not bound by an atom",
+            source=self.source, span=spans[0] if spans else rule.span,
+            labels=tuple(Label(s, "") for s in spans[1:]), label="only in a comparison",
+            help="every variable of an arithmetic rule must occur in an atom of a real predicate: "
+                 "`(X - Y)`, `(X != Y)`, `(X == Y)` and `(X % Y)` compare constants and bind nothing "
+                 "(the reference rejects the rule when it grounds it)"))
 
     def check_cardinality(self, c: ast.Coefficient, sum_vars) -> None:
         if type(c) is _Number:  # the common case: nothing to check
