@@ -158,3 +158,21 @@ def test_model_is_usable():
     model, _ = check("1: Single(A) >> Nice(A)")
     assert isinstance(model, ir.Model) and model.predicate("single").closed is True
     assert model.rule_text(model.rules[0]) == "1: Single(A) >> Nice(A)"
+
+
+@pytest.mark.parametrize("text, where", [
+    ("B(X) + (X - Y) = 1 .", "Y"),
+    ("1: Single(X) + (X != Y) >= 1", "Y"),
+    ("Single(X) + Double(X, Y) + (Y % Z) <= 1 .", "Z"),
+])
+def test_arithmetic_variable_only_in_a_comparison(text, where):
+    model, diags = check(text)
+    assert [d.code for d in diags] == ["PSL103"] and not model.rules
+    d = diags[0]
+    assert text[d.span.start:d.span.end] == where  # points at the comparison's variable
+    assert "compare constants and bind nothing" in d.help and f"`{where}`" in d.message
+
+
+def test_arithmetic_comparison_of_bound_variables_is_fine():
+    assert codes("Single(X) + Double(X, Y) + (X != Y) = 1 .") == []
+    assert codes("Knows(X, +Y) <= 1 . {Y: (X != Y)}") == []
