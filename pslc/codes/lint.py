@@ -57,7 +57,8 @@ CODES = (
     Code("PSL206", "non-positive-weight", W, "a weight that is zero or negative",
          why="A zero weight turns the rule off. A negative weight rewards violating the rule, which "
              "makes the objective non-convex (and unbounded below for hinges); the reference accepts "
-             "both without a word.",
+             "both without a word. pslc refuses to solve with a negative weight (PSL501), so lint "
+             "reports one as an error.",
          example="-1.0: Friends(A, B) >> Knows(A, B)",
          instead="1.0: Friends(A, B) >> ~Knows(A, B)"),
     Code("PSL207", "unused-predicate", W, "a declared predicate that no rule uses",
