@@ -32,6 +32,16 @@ from pslc.model import ir
 
 
 def _check_weights(model: ir.Model, weights: np.ndarray) -> None:
+    big = [i for i, w in enumerate(weights) if not np.isnan(w) and w > ir.MAX_WEIGHT]
+    if big:
+        r = model.rules[big[0]]
+        w = weights[big[0]]
+        text = r.node.weight.text if r.node.weight is not None and r.weight == w else f"{w:g}"
+        raise SolverError(Diagnostic(
+            "PSL504", f"weight `{text}` is larger than the largest pslc solves with (1e300)",
+            source=model.source, span=r.span,
+            help="weights up to 1e300 are solved exactly (scaled by the largest); for a rule that "
+                 "must hold, make it hard (end it with `.`)"))
     bad = [i for i, w in enumerate(weights) if not np.isnan(w) and w < 0]
     if bad:
         r = model.rules[bad[0]]

@@ -132,6 +132,20 @@ def _solve_blocks(blocks: Blocks, config: SolverConfig) -> list[BlockResult]:
         _SHARED.clear()
 
 
+# The solver is handed weights of this order: a program whose largest weight is outside this
+# range is solved with every weight divided by the largest (the MAP state is the same; the
+# objective is reported with the weights as written).
+WEIGHT_RANGE = (1e-3, 1e3)
+
+
+def weight_scale(weights: np.ndarray) -> float:
+    """The factor the solver's weights are multiplied by (1, unless the largest is extreme)."""
+    top = float(np.max(weights, initial=0.0))
+    if top <= 0.0 or WEIGHT_RANGE[0] <= top <= WEIGHT_RANGE[1]:
+        return 1.0
+    return 1.0 / top
+
+
 def solve_program(prog: GroundProgram, inv: InverseData, weights: np.ndarray,
                   config: SolverConfig | None = None) -> Solution:
     """The exact MAP state of ``prog`` with ``weights`` (one per rule, no NaN)."""
@@ -152,7 +166,8 @@ def solve_program(prog: GroundProgram, inv: InverseData, weights: np.ndarray,
         # slowest block converges and factors one large system; small separate
         # solves are faster past a few thousand variables
         mode = "split" if n + h > config.block_size * 4 else "whole"
-    t = Terms.of(prog, weights, inv)
+    scale = weight_scale(weights)
+    t = Terms.of(prog, weights * scale, inv)
     blocks = Blocks(t, config.block_size if mode == "split" else None)
     worst, iters = Status.OPTIMAL, 0
     raw = "Solved"
@@ -171,6 +186,9 @@ def solve_program(prog: GroundProgram, inv: InverseData, weights: np.ndarray,
     stats["raw_status"] = raw
     n_components = blocks.n_components
     del blocks, t, res  # before the objective's temporaries
+    if scale != 1.0:  # the multipliers of the problem as written
+        for duals in (con_duals, lower, upper, hinge_duals):
+            duals /= scale
     return _invert(prog, weights, worst, values, con_duals, lower, upper, hinge_duals, iters,
                    time.perf_counter() - t0, n_components, stats)
 

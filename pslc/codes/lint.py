@@ -1,6 +1,6 @@
 """PSL2xx: lints. The reference accepts all of these rules; each is likely a mistake.
 
-PSL201-PSL211 are checks on a resolved model (``pslc/lint/checks/``);
+PSL201-PSL212 are checks on a resolved model (``pslc/lint/checks/``);
 PSL280-PSL291 report problems with the linter's own input: unreadable files and
 configuration.
 """
@@ -57,8 +57,8 @@ CODES = (
     Code("PSL206", "non-positive-weight", W, "a weight that is zero or negative",
          why="A zero weight turns the rule off. A negative weight rewards violating the rule, which "
              "makes the objective non-convex (and unbounded below for hinges); the reference accepts "
-             "both without a word. pslc refuses to solve with a negative weight (PSL501), so lint "
-             "reports one as an error.",
+             "both without a word. pslc refuses to solve with a negative weight (PSL501); the "
+             "warning says so.",
          example="-1.0: Friends(A, B) >> Knows(A, B)",
          instead="1.0: Friends(A, B) >> ~Knows(A, B)"),
     Code("PSL207", "unused-predicate", W, "a declared predicate that no rule uses",
@@ -93,6 +93,12 @@ CODES = (
          why="`1 + 2 * 3 * A(X) = 99` means `7 * A(X) = 99`, not `6 * A(X) = 98`.",
          example="1 + 2 * 3 * A(X) = 99 .",
          instead="2 * 3 * A(X) + 1 = 99 .   // or (1 + 2 * 3) * A(X) = 99 ."),
+    Code("PSL212", "weight-too-large", W, "a weight larger than the largest pslc solves with (1e300)",
+         what="Reports a weight above 1e300, or one that overflows to infinity (`1e400`); `pslc infer`, "
+              "`learn` and `audit` refuse it (PSL504). Weights up to 1e300 are solved exactly.",
+         why="The objective would overflow double precision; the reference reads weights as float32 "
+             "and turns `1e40` into Infinity without a word.",
+         example="1e400: A(X) >> B(X)", instead="1e30: A(X) >> B(X)   // or the hard rule A(X) >> B(X) ."),
     Code("PSL280", "unreadable-file", E, "a rule file that cannot be read",
          what="The path does not exist, is a directory, or cannot be opened.",
          example="pslc lint rules/", instead="pslc lint rules/*.psl"),

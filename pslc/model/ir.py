@@ -57,6 +57,11 @@ class Arg:
 
 SPECIAL_OPS = ("==", "!=", "%")
 
+# The largest rule weight pslc solves with (exactly: the solver works on the weights divided by
+# the largest, and the objective, a sum of w * distance^p, stays finite). The reference reads
+# weights as float32 (at most 3.4028235E38; `1e40` becomes Infinity).
+MAX_WEIGHT = 1e300
+
 
 @dataclass(frozen=True, slots=True)
 class RAtom:
