@@ -42,8 +42,12 @@ def _diff(name: str, before: str, after: str) -> str:
 
 def _format(name: str, text: str, width: int):
     from pslc.errors import ParseError
+    from pslc.lint.config_rules import format_config, is_config
     from pslc.syntax.unparse import format_text
 
+    if name != "<stdin>" and is_config(name):  # the inline rule strings, in place, line ends kept
+        with open(name, encoding="utf-8", errors="replace", newline="") as fh:
+            return format_config(name, fh.read())
     try:
         return format_text(text, name, width), None
     except ParseError as e:
@@ -57,7 +61,11 @@ def _format(name: str, text: str, width: int):
 @click.option("--line-width", "width", type=click.IntRange(40, 1000), default=100, show_default=True,
               help="wrap rules longer than this")
 def command(files, check, show_diff, width):
-    """Format rule files in place (deterministic, idempotent, comments kept)."""
+    """Format rule files in place (deterministic, idempotent, comments kept).
+
+    A PSL 2.4 runtime config (.json/.yaml) gets its inline rule strings formatted, one line
+    each; the rest of the file is kept byte for byte.
+    """
     from pslc.api import read_rule_file
 
     status, changed, failed = EXIT_OK, 0, 0
@@ -76,7 +84,7 @@ def command(files, check, show_diff, width):
         after, diags = _format("<stdin>" if f == "-" else f, before, width)
         if after is None:
             echo_diagnostics(diags)
-            click.echo(f"error: `{f}` has syntax errors; it was not formatted", err=True)
+            click.echo(f"error: `{f}` {'could not be formatted' if diags and diags[0].code == 'PSL401' else 'has syntax errors; it was not formatted'}", err=True)
             status, failed = EXIT_INPUT, failed + 1
             continue
         if f == "-" and not check and not show_diff:

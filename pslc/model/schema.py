@@ -14,7 +14,6 @@ Schema file (``<rules>.schema.toml`` or ``schema.toml`` in the same folder)::
 
 from __future__ import annotations
 
-import json
 import re
 import tomllib
 from pathlib import Path
@@ -117,12 +116,14 @@ def load_schema_file(path: Path) -> Schema:
 def _load_json_or_yaml(path: Path, text: str):
     import yaml
 
+    from pslc.data.config import LenientJSONError, loads_lenient_json
+
     try:
-        if path.suffix.lower() == ".json":
-            return json.loads(text)
+        if path.suffix.lower() == ".json":  # the reference's lenient JSON: comments, trailing commas
+            return loads_lenient_json(text)
         return yaml.safe_load(text)
-    except json.JSONDecodeError as e:
-        raise _error(path, f"invalid JSON: {e.msg}", line=e.lineno)
+    except LenientJSONError as e:
+        raise _error(path, f"invalid JSON: {e.msg}", line=e.line)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         raise _error(path, f"invalid YAML: {getattr(e, 'problem', e)}",
