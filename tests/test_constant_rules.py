@@ -7,12 +7,12 @@ it); a weighted one adds its constant penalty to the objective.
 
 import numpy as np
 import pytest
+from helpers_ground import db_from, model
 
 from pslc.audit.feasibility import INFEASIBLE, check_feasibility
 from pslc.errors import SolverError
 from pslc.ground.grounder import ground
 from pslc.pipeline import compile as compile_program
-from helpers_ground import db_from, model
 
 TARGETS_B = {"B": {"targets": [("a",), ("b",)]}}
 WITH_SINGLE = {"B": {"targets": [("a",), ("b",)]}, "Single": {"obs": [("a", 1.0), ("b", 0.5)]},
@@ -101,3 +101,22 @@ def test_hard_logical_rule_violated_by_observations_alone_is_infeasible():
     assert [c.rows[0].binding for c in feas.conflicts] == [{"X": "b"}]
     m = model("Nice(X) >> Single(X) .")  # holds: Nice(a) = 1 <= Single(a) = 1
     assert ground(m, db_from(WITH_SINGLE)).n_constraints == 0
+
+
+def test_infer_and_audit_agree_on_a_rule_that_can_never_hold(tmp_path, capsys):
+    """Issue 13 item 5: `0 * Knows(A, B) = 1 .` added to a model."""
+    from pslc.cli import main
+
+    (tmp_path / "m.psl").write_text("1: Friend(A, B) >> Knows(A, B) ^2\n0 * Knows(A, B) = 1 .\n")
+    d = tmp_path / "d"
+    d.mkdir()
+    (d / "friend_obs.tsv").write_text("a\tb\t0.9\n")
+    (d / "knows_targets.tsv").write_text("a\tb\nb\ta\n")
+    args = [str(tmp_path / "m.psl"), "--data", str(d)]
+    assert main(["infer", *args, "-o", str(tmp_path / "out"), "-q"]) == 1
+    infer_out = capsys.readouterr()
+    assert "PSL308" in infer_out.out + infer_out.err and not (tmp_path / "out" / "summary.json").exists()
+    assert main(["audit", *args]) == 1
+    audit_out = capsys.readouterr()
+    text = audit_out.out + audit_out.err
+    assert "PSL302" in text and "PSL308" in text and "line 2" in text

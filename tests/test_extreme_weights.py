@@ -3,11 +3,11 @@ up front (PSL504 when solving, a PSL212 warning in lint); a negative weight is r
 
 import numpy as np
 import pytest
+from helpers_ground import db_from, model
 
 from pslc.errors import SolverError
 from pslc.lint import lint_model
 from pslc.pipeline import compile as compile_program
-from helpers_ground import db_from, model
 
 DATA = {"Single": {"obs": [("a", 1.0), ("b", 0.5)]}, "B": {"targets": [("a",), ("b",)]}}
 

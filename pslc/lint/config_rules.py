@@ -185,7 +185,7 @@ def lint_config(path: str, schema=None, config=None) -> list[Diagnostic]:
     from pslc.syntax.ast import Program
     from pslc.syntax.parse import parse_source
 
-    source, raw, diags = _read(path)
+    source, _, diags = _read(path)
     if diags:
         return diags
     found = config_rules(source.text, path)
