@@ -29,6 +29,8 @@ FALSE_HARD = [
     "2 * B(X) - B(X) + Single(X) - B(X) >= 2 .",
     # a summation over an empty set (the filter removes every constant), the rest cancels
     "B(X) - B(X) + Nice(+Y) = 1 . {Y: Nice(Y) & ~Nice(Y)}",
+    "B(+Y) = 1 . {Y: Nice(Y) & ~Nice(Y)}",  # ... and nothing else (the reference grounds nothing)
+    "|Y| * B(X) + Single(+Y) = 1 . {Y: Nice(Y) & ~Nice(Y)}",  # |Y| = 0: the coefficient vanishes
 ]
 
 

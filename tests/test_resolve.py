@@ -176,3 +176,10 @@ def test_arithmetic_variable_only_in_a_comparison(text, where):
 def test_arithmetic_comparison_of_bound_variables_is_fine():
     assert codes("Single(X) + Double(X, Y) + (X != Y) = 1 .") == []
     assert codes("Knows(X, +Y) <= 1 . {Y: (X != Y)}") == []
+
+
+def test_cardinality_before_its_summation_atom():
+    # the reference accepts `|Y|` written before the atom that sums over Y (conformance: const-card-zero)
+    assert codes("|Y| * Single(X) + Double(X, +Y) = 1 .") == []
+    assert codes("Single(X) / |Y| + Double(X, +Y) <= 2 .") == []
+    assert codes("|Z| * Single(X) + Double(X, +Y) = 1 .") == ["PSL109"]

@@ -244,6 +244,9 @@ class _Resolver:
         plain: dict[str, Span] = {}
         terms: list[ir.LinearTerm] = []
         const_parts: list[tuple[int, ast.Coefficient]] = []
+        # every summation variable of the rule, wherever it is written: `|Y| * A(X) + B(+Y)` is valid
+        summed = {t.name for side in (rule.lhs, rule.rhs) for s in side if s.atom is not None
+                  for t in _terms(s.atom) if isinstance(t, ast.SumVariable)}
         for sign, side in ((1, rule.lhs), (-1, rule.rhs)):
             for s in side:
                 if s.atom is None:
@@ -260,7 +263,7 @@ class _Resolver:
                 ra = self.ratom(s.atom, names, allow_sum=True)
                 coef = s.coefficient if sign > 0 else _mk_binary(
                     "*", _mk_number(-1.0, "-1", s.span), s.coefficient, s.coefficient.span)
-                terms.append(_mk_term(coef, self.fold(coef, sum_vars), ra))
+                terms.append(_mk_term(coef, self.fold(coef, summed), ra))
         if len(terms) > 1 and len({(t.atom.predicate, t.atom.special, t.atom.args) for t in terms}) == 1:
             raise self.err("PSL114", "the same atom in every term", rule.span,
                            help="the reference cannot ground this rule (its grounding query merges the "
