@@ -50,6 +50,8 @@ def test_false_constant_hard_rule_is_infeasible(rule):
     diags = e.value.diagnostics
     assert diags[0].code == "PSL308" and "rule at line 1" in diags[0].message
     assert diags[0].span == m.rules[0].span
+    notes = " ".join(diags[0].notes)
+    assert " gives  0 " in notes and " c * " not in notes  # the constant comparison, coefficients as written
 
 
 @pytest.mark.parametrize("rule, reference", [

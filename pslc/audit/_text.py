@@ -79,13 +79,21 @@ def ground_rule_text(rule: ir.Rule, binding: Mapping[str, str]) -> str:
         for s in side:
             c = s.coefficient
             coef = "" if isinstance(c, ast.Number) and c.value == 1.0 and s.atom is not None else \
-                (c.text if isinstance(c, ast.Number) else "c")
+                (c.text if isinstance(c, ast.Number) else _coefficient(c))
             if s.atom is None:
                 pieces.append(coef or "1")
             else:
                 pieces.append((f"{coef} * " if coef else "") + ground_atom_text(s.atom, binding))
         parts.append(" + ".join(pieces) if pieces else "0")
     return f"{parts[0]} {node.relation} {parts[1]}"
+
+
+def _coefficient(c) -> str:
+    """A coefficient expression as written (``@Min[1, 0]``, ``(1.0 + 2.0 - 3.0)``)."""
+    from pslc.syntax.unparse import coefficient_text
+
+    text = coefficient_text(c)
+    return text if isinstance(c, (ast.MinMax, ast.Cardinality)) or text.startswith("(") else f"({text})"
 
 
 def linear_text(prog: GroundProgram, coefs, vars_, sense: str, rhs: float, raw: bool = False) -> str:
