@@ -136,3 +136,36 @@ def test_fmt_refuses_a_config_with_a_broken_rule_or_without_inline_rules(tmp_pat
     ref.write_text('{"rules": "model.psl"}')
     assert main(["fmt", str(ref)]) == 1
     assert "formats .psl files and the inline rule strings" in capsys.readouterr().err
+
+
+def test_each_rule_string_is_a_rule_of_its_own(tmp_path):
+    # read together, these two strings would make one valid rule; the reference loads each alone
+    cfg = tmp_path / "c.json"
+    cfg.write_text('{"rules": ["1: Link(A, B) >>", "Link(B, A) ^2", "1: Link(A, B) >> Link(B, A)"],\n'
+                   ' "predicates": {"Link/2": {}}}')
+    diags = lint_config(str(cfg))
+    errors = [d for d in diags if d.severity.value == "error"]
+    assert errors and {d.location()[0] for d in errors} == {1}
+    assert min(d.span.start for d in errors) < cfg.read_text().index('"Link(B, A) ^2"')
+
+
+def test_clean_rule_strings_are_parsed_in_one_pass(tmp_path, monkeypatch):
+    """Linear in the file: one parse for all strings (each alone was quadratic: ~20 s for 2,000)."""
+    import pslc.syntax.parse as parse_mod
+
+    calls = []
+    real = parse_mod.parse_source
+    monkeypatch.setattr(parse_mod, "parse_source", lambda src: calls.append(src) or real(src))
+    rules = [f"1.0: Link(A, B) & HasCat(A, 'c{i}') >> HasCat(B, 'c{i}') ^2" for i in range(300)]
+    rules[7] = "1.0: Link(A, B) & Lnk(A, B) >> HasCat(B, 'x') ^2"  # a resolution error: no reparse
+    rules[9] = "1.0: Link(A, B) & >> HasCat(B, 'x') ^2"  # a syntax error: this string alone again
+    cfg = tmp_path / "big.json"
+    cfg.write_text(json.dumps({"rules": rules, "predicates": {"Link/2": {}, "HasCat/2": {"targets": ["x"]}}},
+                              indent=2))
+    diags = lint_config(str(cfg))
+    errors = {(d.code, d.location()[0]) for d in diags if d.severity.value == "error"}
+    text = cfg.read_text()
+    assert ("PSL101", text[:text.index("Lnk")].count("\n") + 1) in errors
+    assert any(code.startswith("PSL0") and line == text[:text.index("& >>")].count("\n") + 1
+               for code, line in errors)
+    assert len(calls) == 2

@@ -147,14 +147,18 @@ def config_rules(text: str, path: str) -> ConfigRules:
     return _yaml_rules(text)
 
 
-def shadow(text: str, rules) -> str:
-    """``text`` with everything blanked (newlines kept) except the given rules' contents."""
-    chars = ["\n" if c == "\n" else " " for c in text]
+def shadow(text: str, rules, blank: str | None = None) -> str:
+    """``text`` with everything blanked (newlines kept) except the given rules' contents
+    (``blank``: ``text`` already blanked, to reuse it for many rules)."""
+    out = blank if blank is not None else _BLANK.sub(" ", text)
     for r in rules:
         width = r.end - r.start
-        value = r.value if len(r.value) <= width else r.value[:width]
-        chars[r.start:r.start + len(value)] = value
-    return "".join(chars)
+        value = r.value[:width]
+        out = out[:r.start] + value + " " * (width - len(value)) + out[r.end:]
+    return out
+
+
+_BLANK = re.compile(r"[^\n]")
 
 
 # ------------------------------------------------------------------- linting ----
@@ -205,16 +209,52 @@ def lint_config(path: str, schema=None, config=None) -> list[Diagnostic]:
             decls = load_schema_file(Path(path))
     except ConfigError as e:
         return list(e.diagnostics)
-    rules, comments, diags = [], [], []
-    for r in found.strings:
-        program, d = parse_source(SourceFile(path, shadow(source.text, [r])))
-        rules.extend(program.rules)
-        comments.extend(program.comments)
-        diags.extend(d)
-    whole = SourceFile(path, shadow(source.text, found.strings))
+    blank = _BLANK.sub(" ", source.text)
+    whole = SourceFile(path, shadow(source.text, found.strings, blank))
+    rules, comments, diags = _parse_strings(path, source.text, found.strings, whole, blank)
     model, more = resolve(Program(tuple(rules), tuple(comments), whole), decls)
     out = lint_model(model, diags + more, config, schema=decls)
     return [_in_file(d, source) for d in out]
+
+
+def _parse_strings(path: str, text: str, strings, whole: SourceFile, blank: str):
+    """Parse every rule string: all at once (linear in the file), then on its own each string
+    that did not come out as exactly one rule of its own or that has a diagnostic."""
+    from bisect import bisect_right
+
+    from pslc.syntax.parse import parse_source
+
+    program, diags = parse_source(whole)
+    starts = [r.start for r in strings]
+
+    def owner(span) -> int | None:
+        k = bisect_right(starts, span.start) - 1
+        return k if k >= 0 and span.start < strings[k].end + 1 and span.end <= strings[k].end else None
+
+    per = [[] for _ in strings]
+    redo = set()
+    for rule in program.rules:
+        k = owner(rule.span)
+        if k is None:  # a rule across two strings: parse every string it touches alone
+            lo = max(bisect_right(starts, rule.span.start) - 1, 0)
+            redo.update(range(lo, bisect_right(starts, rule.span.end - 1)))
+        else:
+            per[k].append(rule)
+    redo.update(k for k, found in enumerate(per) if len(found) != 1)
+    for d in diags:
+        k = owner(d.span) if d.span is not None else None
+        if k is not None:
+            redo.add(k)
+    rules, out = [], []
+    for k, r in enumerate(strings):
+        if k not in redo:
+            rules.extend(per[k])
+            continue
+        alone, d = parse_source(SourceFile(path, shadow(text, [r], blank)))
+        rules.extend(alone.rules)
+        out.extend(d)
+    rules.sort(key=lambda rule: rule.span.start)
+    return rules, list(program.comments), out
 
 
 def _in_file(d: Diagnostic, source: SourceFile) -> Diagnostic:
