@@ -105,17 +105,11 @@ class _Context:
         self.atoms = AtomTable(names, args, np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
                                np.concatenate(truth) if truth else np.zeros(0),
                                np.concatenate(init) if init else np.zeros(0))
-        self.missing: list[Diagnostic] = []
         n_rules = len(model.rules)
         self.reference_counts = np.zeros(n_rules, np.int64)
         self.dropped = {"tautologies": np.zeros(n_rules, np.int64),
                         "constants_true": np.zeros(n_rules, np.int64)}
-
-    def count(self, rule: ir.Rule, reference: int, **dropped: int) -> None:
-        """Add to a rule's ground-rule count as the reference counts, and to what pslc dropped."""
-        self.reference_counts[rule.index] += reference
-        for k, v in dropped.items():
-            self.dropped[k][rule.index] += v
+        self.missing: list[Diagnostic] = []
 
     # -- helpers ---------------------------------------------------------------
     def const_id(self, value: str) -> int:
@@ -252,6 +246,16 @@ class _Context:
             self.model.source.name, rule_text=self.model.rule_text(rule),
             targets_path=pd.targets.path if pd is not None else None,
             source=self.model.source, span=atom.span))
+
+
+def _count(self, rule: ir.Rule, reference: int, **dropped: int) -> None:
+    """Add to a rule's ground-rule count as the reference counts, and to what pslc dropped."""
+    self.reference_counts[rule.index] += reference
+    for k, v in dropped.items():
+        self.dropped[k][rule.index] += v
+
+
+_Context.count = _count
 
 
 def _may_be_same_atom(a: ir.RAtom, b: ir.RAtom) -> bool:
