@@ -18,8 +18,8 @@ import scipy.sparse as sp
 from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic, Label
 from pslc.errors import DataError, GroundingError
-from pslc.ground.arithmetic_rows import CONSTANT_TOLERANCE, ZERO_COEFFICIENT, keep_arithmetic
 from pslc.ground.program import EQ, LE, AtomTable, GroundProgram
+from pslc.ground.arithmetic_rows import CONSTANT_TOLERANCE, ZERO_COEFFICIENT, keep_arithmetic  # noqa: I001
 from pslc.ground.relations import AtomIndex, Relation, encode_pair, expand_matches, join, unique_rows
 from pslc.model import ir
 from pslc.model.resolve import evaluate_coefficient
