@@ -169,3 +169,18 @@ def test_clean_rule_strings_are_parsed_in_one_pass(tmp_path, monkeypatch):
     assert any(code.startswith("PSL0") and line == text[:text.index("& >>")].count("\n") + 1
                for code, line in errors)
     assert len(calls) == 2
+
+
+@pytest.mark.parametrize("rule, what", [
+    ("1: Link(A, B) >> Link(B, A) 1: ~Link(A, B)", "holds 2 rules"),
+    ("HasCat(A, +C) = 1 . {C: Link(A, C) | Link(C, A)}", "splits into 2 rules"),
+])
+def test_a_rule_string_holds_one_rule(tmp_path, rule, what):
+    # the reference: RuntimeException "Failed to parse rule", "Expected 1 rule, found 2."
+    cfg = tmp_path / "c.json"
+    cfg.write_text(json.dumps({"rules": ["1: Link(A, B) >> HasCat(A, B)", rule],
+                               "predicates": {"Link/2": {}, "HasCat/2": {"targets": ["t"]}}}))
+    errors = [d for d in lint_config(str(cfg)) if d.severity.value == "error"]
+    assert [d.code for d in errors] == ["PSL401"] and what in errors[0].message
+    text = cfg.read_text()
+    assert text[errors[0].span.start:errors[0].span.end] == json.loads(text)["rules"][1]

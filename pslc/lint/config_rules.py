@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from pslc.diagnostics import Diagnostic
-from pslc.source import SourceFile
+from pslc.source import SourceFile, Span
 
 CONFIG_SUFFIXES = (".json", ".yaml", ".yml")
 
@@ -213,6 +213,7 @@ def lint_config(path: str, schema=None, config=None) -> list[Diagnostic]:
     whole = SourceFile(path, shadow(source.text, found.strings, blank))
     rules, comments, diags = _parse_strings(path, source.text, found.strings, whole, blank)
     model, more = resolve(Program(tuple(rules), tuple(comments), whole), decls)
+    more += _split_filters(model, found.strings, whole)
     out = lint_model(model, diags + more, config, schema=decls)
     return [_in_file(d, source) for d in out]
 
@@ -253,8 +254,35 @@ def _parse_strings(path: str, text: str, strings, whole: SourceFile, blank: str)
         alone, d = parse_source(SourceFile(path, shadow(text, [r], blank)))
         rules.extend(alone.rules)
         out.extend(d)
+        if len(alone.rules) > 1 and not d:
+            out.append(_one_rule_each(whole, r, f"holds {len(alone.rules)} rules"))
     rules.sort(key=lambda rule: rule.span.start)
     return rules, list(program.comments), out
+
+
+def _one_rule_each(whole: SourceFile, r: RuleString, what: str) -> Diagnostic:
+    return Diagnostic("PSL401", f"a rule string of the config {what}", source=whole, span=Span(r.start, r.end),
+                      label="one rule per string",
+                      help="the reference reads each string of `rules` as exactly one rule (`Expected 1 "
+                           "rule, found 2`); give each rule its own string, and a filter with `|` one rule "
+                           "per disjunct")
+
+
+def _split_filters(model, strings, whole: SourceFile) -> list[Diagnostic]:
+    """A disjunctive filter makes one rule per disjunct: the reference's loadRule refuses it."""
+    from bisect import bisect_right
+
+    starts = [r.start for r in strings]
+    seen, out = set(), []
+    for rule in model.rules:
+        if getattr(rule, "split_of", None) is None or rule.split_of in seen:
+            continue
+        seen.add(rule.split_of)
+        k = bisect_right(starts, rule.span.start) - 1
+        if k >= 0:
+            n = sum(1 for x in model.rules if getattr(x, "split_of", None) == rule.split_of)
+            out.append(_one_rule_each(whole, strings[k], f"splits into {n} rules (a filter with `|`)"))
+    return out
 
 
 def _in_file(d: Diagnostic, source: SourceFile) -> Diagnostic:
