@@ -184,3 +184,20 @@ def test_a_rule_string_holds_one_rule(tmp_path, rule, what):
     assert [d.code for d in errors] == ["PSL401"] and what in errors[0].message
     text = cfg.read_text()
     assert text[errors[0].span.start:errors[0].span.end] == json.loads(text)["rules"][1]
+
+
+def test_infer_on_a_config_points_into_it(tmp_path, capsys):
+    """`pslc infer CONFIG.json` reads the inline rules as lint does: positions in the config."""
+    (tmp_path / "b_targets.tsv").write_text("a\nb\n")
+    (tmp_path / "single_obs.tsv").write_text("a\t1\nb\t0.5\n")
+    text = ('{"rules": ["1: Single(X) >> B(X)",\n'
+            '           "0 * B(X) = 1 ."],  # can never hold\n'
+            ' "predicates": {"Single/1": {"observations": ["single_obs.tsv"]},\n'
+            '                "B/1": {"targets": ["b_targets.tsv"]}}}\n')
+    (tmp_path / "run.json").write_text(text)
+    assert main(["infer", str(tmp_path / "run.json"), "-o", str(tmp_path / "out"), "-q"]) == 1
+    cap = capsys.readouterr()
+    assert "PSL308" in cap.out + cap.err and "run.json:2:13" in cap.out + cap.err
+    good = text.replace('"0 * B(X) = 1 ."', '"1: ~B(X)"')
+    (tmp_path / "run.json").write_text(good)
+    assert main(["infer", str(tmp_path / "run.json"), "-o", str(tmp_path / "out"), "-q"]) == 0

@@ -64,8 +64,17 @@ def _load_model(path: str, schema: str | None, duplicates: str):
 def _model_from_rules(rules, config_path: str, schema: str | None, duplicates: str):
     from pslc.model.load import model_from_text
 
-    if isinstance(rules, (list, tuple)):
-        return _apply_duplicates(model_from_text("\n".join(rules), path=f"{config_path}#rules"), duplicates)
+    if isinstance(rules, (list, tuple)):  # positions in the config, its declarations (lint's reading)
+        from pslc.lint.config_rules import config_model
+
+        model, diags = config_model(config_path, schema)
+        if any(d.severity.value == "error" for d in diags):
+            from pslc.errors import ParseError
+
+            raise ParseError(diags)
+        if model is None:  # the rules of a split (`learn.rules`): read as one text
+            model = model_from_text("\n".join(rules), path=f"{config_path}#rules")
+        return _apply_duplicates(model, duplicates)
     return _load_model(str(rules), schema, duplicates)
 
 

@@ -218,6 +218,33 @@ def lint_config(path: str, schema=None, config=None) -> list[Diagnostic]:
     return [_in_file(d, source) for d in out]
 
 
+def config_model(path: str, schema=None):
+    """The model of a config's inline rule strings, for the commands that run it: positions in
+    the config file, declarations from ``schema`` or else the config (``(model, diagnostics)``;
+    ``model`` is ``None`` when ``rules`` is not a list of strings)."""
+    from pslc.errors import ConfigError
+    from pslc.model.resolve import resolve
+    from pslc.model.schema import load_schema_file
+    from pslc.syntax.ast import Program
+
+    source, _, diags = _read(path)
+    if diags:
+        return None, diags
+    found = config_rules(source.text, path)
+    if found.strings is None:
+        return None, []
+    try:
+        decls = load_schema_file(Path(schema if schema is not None else path))
+    except ConfigError as e:
+        return None, list(e.diagnostics)
+    blank = _BLANK.sub(" ", source.text)
+    whole = SourceFile(path, shadow(source.text, found.strings, blank))
+    rules, comments, diags = _parse_strings(path, source.text, found.strings, whole, blank)
+    model, more = resolve(Program(tuple(rules), tuple(comments), source), decls)
+    more += _split_filters(model, found.strings, source)
+    return model, [_in_file(d, source) for d in diags + more]
+
+
 def _parse_strings(path: str, text: str, strings, whole: SourceFile, blank: str):
     """Parse every rule string: all at once (linear in the file), then on its own each string
     that did not come out as exactly one rule of its own or that has a diagnostic."""
