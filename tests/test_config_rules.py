@@ -74,13 +74,13 @@ def test_lint_yaml_config(tmp_path):
     assert errors == sorted([("PSL103",) + _where(YAML, "C) ^2'"), ("PSL101",) + _where(YAML, "Lnk")])
 
 
-def test_lint_config_whose_rules_name_a_file(tmp_path):
+def test_lint_config_whose_rules_name_a_file(tmp_path, capsys):
     (tmp_path / "model.psl").write_text("1: Link(A, B) >> Knows(A, B)\n")
     cfg = tmp_path / "run.json"
     cfg.write_text(json.dumps({"rules": "model.psl", "predicates": {"Link/2": {"observations": ["x.tsv"]}}}))
-    diags = lint_config(str(cfg))
-    assert [d.code for d in diags if d.severity.value == "error"] == ["PSL101"]  # Knows: not declared
-    assert diags[0].source.name.endswith("model.psl")
+    assert main(["lint", str(cfg), "--format", "concise"]) == 1
+    out = capsys.readouterr().out
+    assert "model.psl:1:" in out and "PSL101" in out  # Knows: not declared in the config
 
 
 def test_escaped_strings_still_lint(tmp_path):

@@ -52,7 +52,7 @@ def command(files, fmt, strict, select, ignore, schema, config_path):
     from pslc.api import lint_file, lint_text
     from pslc.config import load_config
     from pslc.errors import ConfigError
-    from pslc.lint.config_rules import is_config, lint_config
+    from pslc.lint.config_rules import is_config, lint_config, rules_file
 
     select_l, ignore_l = _codes(select, "--select"), _codes(ignore, "--ignore")
     diags = []
@@ -68,7 +68,8 @@ def command(files, fmt, strict, select, ignore, schema, config_path):
             if f == "-":
                 diags += lint_text(sys.stdin.read(), "<stdin>", schema, cfg)
             elif is_config(f):  # a PSL 2.4 runtime config: its rules, with its declarations
-                diags += lint_config(f, schema, cfg)
+                target = rules_file(f)
+                diags += lint_file(target, schema or f, cfg) if target else lint_config(f, schema, cfg)
             else:
                 diags += lint_file(f, schema, cfg)
     except ConfigError as e:

@@ -179,10 +179,19 @@ def _read(path: str) -> tuple[SourceFile | None, object, list[Diagnostic]]:
     return source, raw, []
 
 
+def rules_file(path: str) -> str | None:
+    """The rule file a config's ``rules`` names (relative to the config), if it names one."""
+    source, _, diags = _read(path)
+    if diags:
+        return None
+    found = config_rules(source.text, path)
+    return str(Path(path).parent / found.path) if found.path is not None else None
+
+
 def lint_config(path: str, schema=None, config=None) -> list[Diagnostic]:
-    """Lint the rules of a runtime config: inline rule strings (positions in the config) or the
-    rule file that ``rules`` names; declarations from ``schema`` or else the config itself."""
-    from pslc.api import lint_file
+    """Lint the inline rule strings of a runtime config (positions in the config), with the
+    declarations of ``schema`` or else of the config itself. (A config whose ``rules`` names a
+    file: lint that file, :func:`rules_file`.)"""
     from pslc.lint import lint_model
     from pslc.model.resolve import resolve
     from pslc.model.schema import load_schema_file
@@ -193,12 +202,11 @@ def lint_config(path: str, schema=None, config=None) -> list[Diagnostic]:
     if diags:
         return diags
     found = config_rules(source.text, path)
-    if found.path is not None:  # `rules` names a .psl file, relative to the config
-        return lint_file(str(Path(path).parent / found.path), schema if schema is not None else path, config)
     if found.strings is None:
         line = source.line_col(found.offset)[0] if found.offset is not None else None
         return [Diagnostic("PSL401", "the config has no `rules` to check" if found.offset is None else
-                           "`rules` must be a path to a .psl file or a list of rule strings",
+                           "`rules` must be a path to a .psl file or a list of rule strings"
+                           if found.path is None else "`rules` names a rule file: lint that file",
                            path=path, line=line,
                            help='"rules": "model.psl"  or  "rules": ["1.0: A(X) >> B(X) ^2"]')]
     from pslc.errors import ConfigError
