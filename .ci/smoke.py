@@ -78,7 +78,7 @@ def main() -> None:
 
     run("generate", "-n", "3", "--size", "128", "256", "-o", "scenes", "-q")
     run("extract", "--dataset", "generated", "scenes", "-o", "scene-data", "-q")
-    image = next(p for p in sorted((WORK / "scenes").rglob("*.png")))
+    image = sorted((WORK / "scenes" / "rgb").glob("*.png"))[0]
     out = run("corrupt", str(image), "--corruption", "fog", "--severity", "3", "-o", "fog.png")
     assert (WORK / "fog.png").is_file() and "fog.png" in out, out
 
