@@ -42,6 +42,23 @@ CONFIG_SUFFIXES = (".json", ".yaml", ".yml")
 
 
 # ------------------------------------------------------------- inputs ----
+def _config_rules_model(config_path: str, rules, schema: SchemaArg, duplicates: Policy) -> ir.Model:
+    """The model of a config's inline rules, with positions in the config and its
+    declarations (as ``pslc lint CONFIG`` reads them)."""
+    from pslc.errors import ParseError
+    from pslc.lint.config_rules import config_model
+    from pslc.model.policy import apply_duplicate_policy
+
+    model, diags = config_model(config_path, schema)
+    if any(d.severity.value == "error" for d in diags):
+        raise ParseError(diags)
+    if model is None:  # the rules of a split (`learn.rules`): read as one text
+        return model_from_text("\n".join(rules), path=f"{config_path}#rules", schema=schema,
+                               data=config_path, duplicates=duplicates)
+    return apply_duplicate_policy(model, duplicates)
+
+
+
 @dataclass
 class Inputs:
     """A model and its data, as the commands that solve take them."""
@@ -77,8 +94,7 @@ def load_inputs(model_arg: str, data_arg: str | None, schema: SchemaArg = None,
             raise ConfigError(Diagnostic("PSL401", "config has no `rules`", path=model_arg,
                                          help="add `\"rules\": \"model.psl\"` (or a list of rule strings)"))
         if isinstance(rules, (list, tuple)):
-            model = model_from_text("\n".join(rules), path=f"{model_arg}#rules", schema=schema,
-                                    data=model_arg, duplicates=duplicates)
+            model = _config_rules_model(model_arg, rules, schema, duplicates)
         else:
             model = load(str(rules), schema=schema, data=model_arg, duplicates=duplicates)
         dataset = load_database(model_arg, model=model, partition=split)
@@ -92,6 +108,16 @@ def load_inputs(model_arg: str, data_arg: str | None, schema: SchemaArg = None,
 
 
 def _check_weights(model: ir.Model, weights: np.ndarray) -> None:
+    big = [i for i, w in enumerate(weights) if not np.isnan(w) and w > ir.MAX_WEIGHT]
+    if big:
+        r = model.rules[big[0]]
+        w = weights[big[0]]
+        text = r.node.weight.text if r.node.weight is not None and r.weight == w else f"{w:g}"
+        raise SolverError(Diagnostic(
+            "PSL504", f"weight `{text}` is larger than the largest pslc solves with (1e300)",
+            source=model.source, span=r.span,
+            help="weights up to 1e300 are solved exactly (scaled by the largest); for a rule that "
+                 "must hold, make it hard (end it with `.`)"))
     bad = [i for i, w in enumerate(weights) if not np.isnan(w) and w < 0]
     if bad:
         r = model.rules[bad[0]]

@@ -56,13 +56,17 @@ def _imports(path: Path):
                 yield f"{node.module}.{a.name}"
 
 
+# The one known upward import, also ignored in pyproject.toml's contract (see the note there).
+KNOWN_UPWARD = {("pslc.model.schema", "pslc.data.config")}
+
+
 def package_graph() -> dict[str, set[str]]:
     """Package -> the packages of pslc it imports (every import statement, lazy ones too)."""
     mods = _modules()
     graph: dict[str, set[str]] = defaultdict(set)
     for m, p in mods.items():
         for name in _imports(p):
-            if name in mods and _package(name) != _package(m):
+            if name in mods and _package(name) != _package(m) and (m, name) not in KNOWN_UPWARD:
                 graph[_package(m)].add(_package(name))
     return graph
 
