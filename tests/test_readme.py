@@ -60,6 +60,7 @@ def _pslc() -> list[str]:
 @pytest.mark.slow
 def test_every_command_of_the_table_runs_as_written(tmp_path):
     shutil.copytree(ROOT / "rules", tmp_path / "rules")
+    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")   # its [tool.pslc] settings
     for cmd in _table_commands():
         argv = shlex.split(cmd)
         r = subprocess.run(_pslc() + argv[1:], cwd=tmp_path, capture_output=True, text=True,
