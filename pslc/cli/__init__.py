@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "generate": "pslc.cli.generate:command",
     "experiment": "pslc.cli.experiment:command",
     "example": "pslc.cli.example:command",
+    "lsp": "pslc.cli.lsp:command",
 }
 
 
