@@ -18,11 +18,11 @@ import pytest
 pytest.importorskip("pygls", reason="the `lsp` extra (pygls) is not installed")
 pytest_lsp = pytest.importorskip("pytest_lsp", reason="pytest-lsp is not installed")
 
-from lsprotocol import types as lsp  # noqa: E402
-from pytest_lsp import ClientServerConfig, LanguageClient, client_capabilities  # noqa: E402
-from pytest_lsp.client import DEFAULT_CLIENT_FEATURES, register_lsp_features  # noqa: E402
+from lsprotocol import types as lsp
+from pytest_lsp import ClientServerConfig, LanguageClient, client_capabilities
+from pytest_lsp.client import DEFAULT_CLIENT_FEATURES, register_lsp_features
 
-from pslc.syntax.unparse import format_text  # noqa: E402
+from pslc.syntax.unparse import format_text
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.asyncio(loop_scope="module")
@@ -134,7 +134,7 @@ async def test_initialize_announces_every_feature(client: LanguageClient):
 
 
 async def test_open_publishes_the_linters_diagnostics_with_links(client: LanguageClient):
-    uri, diags = await open_doc(client, paper(client))
+    _, diags = await open_doc(client, paper(client))
     codes = sorted({d.code for d in diags})
     assert codes == ["PSL202", "PSL203", "PSL204", "PSL205"]
     dup = next(d for d in diags if d.code == "PSL202")
@@ -359,9 +359,10 @@ async def test_garbage_never_crashes_the_server(client: LanguageClient):
 def test_pslc_lsp_is_not_imported_by_other_commands():
     import subprocess
 
-    out = subprocess.run([sys.executable, "-c", "import sys, pslc.cli, pslc.api\n"
-                          "print(sorted(m for m in ('pygls', 'lsprotocol', 'pslc.lsp') if m in sys.modules))"],
+    code = ("import sys, pslc.cli, pslc.api\n"
+            "print(sorted(m for m in ('pygls', 'lsprotocol', 'pslc.lsp') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code],
                          capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
     assert re.search(r"\blsp\b", subprocess.run([sys.executable, "-m", "pslc", "--help"],
-                                                capture_output=True, text=True).stdout)
+                                                capture_output=True, text=True, check=True).stdout)

@@ -16,7 +16,7 @@ from pslc.lsp.analysis import RulesAnalysis, rule_variables
 
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _STRING = re.compile(r"'(?:\\.|[^\\'\n])*'?|\"(?:\\.|[^\\\"\n])*\"?")
-_COMMENT = re.compile(r"#[^\n]*|//[^\n]*|/\*.*?(?:\*/|\Z)", re.S)
+_COMMENT = re.compile(r"#[^\n]*|//[^\n]*|/\*.*?(?:\*/|\Z)", re.DOTALL)
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ from pathlib import Path
 from lsprotocol import types as lsp
 
 from pslc.diagnostics import Diagnostic, Severity
-from pslc.source import Span
 from pslc.lsp.text import LineIndex
+from pslc.source import Span
 
 _SEVERITY = {Severity.ERROR: lsp.DiagnosticSeverity.Error,
              Severity.WARNING: lsp.DiagnosticSeverity.Warning,

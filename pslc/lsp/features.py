@@ -17,21 +17,41 @@ _ITEM_KIND = {"predicate": lsp.CompletionItemKind.Function, "constant": lsp.Comp
               "variable": lsp.CompletionItemKind.Variable}
 
 
-def register(server, safe, refused) -> None:  # noqa: C901 - one registration per feature
-    state = server.state
+class _Ctx:
+    """What every handler needs: the server, its state, and position helpers."""
 
-    def doc_of(uri: str) -> Document | None:
-        doc = state.docs.get(uri)
+    def __init__(self, server, safe, refused):
+        self.server, self.state, self.safe, self.refused = server, server.state, safe, refused
+
+    def doc_of(self, uri: str) -> Document | None:
+        doc = self.state.docs.get(uri)
         return doc if doc is not None and doc.kind != "other" else None
 
+    @staticmethod
     def offset(doc: Document, pos: lsp.Position) -> int:
         return doc.index.offset(pos.line, pos.character)
 
-    def location(where: str, span: Span) -> lsp.Location | None:
-        index = _index_for(state, where)
+    def location(self, where: str, span: Span) -> lsp.Location | None:
+        index = _index_for(self.state, where)
         if index is None:
             return None
         return lsp.Location(navigate.uri_for(where), to_range(index, span))
+
+
+def register(server, safe, refused) -> None:
+    """Register every handler on ``server`` (``safe`` wraps them, ``refused`` is the error
+    a refused request raises)."""
+    ctx = _Ctx(server, safe, refused)
+    for group in (_documents, _reading, _renaming, _editing, _structure):
+        group(ctx)
+
+
+def _bind(ctx: _Ctx):
+    return ctx.server, ctx.state, ctx.safe, ctx.refused, ctx.doc_of, ctx.offset, ctx.location
+
+
+def _documents(ctx: _Ctx) -> None:
+    server, state, safe, _, doc_of, _, _ = _bind(ctx)
 
     # -- lifecycle and documents ---------------------------------------------------
     @server.feature(lsp.INITIALIZE)
@@ -77,7 +97,10 @@ def register(server, safe, refused) -> None:  # noqa: C901 - one registration pe
     def did_close(params: lsp.DidCloseTextDocumentParams):
         server.forget(params.text_document.uri)
 
-    # -- reading -----------------------------------------------------------------
+
+def _reading(ctx: _Ctx) -> None:
+    server, state, safe, _, doc_of, offset, location = _bind(ctx)
+
     @server.feature(lsp.TEXT_DOCUMENT_HOVER)
     @safe(server, "hover")
     def on_hover(params: lsp.HoverParams):
@@ -121,7 +144,10 @@ def register(server, safe, refused) -> None:  # noqa: C901 - one registration pe
         found = navigate.references(state, doc, offset(doc, params.position), True)
         return [lsp.DocumentHighlight(to_range(doc.index, s)) for w, s in found if w == here] or None
 
-    # -- renaming ----------------------------------------------------------------
+
+def _renaming(ctx: _Ctx) -> None:
+    server, state, safe, refused, doc_of, offset, _ = _bind(ctx)
+
     @server.feature(lsp.TEXT_DOCUMENT_PREPARE_RENAME)
     @safe(server, "prepareRename")
     def on_prepare_rename(params: lsp.PrepareRenameParams):
@@ -144,7 +170,10 @@ def register(server, safe, refused) -> None:  # noqa: C901 - one registration pe
             raise refused(str(e)) from None
         return _workspace_edit(state, changes)
 
-    # -- editing -----------------------------------------------------------------
+
+def _editing(ctx: _Ctx) -> None:
+    server, state, safe, _, doc_of, offset, _ = _bind(ctx)
+
     @server.feature(lsp.TEXT_DOCUMENT_FORMATTING)
     @safe(server, "formatting")
     def on_formatting(params: lsp.DocumentFormattingParams):
@@ -218,7 +247,10 @@ def register(server, safe, refused) -> None:  # noqa: C901 - one registration pe
                                if i.insert and "${" in i.insert else None,
                                sort_text=i.sort or None) for i in items])
 
-    # -- structure -----------------------------------------------------------------
+
+def _structure(ctx: _Ctx) -> None:
+    server, state, safe, _, doc_of, offset, _ = _bind(ctx)
+
     @server.feature(lsp.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
     @safe(server, "documentSymbol")
     def on_symbols(params: lsp.DocumentSymbolParams):

@@ -83,8 +83,8 @@ def weight_text(an: RulesAnalysis, rule: ast.Rule) -> str:
     weights = [r.weight.value for r in an.program.rules if r.weight is not None]
     top = max(weights) if weights else 0.0
     lines = [f"**weight {w.text}** (= {w.value:g}) of {_kind_phrase(rule)}",
-             f"Each ground rule adds `{term}` to the MAP objective: the larger the weight, "
-             "the more the solver gives up elsewhere to satisfy this rule."]
+             (f"Each ground rule adds `{term}` to the MAP objective: the larger the weight, "
+              "the more the solver gives up elsewhere to satisfy this rule.")]
     if top > 0 and len(weights) > 1:
         rank = 1 + sum(x > w.value for x in weights)
         lines.append(f"{w.value / top:.3g} × the file's largest weight ({top:g}); "

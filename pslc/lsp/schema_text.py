@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 from pslc.diagnostics import Diagnostic
 from pslc.source import Span
 
-_HEADER = re.compile(r'^[ \t]*\[[ \t]*predicates[ \t]*\.[ \t]*(["\']?)([^\]"\'\s]+)\1[ \t]*\]', re.M)
-_ARGS = re.compile(r"^[ \t]*args[ \t]*=", re.M)
+_HEADER = re.compile(r'^[ \t]*\[[ \t]*predicates[ \t]*\.[ \t]*(["\']?)([^\]"\'\s]+)\1[ \t]*\]', re.MULTILINE)
+_ARGS = re.compile(r"^[ \t]*args[ \t]*=", re.MULTILINE)
 
 
 @dataclass
@@ -40,7 +40,7 @@ class SchemaText:
         if span is None:
             return None
         start = self.text.rfind("\n", 0, span.start) + 1
-        nxt = re.compile(r"^[ \t]*\[", re.M).search(self.text, span.end)
+        nxt = re.compile(r"^[ \t]*\[", re.MULTILINE).search(self.text, span.end)
         return Span(start, nxt.start() if nxt else len(self.text))
 
 

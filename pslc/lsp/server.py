@@ -15,6 +15,7 @@ from __future__ import annotations
 import asyncio
 import functools
 import logging
+import math
 import re
 import threading
 import traceback
@@ -52,7 +53,7 @@ class Options:
 
 
 def _number(value, default, lo, hi):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
         return default
     return max(lo, min(hi, value))
 
@@ -139,7 +140,7 @@ class PslServer(LanguageServer):
     def _rules_diagnostics(self, doc: Document, an: RulesAnalysis) -> dict[str, list[lsp.Diagnostic]]:
         base = self.options.codes_url
         out: dict[str, list[lsp.Diagnostic]] = {doc.uri: []}
-        uri_of = lambda name: doc.uri if name == doc.name else path_to_uri(name)  # noqa: E731
+        uri_of = lambda name: doc.uri if name == doc.name else path_to_uri(name)
         for d in an.diagnostics:
             file = diagnostic_file(d)
             if file is None or file == doc.name or same_file(file, doc.path):
@@ -206,13 +207,13 @@ class PslServer(LanguageServer):
         log.error(text)
         try:
             self.window_log_message(lsp.LogMessageParams(type=lsp.MessageType.Error, message=text))
-        except Exception:  # noqa: BLE001 - the client is gone
-            pass
+        except Exception:  # noqa: BLE001 - the client is gone: the log above has it
+            log.debug("could not send the error to the client")
 
 
 class _EmptyIndex:
     n_lines = 1
-    starts = [0]
+    starts = (0,)
 
     def position(self, offset):
         return 0, 0

@@ -22,7 +22,7 @@ def normalise(text: str) -> str:
 class LineIndex:
     """Line starts of one text and conversions between offsets and positions."""
 
-    __slots__ = ("text", "starts", "encoding")
+    __slots__ = ("encoding", "starts", "text")
 
     def __init__(self, text: str, encoding: str = "utf-16"):
         self.text = text
