@@ -137,6 +137,13 @@ class PslServer(LanguageServer):
             self._dirty.discard(uri)
             self.schedule(uri, 0)
 
+    def analyse_now(self, uri: str) -> None:
+        """Analyse and publish on this thread (tests, and clients that want no worker)."""
+        doc = self.state.docs.get(uri)
+        if doc is None or doc.kind == "other":
+            return
+        self._publish_from(uri, self._compute(doc))
+
     def _rules_diagnostics(self, doc: Document, an: RulesAnalysis) -> dict[str, list[lsp.Diagnostic]]:
         base = self.options.codes_url
         out: dict[str, list[lsp.Diagnostic]] = {doc.uri: []}
