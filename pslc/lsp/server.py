@@ -42,12 +42,13 @@ class RequestFailed(JsonRpcException):
 
 
 class Options:
-    """``initializationOptions``: ``debounceMs``, ``lineWidth``, ``codesUrl``."""
+    """``initializationOptions``: ``debounceMs``, ``lineWidth``, ``maxDiagnostics``, ``codesUrl``."""
 
     def __init__(self, raw: object = None):
         raw = raw if isinstance(raw, dict) else {}
         self.debounce = _number(raw.get("debounceMs"), 20, 0, 5000) / 1000.0
         self.width = int(_number(raw.get("lineWidth"), 100, 40, 1000))
+        self.max_diagnostics = int(_number(raw.get("maxDiagnostics"), 1000, 1, 1_000_000))
         url = raw.get("codesUrl")
         self.codes_url = codes_url(url if isinstance(url, str) and url else None)
 
@@ -148,7 +149,15 @@ class PslServer(LanguageServer):
         base = self.options.codes_url
         out: dict[str, list[lsp.Diagnostic]] = {doc.uri: []}
         uri_of = lambda name: doc.uri if name == doc.name else path_to_uri(name)
-        for d in an.diagnostics:
+        diags, dropped = _capped(an.diagnostics, self.options.max_diagnostics)
+        if dropped:
+            out[doc.uri].append(lsp.Diagnostic(
+                range=lsp.Range(lsp.Position(0, 0), lsp.Position(0, 0)), source="pslc",
+                severity=lsp.DiagnosticSeverity.Information,
+                message=f"{dropped:,} more diagnostics are not shown (of {len(an.diagnostics):,}; errors "
+                        f"first): `pslc lint {doc.name}` lists them all, or raise the server's "
+                        "`maxDiagnostics` option"))
+        for d in diags:
             file = diagnostic_file(d)
             if file is None or file == doc.name or same_file(file, doc.path):
                 out[doc.uri].append(to_lsp(d, doc.index, base, uri_of, self.state.index_for_path))
@@ -216,6 +225,14 @@ class PslServer(LanguageServer):
             self.window_log_message(lsp.LogMessageParams(type=lsp.MessageType.Error, message=text))
         except Exception:  # noqa: BLE001 - the client is gone: the log above has it
             log.debug("could not send the error to the client")
+
+
+def _capped(diags: list, limit: int) -> tuple[list, int]:
+    """At most ``limit`` diagnostics, the most severe first (then in file order)."""
+    if len(diags) <= limit:
+        return diags, 0
+    ranked = sorted(range(len(diags)), key=lambda i: (-diags[i].severity.rank, i))[:limit]
+    return [diags[i] for i in sorted(ranked)], len(diags) - limit
 
 
 class _EmptyIndex:

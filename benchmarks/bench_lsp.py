@@ -1,0 +1,171 @@
+"""Language-server latency (issue 18): from a change to its diagnostics.
+
+    python benchmarks/bench_lsp.py [--edits N] [--rules N] [--json]
+
+Two measurements, for the paper's rule file (rules/street/paper.psl, with its
+schema) and for a generated 10,000-rule file (benchmarks/gen_rules.py, with a
+schema declaring its predicates):
+
+* in process: what the server's worker does after a change (parse, resolve, lint,
+  convert to protocol diagnostics), median and worst of ``--edits`` edits;
+* end to end: ``pslc lsp`` started as a subprocess and driven over stdio by
+  pygls's client: the time from sending ``textDocument/didChange`` to receiving
+  the ``publishDiagnostics`` of that version, with the default debounce (20 ms)
+  and with ``debounceMs = 0``.
+
+Targets: paper.psl <= 50 ms after a change; 10,000 rules <= 1 s. Each edit
+changes one weight (so every edit gives new text and the same diagnostics).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from gen_rules import generate, schema_dict  # noqa: E402
+
+
+def _schema_toml() -> str:
+    out = []
+    for name, (arity, is_open) in schema_dict().items():
+        out.append(f"[predicates.{name}]\narity = {arity}\nopen = {'true' if is_open else 'false'}\n")
+    return "\n".join(out)
+
+
+def _files(rules: int) -> tuple[Path, dict[str, Path]]:
+    folder = Path(tempfile.mkdtemp(prefix="pslc-bench-lsp-"))
+    (folder / "paper").mkdir()
+    (folder / "big").mkdir()
+    for name in ("paper.psl", "paper.schema.toml"):
+        shutil.copy(ROOT / "rules" / "street" / name, folder / "paper" / name)
+    (folder / "big" / "big.psl").write_text(generate(rules), encoding="utf-8")
+    (folder / "big" / "big.schema.toml").write_text(_schema_toml(), encoding="utf-8")
+    return folder, {"paper.psl": folder / "paper" / "paper.psl",
+                    f"{rules:,} rules": folder / "big" / "big.psl"}
+
+
+def _edit(text: str, i: int) -> str:
+    """Change the first weight's last digit (a different text each time)."""
+    colon = text.index(":")
+    start = text.rfind("\n", 0, colon) + 1
+    weight = text[start:colon]
+    return text[:colon - 1] + str(i % 10) + text[colon:] if weight[-1:].isdigit() else text
+
+
+def in_process(path: Path, edits: int) -> dict:
+    from pslc.lsp.server import PslServer
+
+    server = PslServer()
+    state = server.state
+    uri = path.as_uri()
+    text = path.read_text(encoding="utf-8")
+    doc = state.open(uri, text, 1, "psl-rules")
+    server._compute(doc)  # the first analysis of a session builds the parser and caches
+    times = []
+    n_diags = 0
+    for i in range(edits):
+        doc = state.open(uri, _edit(text, i), i + 2, "psl-rules")
+        t0 = time.perf_counter()
+        result = server._compute(doc)
+        times.append(time.perf_counter() - t0)
+        n_diags = len(result[uri])
+    return {"median": statistics.median(times), "max": max(times), "diagnostics": n_diags}
+
+
+async def _end_to_end(path: Path, edits: int, debounce: int | None) -> dict:
+    from lsprotocol import types as lsp
+    from pygls.lsp.client import LanguageClient
+
+    client = LanguageClient("bench", "1")
+    got: dict[int, float] = {}
+    counts: dict[int, int] = {}
+
+    @client.feature(lsp.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+    def _published(params: lsp.PublishDiagnosticsParams):
+        if params.uri == path.as_uri() and params.version is not None:
+            got.setdefault(params.version, time.perf_counter())
+            counts[params.version] = len(params.diagnostics)
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    t_start = time.perf_counter()
+    await client.start_io(sys.executable, "-m", "pslc", "lsp", env=env)
+    options = {} if debounce is None else {"debounceMs": debounce}
+    await client.initialize_async(lsp.InitializeParams(
+        capabilities=lsp.ClientCapabilities(), root_uri=path.parent.as_uri(),
+        initialization_options=options))
+    client.initialized(lsp.InitializedParams())
+    uri = path.as_uri()
+    text = path.read_text(encoding="utf-8")
+    client.text_document_did_open(lsp.DidOpenTextDocumentParams(
+        lsp.TextDocumentItem(uri=uri, language_id="psl-rules", version=1, text=text)))
+
+    async def wait(version: int) -> float:
+        while version not in got:
+            await asyncio.sleep(0.0005)
+        return got[version]
+    first = await wait(1) - t_start
+    times = []
+    for i in range(edits):
+        version = i + 2
+        await asyncio.sleep(0.05)  # a pause between keystrokes: each edit is measured alone
+        sent = time.perf_counter()
+        client.text_document_did_change(lsp.DidChangeTextDocumentParams(
+            lsp.VersionedTextDocumentIdentifier(uri=uri, version=version),
+            [lsp.TextDocumentContentChangeWholeDocument(text=_edit(text, i))]))
+        times.append(await wait(version) - sent)
+    await client.shutdown_async(None)
+    client.exit(None)
+    await client.stop()
+    return {"median": statistics.median(times), "max": max(times), "first": first,
+            "diagnostics": counts[edits + 1]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--edits", type=int, default=20)
+    ap.add_argument("--rules", type=int, default=10_000)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    folder, files = _files(args.rules)
+    out: dict[str, dict] = {}
+    try:
+        for label, path in files.items():
+            edits = args.edits if "paper" in label else max(3, args.edits // 4)
+            out[label] = {
+                "in_process": in_process(path, edits),
+                "stdio_default": asyncio.run(_end_to_end(path, edits, None)),
+                "stdio_no_debounce": asyncio.run(_end_to_end(path, edits, 0)),
+                "edits": edits,
+            }
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print("change -> diagnostics, seconds (median / worst of the edits)")
+    for label, r in out.items():
+        target = 0.05 if "paper" in label else 1.0
+        ip, sd, s0 = r["in_process"], r["stdio_default"], r["stdio_no_debounce"]
+        print(f"{label}  ({r['edits']} edits, {ip['diagnostics']} diagnostics; target <= {target:g} s)")
+        print(f"  analysis in the server            {ip['median']:.4f} / {ip['max']:.4f}")
+        print(f"  over stdio, debounce 20 ms        {sd['median']:.4f} / {sd['max']:.4f}")
+        print(f"  over stdio, no debounce           {s0['median']:.4f} / {s0['max']:.4f}")
+        print(f"  start + open -> first diagnostics {sd['first']:.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
