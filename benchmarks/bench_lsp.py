@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from gen_rules import generate, schema_dict  # noqa: E402
+from gen_rules import generate, schema_dict
 
 
 def _schema_toml() -> str:
@@ -73,15 +73,17 @@ def in_process(path: Path, edits: int) -> dict:
     text = path.read_text(encoding="utf-8")
     doc = state.open(uri, text, 1, "psl-rules")
     server._compute(doc)  # the first analysis of a session builds the parser and caches
-    times = []
+    times, cpu = [], []
     n_diags = 0
     for i in range(edits):
         doc = state.open(uri, _edit(text, i), i + 2, "psl-rules")
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         result = server._compute(doc)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
         n_diags = len(result[uri])
-    return {"median": statistics.median(times), "max": max(times), "diagnostics": n_diags}
+    return {"median": statistics.median(times), "max": max(times), "diagnostics": n_diags,
+            "cpu_median": statistics.median(cpu), "all": len(server.state.analyses[uri].diagnostics)}
 
 
 async def _end_to_end(path: Path, edits: int, debounce: int | None) -> dict:
@@ -155,12 +157,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
-    print("change -> diagnostics, seconds (median / worst of the edits)")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"change -> diagnostics, seconds (median / worst of the edits); "
+          f"load average {load:.1f} on {os.cpu_count()} cores")
     for label, r in out.items():
         target = 0.05 if "paper" in label else 1.0
         ip, sd, s0 = r["in_process"], r["stdio_default"], r["stdio_no_debounce"]
-        print(f"{label}  ({r['edits']} edits, {ip['diagnostics']} diagnostics; target <= {target:g} s)")
-        print(f"  analysis in the server            {ip['median']:.4f} / {ip['max']:.4f}")
+        print(f"{label}  ({r['edits']} edits, {ip['diagnostics']} diagnostics published; "
+              f"target <= {target:g} s)")
+        print(f"  analysis in the server            {ip['median']:.4f} / {ip['max']:.4f}"
+              f"   (cpu {ip['cpu_median']:.4f}; {ip['all']} diagnostics found)")
         print(f"  over stdio, debounce 20 ms        {sd['median']:.4f} / {sd['max']:.4f}")
         print(f"  over stdio, no debounce           {s0['median']:.4f} / {s0['max']:.4f}")
         print(f"  start + open -> first diagnostics {sd['first']:.3f}")

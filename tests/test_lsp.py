@@ -335,6 +335,26 @@ async def test_schema_document(client: LanguageClient):
     await replace_all(client, uri, text)
 
 
+async def test_schema_changed_on_disk_rechecks_open_rules(client: LanguageClient):
+    folder = client.folder / "watched"
+    folder.mkdir()
+    schema = folder / "x.schema.toml"
+    schema.write_text('[predicates.A]\nargs = ["a", "b"]\nopen = false\n', encoding="utf-8")
+    rules = folder / "x.psl"
+    uri, diags = await open_doc(client, rules, "1: A(X) >> B(X) ^2\n")
+    assert "PSL102" in {d.code for d in diags}  # A is declared with two arguments
+    schema.write_text('[predicates.A]\nargs = ["a"]\nopen = false\n\n'
+                      '[predicates.B]\nargs = ["a"]\nopen = true\n', encoding="utf-8")
+    client.workspace_did_change_watched_files(lsp.DidChangeWatchedFilesParams(
+        changes=[lsp.FileEvent(uri=schema.as_uri(), type=lsp.FileChangeType.Changed)]))
+    loop = asyncio.get_running_loop()
+    end = loop.time() + 30
+    while loop.time() < end and any(d.code in ("PSL102", "PSL101") for d in client.diagnostics[uri]):
+        await asyncio.sleep(0.05)
+    assert not [d for d in client.diagnostics[uri] if d.severity == lsp.DiagnosticSeverity.Error]
+    client.text_document_did_close(lsp.DidCloseTextDocumentParams(tdoc(uri)))
+
+
 async def test_garbage_never_crashes_the_server(client: LanguageClient):
     path = client.folder / "garbage.psl"
     texts = ["", "\x00", "((((", "1: A(X) >> ", "/* never closed", "'open string", "~" * 500,

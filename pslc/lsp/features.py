@@ -92,6 +92,15 @@ def _documents(ctx: _Ctx) -> None:
                 for dep in state.dependents(doc.path):
                     server.schedule(dep.uri, 0)
 
+    @server.feature(lsp.WORKSPACE_DID_CHANGE_WATCHED_FILES)
+    @safe(server, "didChangeWatchedFiles", lock=False)
+    def did_change_files(params: lsp.DidChangeWatchedFilesParams):
+        # a schema or a settings file changed on disk: check every open document again
+        if params.changes:
+            for doc in list(state.docs.values()):
+                if doc.kind != "other":
+                    server.schedule(doc.uri)
+
     @server.feature(lsp.TEXT_DOCUMENT_DID_CLOSE)
     @safe(server, "didClose", lock=False)
     def did_close(params: lsp.DidCloseTextDocumentParams):
