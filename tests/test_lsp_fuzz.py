@@ -40,10 +40,10 @@ def harness(tmp_path_factory):
     return server, folder, errors, published
 
 
-def _drive(harness, text: str) -> None:
+def _drive(harness, text: str, uri: str | None = None) -> None:
     server, folder, errors, published = harness
     handlers = server.protocol.fm.features
-    uri = (folder / "fuzz.psl").as_uri()
+    uri = uri or (folder / "fuzz.psl").as_uri()
     item = lsp.TextDocumentItem(uri=uri, language_id="psl-rules", version=1, text=text)
     server.workspace.put_text_document(item)
     published.clear()
@@ -105,3 +105,9 @@ def test_token_mutations_through_the_handlers(harness, parts, ops):
 @given(st.text(max_size=200))
 def test_arbitrary_text_through_the_handlers(harness, text):
     _drive(harness, text)
+
+
+@pytest.mark.parametrize("base", BASES[:12])
+def test_unsaved_buffers_through_the_handlers(harness, base):
+    """A buffer without a file (``untitled:``): no schema, no settings, still every feature."""
+    _drive(harness, base, uri="untitled:Untitled-1")
