@@ -11,7 +11,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pslc.diagnostics import Diagnostic, Severity
+from pslc.diagnostics import Diagnostic
 from pslc.source import SourceFile, Span
 from pslc.syntax import ast
 
@@ -225,7 +225,3 @@ def analyse_rules(name: str, path: str | None, text: str, schema_source=None,
     out.predicates = _index(program)
     out._rule_starts = [r.span.start for r in program.rules]
     return out
-
-
-def has_errors(diags: list[Diagnostic]) -> bool:
-    return any(d.severity is Severity.ERROR for d in diags)

@@ -16,7 +16,6 @@ from pslc.diagnostics import Diagnostic
 from pslc.source import Span
 
 _HEADER = re.compile(r'^[ \t]*\[[ \t]*predicates[ \t]*\.[ \t]*(["\']?)([^\]"\'\s]+)\1[ \t]*\]', re.MULTILINE)
-_ARGS = re.compile(r"^[ \t]*args[ \t]*=", re.MULTILINE)
 
 
 @dataclass

@@ -91,17 +91,3 @@ class LineIndex:
             else:
                 units += 2 if ord(ch) > 0xFFFF else 1
         return end
-
-
-def word_at(text: str, offset: int) -> tuple[int, int] | None:
-    """The identifier (``[A-Za-z0-9_]``) around ``offset``: its start and end, or ``None``."""
-    n = len(text)
-    if not 0 <= offset <= n:
-        return None
-    a = offset
-    while a > 0 and (text[a - 1].isalnum() or text[a - 1] == "_") and text[a - 1].isascii():
-        a -= 1
-    b = offset
-    while b < n and (text[b].isalnum() or text[b] == "_") and text[b].isascii():
-        b += 1
-    return (a, b) if a < b else None
