@@ -386,3 +386,13 @@ def test_pslc_lsp_is_not_imported_by_other_commands():
     assert out.strip() == "[]"
     assert re.search(r"\blsp\b", subprocess.run([sys.executable, "-m", "pslc", "--help"],
                                                 capture_output=True, text=True, check=True).stdout)
+
+
+def test_pslc_lsp_without_the_extra_says_how_to_install_it():
+    import subprocess
+
+    code = ("import importlib.util, sys; sys.modules['pygls'] = None\n"
+            "from pslc.cli import main; sys.exit(main(['lsp']))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
+    assert done.returncode == 2
+    assert 'pip install "pslc[lsp]"' in done.stderr and "pygls" in done.stderr
