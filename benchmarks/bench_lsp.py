@@ -10,8 +10,9 @@ schema declaring its predicates):
   convert to protocol diagnostics), median and worst of ``--edits`` edits;
 * end to end: ``pslc lsp`` started as a subprocess and driven over stdio by
   pygls's client: the time from sending ``textDocument/didChange`` to receiving
-  the ``publishDiagnostics`` of that version, with the default debounce (20 ms)
-  and with ``debounceMs = 0``.
+  the ``publishDiagnostics`` of that version, with the default debounce (10 ms)
+  (and with ``debounceMs = 0``: ``--no-debounce-run``), and the server process's
+  CPU time for the change (Linux), which a loaded machine inflates less than wall time.
 
 Targets: paper.psl <= 50 ms after a change; 10,000 rules <= 1 s. Each edit
 changes one weight (so every edit gives new text and the same diagnostics).
@@ -119,29 +120,50 @@ async def _end_to_end(path: Path, edits: int, debounce: int | None) -> dict:
             await asyncio.sleep(0.0005)
         return got[version]
     first = await wait(1) - t_start
-    times = []
+    pid = client._server.pid if getattr(client, "_server", None) is not None else None
+    times, cpu = [], []
     for i in range(edits):
         version = i + 2
         await asyncio.sleep(0.05)  # a pause between keystrokes: each edit is measured alone
+        c0 = _cpu_of(pid)
         sent = time.perf_counter()
         client.text_document_did_change(lsp.DidChangeTextDocumentParams(
             lsp.VersionedTextDocumentIdentifier(uri=uri, version=version),
             [lsp.TextDocumentContentChangeWholeDocument(text=_edit(text, i))]))
         times.append(await wait(version) - sent)
+        c1 = _cpu_of(pid)
+        if c0 is not None and c1 is not None:
+            cpu.append(c1 - c0)
     await client.shutdown_async(None)
     client.exit(None)
     await client.stop()
     return {"median": statistics.median(times), "max": max(times), "first": first,
-            "diagnostics": counts[edits + 1]}
+            "diagnostics": counts[edits + 1], "cpu_median": statistics.median(cpu) if cpu else None}
+
+
+def _cpu_of(pid: int | None) -> float | None:
+    """User + system CPU seconds of a process so far (Linux ``/proc``), else ``None``."""
+    if pid is None:
+        return None
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--edits", type=int, default=20)
     ap.add_argument("--rules", type=int, default=10_000)
+    ap.add_argument("--only", choices=["paper", "big"], help="measure one of the two files")
+    ap.add_argument("--no-debounce-run", action="store_true",
+                    help="also measure over stdio with debounceMs = 0")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     folder, files = _files(args.rules)
+    if args.only:
+        files = {k: v for k, v in files.items() if ("paper" in k) == (args.only == "paper")}
     out: dict[str, dict] = {}
     try:
         for label, path in files.items():
@@ -149,7 +171,8 @@ def main(argv: list[str] | None = None) -> int:
             out[label] = {
                 "in_process": in_process(path, edits),
                 "stdio_default": asyncio.run(_end_to_end(path, edits, None)),
-                "stdio_no_debounce": asyncio.run(_end_to_end(path, edits, 0)),
+                "stdio_no_debounce": asyncio.run(_end_to_end(path, edits, 0))
+                if args.no_debounce_run else None,
                 "edits": edits,
             }
     finally:
@@ -167,8 +190,10 @@ def main(argv: list[str] | None = None) -> int:
               f"target <= {target:g} s)")
         print(f"  analysis in the server            {ip['median']:.4f} / {ip['max']:.4f}"
               f"   (cpu {ip['cpu_median']:.4f}; {ip['all']} diagnostics found)")
-        print(f"  over stdio, debounce 20 ms        {sd['median']:.4f} / {sd['max']:.4f}")
-        print(f"  over stdio, no debounce           {s0['median']:.4f} / {s0['max']:.4f}")
+        server_cpu = f"   (server cpu {sd['cpu_median']:.4f})" if sd["cpu_median"] is not None else ""
+        print(f"  over stdio, debounce 10 ms        {sd['median']:.4f} / {sd['max']:.4f}{server_cpu}")
+        if s0 is not None:
+            print(f"  over stdio, no debounce           {s0['median']:.4f} / {s0['max']:.4f}")
         print(f"  start + open -> first diagnostics {sd['first']:.3f}")
     return 0
 

@@ -22,7 +22,7 @@ function activate(context) {
       { scheme: "file", pattern: "**/schema.toml" },
     ],
     initializationOptions: {
-      debounceMs: config.get("debounceMs", 20),
+      debounceMs: config.get("debounceMs", 10),
       lineWidth: config.get("lineWidth", 100),
       maxDiagnostics: config.get("maxDiagnostics", 1000),
     },

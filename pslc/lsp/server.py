@@ -1,7 +1,7 @@
 """The language server: pygls wiring, the diagnostics worker and publishing.
 
 Diagnostics are computed on one worker thread. A change schedules an analysis
-after ``debounceMs`` (default 20); while one runs, further changes only mark the
+after ``debounceMs`` (default 10); while one runs, further changes only mark the
 document dirty, and when it ends the newest text is analysed next, so a burst
 of keystrokes costs at most two analyses and results are never stale.
 
@@ -46,7 +46,7 @@ class Options:
 
     def __init__(self, raw: object = None):
         raw = raw if isinstance(raw, dict) else {}
-        self.debounce = _number(raw.get("debounceMs"), 20, 0, 5000) / 1000.0
+        self.debounce = _number(raw.get("debounceMs"), 10, 0, 5000) / 1000.0
         self.width = int(_number(raw.get("lineWidth"), 100, 40, 1000))
         self.max_diagnostics = int(_number(raw.get("maxDiagnostics"), 1000, 1, 1_000_000))
         url = raw.get("codesUrl")
