@@ -7,6 +7,8 @@ lint, the configuration and schema look-up); the feature modules read the
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -187,8 +189,27 @@ def parse_text(name: str, text: str) -> tuple[ast.Program, list[Diagnostic]]:
     return parse_source(SourceFile(name, text))
 
 
+@contextlib.contextmanager
+def _collector_paused():
+    """The cyclic garbage collector off while the front end builds its (acyclic) trees: a
+    collection then would rescan them and every analysis the server keeps, for nothing."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def analyse_rules(name: str, path: str | None, text: str, schema_source=None,
                   lint: bool = True) -> RulesAnalysis:
+    """Parse, resolve and lint a rule document (see :func:`_analyse`)."""
+    with _collector_paused():
+        return _analyse(name, path, text, schema_source, lint)
+
+
+def _analyse(name: str, path: str | None, text: str, schema_source, lint: bool) -> RulesAnalysis:
     """Parse, resolve and lint a rule document.
 
     Args:
