@@ -19,6 +19,7 @@ from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic, Label
 from pslc.errors import DataError, GroundingError
 from pslc.ground.program import EQ, LE, AtomTable, GroundProgram
+from pslc.ground.arithmetic_rows import CONSTANT_TOLERANCE, ZERO_COEFFICIENT, keep_arithmetic  # noqa: I001
 from pslc.ground.relations import AtomIndex, Relation, encode_pair, expand_matches, join, unique_rows
 from pslc.model import ir
 from pslc.model.resolve import evaluate_coefficient
@@ -104,6 +105,10 @@ class _Context:
         self.atoms = AtomTable(names, args, np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64),
                                np.concatenate(truth) if truth else np.zeros(0),
                                np.concatenate(init) if init else np.zeros(0))
+        n_rules = len(model.rules)
+        self.reference_counts = np.zeros(n_rules, np.int64)
+        self.dropped = {"tautologies": np.zeros(n_rules, np.int64),
+                        "constants_true": np.zeros(n_rules, np.int64)}
         self.missing: list[Diagnostic] = []
 
     # -- helpers ---------------------------------------------------------------
@@ -243,6 +248,16 @@ class _Context:
             source=self.model.source, span=atom.span))
 
 
+def _count(self, rule: ir.Rule, reference: int, **dropped: int) -> None:
+    """Add to a rule's ground-rule count as the reference counts, and to what pslc dropped."""
+    self.reference_counts[rule.index] += reference
+    for k, v in dropped.items():
+        self.dropped[k][rule.index] += v
+
+
+_Context.count = _count
+
+
 def _may_be_same_atom(a: ir.RAtom, b: ir.RAtom) -> bool:
     """Whether two atoms of a rule can ground to the same atom (same predicate, no clashing constants)."""
     if a.predicate != b.predicate or a.is_special:
@@ -326,6 +341,9 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
     for atom, sign, kind, var, args, closed in entries:
         # an open atom that is not listed would be a random variable too
         free_any |= (kind == AtomIndex.FREE) | ((kind == AtomIndex.MISSING) & (not closed))
+    # a hard ground rule of observed atoms only that they violate: a row without atoms, which
+    # no point satisfies (the reference drops ground rules without a target atom)
+    violated = keep & ~free_any & (const > CONSTANT_TOLERANCE) if rule.is_hard else None
     keep &= free_any
     n_lit = len(p_std) + len(n_std)
     # open atoms that are not targets: the reference's PersistedAtomManagementException
@@ -339,6 +357,7 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
                     for i in np.flatnonzero(miss)[:3]:
                         ctx.missing_target(rule, atom, args[i])
     keep &= ~unlisted
+    counted = int(np.count_nonzero(keep))  # the reference keeps tautologies (and counts them)
     if n_lit >= 2:
         # tautology: one free atom as a positive and a negative literal; only pairs of
         # literals over the same predicate whose constants agree can be that atom
@@ -349,6 +368,9 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
                 if sign_n > 0 or not _may_be_same_atom(atom_p, atom_n):
                     continue
                 keep &= ~((kind_p == AtomIndex.FREE) & (kind_n == AtomIndex.FREE) & (var_p == var_n))
+    ctx.count(rule, counted, tautologies=counted - int(np.count_nonzero(keep)))
+    if violated is not None:
+        keep |= violated
     rows_idx = np.flatnonzero(keep)
     if len(rows_idx) == 0:
         return None
@@ -401,11 +423,13 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
         term_parts.append((t, b_idx, kind, var, value, None))
     coef_cache = _CoefficientEvaluator(rule, card, n)
     n_terms = np.zeros(n, dtype=np.int64)  # atoms per ground rule, observed ones included
+    n_free = np.zeros(n, dtype=np.int64)  # target atoms per ground rule, whatever their coefficient
     for t, b_idx, kind, var, value, args in term_parts:
         n_terms += np.bincount(b_idx, minlength=n)
         coef = coef_cache.term(t)[b_idx]
         free = kind == AtomIndex.FREE
         obs = kind == AtomIndex.OBSERVED
+        n_free += np.bincount(b_idx[free], minlength=n)
         np.add.at(obs_sum, b_idx[obs], coef[obs] * value[obs])
         if not ctx.closed[t.atom.predicate]:
             miss = kind == AtomIndex.MISSING
@@ -418,26 +442,16 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
         r_list.append(b_idx[nz])
         c_list.append(var[nz])
         v_list.append(coef[nz])
-    rhs = coef_cache.constant() - obs_sum
+    constant = coef_cache.constant()
+    rhs = constant - obs_sum
     rr = np.concatenate(r_list) if r_list else np.zeros(0, np.int64)
     cc = np.concatenate(c_list) if c_list else np.zeros(0, np.int64)
     vv = np.concatenate(v_list) if v_list else np.zeros(0)
     mat = sp.csr_matrix((vv, (rr, cc)), shape=(n, ctx.atoms.n))
-    mat.sum_duplicates()
+    mat.sum_duplicates()  # the same atom twice: its coefficients add up (and may cancel)
+    mat.data[np.abs(mat.data) <= ZERO_COEFFICIENT] = 0.0  # cancellation up to rounding
     mat.eliminate_zeros()
-    nnz = np.diff(mat.indptr)
-    keep = (nnz > 0) & ~unlisted
-    # single-atom rules that no value in [0, 1] can violate (the reference counts
-    # observed atoms too: a ground rule with more atoms is kept)
-    single = keep & (nnz == 1) & (n_terms == 1)
-    if single.any():
-        a = np.zeros(n)
-        a[single] = mat.data[mat.indptr[:-1][single]]
-        lo, hi = np.minimum(a, 0.0), np.maximum(a, 0.0)
-        if rule.comparator == ">=":
-            keep &= ~(single & (rhs <= lo))
-        elif rule.comparator == "<=":
-            keep &= ~(single & (rhs >= hi))
+    keep = keep_arithmetic(ctx, rule, mat, rhs, constant, n_terms, n_free, unlisted)
     rows_idx = np.flatnonzero(keep)
     if len(rows_idx) == 0:
         return None
@@ -571,7 +585,7 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
         pot_matrix=pot_matrix, pot_constant=pot_constant, pot_rule=pot_rule, pot_power=pot_power,
         pot_hinge=pot_hinge, pot_binding=pot_binding,
         con_matrix=con_matrix, con_rhs=con_rhs, con_sense=con_sense, con_rule=con_rule, con_binding=con_binding,
-        bindings=bindings,
+        bindings=bindings, reference_counts=ctx.reference_counts, dropped=ctx.dropped,
         weights=np.array([np.nan if r.weight is None else r.weight for r in model.rules], dtype=np.float64),
     )
     prog.timings["ground_s"] = time.perf_counter() - t0
