@@ -42,6 +42,7 @@ DIR_SUFFIXES = {"obs": "observations", "observations": "observations", "observed
                 "targets": "targets", "target": "targets", "truth": "truth"}
 
 _NAME = re.compile(r"^\w+$")
+MAX_ARITY = 1000  # a predicate's arguments; more is a typo (and would not fit a ground row)
 
 
 @dataclass
@@ -181,10 +182,14 @@ def to_strict_json(text: str) -> str:
 
 
 def loads_lenient_json(text: str) -> Any:
+    """Lenient JSON -> Python; duplicate keys, nesting deeper than 64 and unreadable
+    numbers are errors too (:mod:`pslc.data.structured`)."""
+    from pslc.data.structured import StructuredError, loads_json
+
     try:
-        return json.loads(to_strict_json(text))
-    except json.JSONDecodeError as e:
-        raise LenientJSONError(e.msg, e.lineno, e.colno) from None
+        return loads_json(to_strict_json(text))
+    except StructuredError as e:
+        raise LenientJSONError(e.msg, e.line, e.column) from None
 
 
 # -- locating keys in the text -----------------------------------------------------------------
@@ -242,13 +247,22 @@ def read_structured(path: Path) -> tuple[Any, str, Locator]:
         except LenientJSONError as e:
             raise SpecError([Diagnostic("PSL401", f"invalid JSON: {e.msg}", path=p, line=e.line,
                                         column=e.column,
-                                        help="comments, trailing commas and single quotes are fine; "
-                                             "check for a missing comma or bracket just before this point")])
+                                        help="give each key once" if e.msg.startswith("duplicate") else
+                                        "keep the nesting to what the config format needs"
+                                        if e.msg.startswith("nested") else
+                                        "comments, trailing commas and single quotes are fine; "
+                                        "check for a missing comma or bracket just before this point")])
     else:
         import yaml
 
+        from pslc.data.structured import StructuredError, load_yaml
+
         try:
-            raw = yaml.safe_load(text)
+            raw = load_yaml(text)
+        except StructuredError as e:
+            raise SpecError([Diagnostic("PSL401", f"invalid YAML: {e.msg}", path=p, line=e.line,
+                                        column=e.column, help="give each key once, and keep the "
+                                        "nesting to what the config format needs")])
         except yaml.YAMLError as e:
             mark = getattr(e, "problem_mark", None)
             problem = getattr(e, "problem", None) or str(e)
@@ -305,9 +319,10 @@ def _parse_name_key(spec: DataSpec, key: Any, line: int | None) -> tuple[str, in
             spec.error("PSL401", f"predicate `{k}`: `{parts[1]}` is not an arity", line=line,
                        help="write the predicate as `Name/arity`, e.g. `Knows/2`")
             return None
-        if arity <= 0:
-            spec.error("PSL415", f"predicate `{k}`: arity must be a positive integer, found {arity}",
-                       line=line, help="write the predicate as `Name/arity`, e.g. `Knows/2`")
+        if arity <= 0 or arity > MAX_ARITY:
+            shown = arity if len(parts[1].strip()) <= 20 else parts[1].strip()[:20] + "…"
+            spec.error("PSL415", f"predicate `{k[:60]}`: arity must be an integer from 1 to {MAX_ARITY}, "
+                       f"found {shown}", line=line, help="write the predicate as `Name/arity`, e.g. `Knows/2`")
             return None
     return name, arity
 
@@ -408,7 +423,7 @@ def read_runtime_config(path: Path, raw: Any = None, loc: Locator | None = None)
                        help="leave `name` out; the key gives the name")
         a = body.get("arity")
         if a is not None:
-            if isinstance(a, bool) or not isinstance(a, int) or a <= 0:
+            if isinstance(a, bool) or not isinstance(a, int) or a <= 0 or a > MAX_ARITY:
                 spec.error("PSL415", f"predicate `{key}`: `arity` must be a positive integer, found {a!r}",
                            line=loc.line_of("predicates", key, "arity") or line,
                            help=f'"arity": 2, or write the key as `{name}/2`')

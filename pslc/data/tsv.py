@@ -432,8 +432,12 @@ class _WordReader:
         k = max(1, (w + 7) // 8)
         out = np.empty((n, k), dtype="<u8")
         full = n and int(lens.min()) == w
+        last = len(self.view) - 1
         for j in range(k):
-            col = self.view[s + 8 * j] if j else self.view[s]
+            # a row shorter than 8 j bytes reads nothing here (mask 0), but its start
+            # + 8 j may lie past the buffer's end: clip the index (a row that still has
+            # bytes to read always starts inside the data, so clipping never moves it)
+            col = self.view[np.minimum(s + 8 * j, last)] if j else self.view[s]
             if full and 8 * (j + 1) <= w:
                 out[:, j] = col
             else:

@@ -1,0 +1,214 @@
+"""Property-based tests of the data and config readers (issue 13, items 1, 4, 9).
+
+* The TSV reader against Python's ``csv`` module (and ``float``) over generated
+  tables: field lengths 1-40 bytes, unicode, every line end, blank and padded lines,
+  files with and without a final newline — same rows, same values.
+* The config readers (JSON and YAML) over generated documents: a result or a
+  diagnostic with a code, never an internal error; duplicate keys and deep nesting
+  are diagnostics with positions.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pslc.data.config import SpecError, read_structured
+from pslc.data.structured import MAX_DEPTH, StructuredError, load_yaml, loads_json
+from pslc.data.tsv import _WordReader, parse_table
+
+SETTINGS = settings(max_examples=400, deadline=None, database=None, derandomize=True,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+# a constant: no tab, no line end, no NUL, no leading/trailing char <= U+0020 (lines are trimmed)
+_INNER = st.characters(blacklist_categories=("Cs",), blacklist_characters="\t\n\r\x00\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029")
+_EDGE = _INNER.filter(lambda c: ord(c) > 32)
+FIELD = st.one_of(
+    st.builds(lambda a, m, b: a + m + b, _EDGE, st.text(_INNER, max_size=38), _EDGE),
+    _EDGE)
+VALUE = st.one_of(st.floats(0, 1), st.sampled_from([0.0, 1.0, 0.30000000000000004, 1e-300]))
+LINE_END = st.sampled_from(["\n", "\r\n", "\r"])
+
+
+def _rows_via_csv(text: str) -> list[list[str]]:
+    """What the file says, read by the standard library: csv with tabs, no quoting,
+    lines trimmed of chars <= U+0020 (Java's trim), blank lines skipped."""
+    norm = text.replace("\r\n", "\n").replace("\r", "\n")
+    lines = [ln.strip("".join(map(chr, range(33)))) for ln in norm.split("\n")]
+    lines = [ln for ln in lines if ln]
+    return list(csv.reader(io.StringIO("\n".join(lines)), delimiter="\t", quoting=csv.QUOTE_NONE,
+                           lineterminator="\n"))
+
+
+@st.composite
+def tables(draw):
+    arity = draw(st.integers(1, 3))
+    n = draw(st.integers(1, 12))
+    with_value = draw(st.booleans())
+    rows = []
+    for _ in range(n):
+        row = [draw(FIELD) for _ in range(arity)]
+        if with_value:
+            row.append(repr(draw(VALUE)))
+        rows.append(row)
+    ends = [draw(LINE_END) for _ in range(n)]
+    pads = draw(st.lists(st.sampled_from(["", " ", "\t ", "  "]), min_size=n, max_size=n))
+    blank = draw(st.lists(st.booleans(), min_size=n, max_size=n))
+    parts = []
+    for row, end, pad, b in zip(rows, ends, pads, blank):
+        parts.append(pad + "\t".join(row) + end + (" \n" if b else ""))
+    text = "".join(parts)
+    tail = draw(st.sampled_from(["keep", "strip", "spaces"]))
+    if tail == "strip":
+        text = text.rstrip("\r\n ")
+    elif tail == "spaces":
+        text += "   "
+    return arity, with_value, rows, text
+
+
+@SETTINGS
+@given(tables())
+def test_tsv_reader_matches_csv(case):
+    arity, with_value, rows, text = case
+    table = parse_table(text.encode("utf-8"), "x.tsv", arity, "observations")
+    assert not table.has_errors, [d.message for d in table.diagnostics]
+    expected = _rows_via_csv(text)
+    assert len(expected) == len(rows) == len(table)
+    for j in range(arity):
+        got = [b.decode("utf-8") for b in table.columns[j].tolist()]
+        assert got == [r[j] for r in expected]
+    if with_value:
+        assert table.values is not None
+        np.testing.assert_array_equal(table.values, np.array([float(r[-1]) for r in expected]))
+    else:
+        assert table.values is None
+
+
+@SETTINGS
+@given(st.lists(st.binary(min_size=0, max_size=40), min_size=1, max_size=30), st.integers(0, 40))
+def test_word_reader_any_field_near_the_end(fields, tail):
+    """Fields of any length whose row starts anywhere, the file's last bytes included
+    (the crash of issue 13 item 1: a long field in a column whose last row is short)."""
+    data = b"".join(fields) + bytes(tail)
+    bounds = np.cumsum([0] + [len(f) for f in fields])
+    s, e = bounds[:-1].astype(np.int64), bounds[1:].astype(np.int64)
+    col = _WordReader(data).column(s, e)
+    assert [bytes(c) for c in col.tolist()] == [f.rstrip(b"\x00") for f in fields]
+
+
+def test_issue_example_long_value_then_short_last_row(tmp_path):
+    data = b"alice\tcarol\t0.30000000000000004\nbob\talice\t0\n"
+    table = parse_table(data, "knows_truth.tsv", 2, "truth")
+    assert not table.has_errors
+    assert table.values.tolist() == [0.30000000000000004, 0.0]
+    long = b"a" * 300 + b"\tb\n" + b"c\td\n"
+    table = parse_table(long, "k.tsv", 2, "observations")
+    assert [c.decode() for c in table.columns[0].tolist()] == ["a" * 300, "c"]
+
+
+# -- configs ---------------------------------------------------------------------------------
+JSON_SCALAR = st.one_of(st.none(), st.booleans(), st.integers(), st.floats(allow_nan=False), st.text(max_size=8))
+JSON_DOC = st.recursive(JSON_SCALAR, lambda kids: st.one_of(
+    st.lists(kids, max_size=4), st.dictionaries(st.text(max_size=6), kids, max_size=4)), max_leaves=25)
+
+
+def _expect_result_or_diagnostic(path):
+    try:
+        read_structured(path)
+    except SpecError as e:
+        assert e.diagnostics and all(d.code.startswith("PSL") for d in e.diagnostics)
+
+
+@SETTINGS
+@given(JSON_DOC, st.sampled_from([".json", ".yaml"]), st.integers(0, 3), st.sampled_from(["", "{", "[", "}", ",", ":", "'"]))
+def test_config_readers_never_fail_internally(tmp_path_factory, doc, suffix, cut, junk):
+    text = json.dumps(doc)
+    if cut:
+        text = text[: len(text) * cut // 4] + junk
+    path = tmp_path_factory.mktemp("cfg") / f"c{suffix}"
+    path.write_text(text, encoding="utf-8")
+    _expect_result_or_diagnostic(path)
+
+
+@pytest.mark.parametrize("suffix", [".json", ".yaml"])
+@pytest.mark.parametrize("shape", ["list", "dict"])
+def test_deep_nesting_is_a_diagnostic(tmp_path, suffix, shape):
+    n = 100_000
+    text = "[" * n + "]" * n if shape == "list" else '{"a":' * n + "1" + "}" * n
+    path = tmp_path / f"deep{suffix}"
+    path.write_text(text)
+    with pytest.raises(SpecError) as e:
+        read_structured(path)
+    d = e.value.diagnostics[0]
+    assert d.code == "PSL401" and "nested more than" in d.message
+    assert d.line == 1 and d.column is not None and d.column > MAX_DEPTH - 1
+
+
+def test_nesting_up_to_the_limit_reads():
+    assert loads_json("[" * MAX_DEPTH + "]" * MAX_DEPTH) is not None
+    assert load_yaml("[" * MAX_DEPTH + "]" * MAX_DEPTH) is not None
+
+
+@pytest.mark.parametrize("suffix", [".json", ".yaml"])
+def test_huge_number_is_a_diagnostic(tmp_path, suffix):
+    path = tmp_path / f"num{suffix}"
+    path.write_text('{"predicates": {"A/1": {"arity": ' + "9" * 100_000 + "}}}")
+    with pytest.raises(SpecError) as e:
+        read_structured(path)
+    assert e.value.diagnostics[0].code == "PSL401"
+    assert "too long" in e.value.diagnostics[0].message
+
+
+JSON_DUP = """{
+  "predicates": {
+    "Lived/2": {"observations": ["lived_obs.tsv"]},
+    "Knows/2": {"observations": ["a.tsv"], "targets": {"all": ["t.tsv"]}},
+    "Lived/2": {}
+  }
+}
+"""
+YAML_DUP = """predicates:
+  Lived/2:
+    observations: [lived_obs.tsv]
+  Knows/2:
+    observations: [a.tsv]
+  Lived/2: {}
+"""
+
+
+@pytest.mark.parametrize("suffix,text,first,line,column",
+                         [(".json", JSON_DUP, 3, 5, 5), (".yaml", YAML_DUP, 2, 6, 3)])
+def test_duplicate_keys_are_rejected_with_positions(tmp_path, suffix, text, first, line, column):
+    path = tmp_path / f"dup{suffix}"
+    path.write_text(text)
+    with pytest.raises(SpecError) as e:
+        read_structured(path)
+    d = e.value.diagnostics[0]
+    assert d.code == "PSL401" and "duplicate key `Lived/2`" in d.message and f"line {first})" in d.message
+    assert (d.line, d.column) == (line, column)
+
+
+def test_same_key_in_different_objects_is_fine():
+    doc = loads_json('{"a": {"x": 1}, "b": {"x": 2}, "x": 3}')
+    assert doc == {"a": {"x": 1}, "b": {"x": 2}, "x": 3}
+    with pytest.raises(StructuredError) as e:
+        loads_json('{"a": {"x": 1}, "x": 2, "b": {"x": 3}, "x": 4}')
+    assert e.value.column == 40  # the outer second `"x"`, not one inside {"b": ...}
+    assert load_yaml("a: {x: 1}\nb: {x: 2}\n") == {"a": {"x": 1}, "b": {"x": 2}}
+
+
+@pytest.mark.parametrize("key", ["Knows/99999999999999999999", "Knows/1001", "Knows/0"])
+def test_absurd_arity_is_a_diagnostic(tmp_path, key):
+    from pslc.data.config import read_runtime_config
+
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"predicates": {key: {}}}))
+    spec = read_runtime_config(path)
+    assert [d.code for d in spec.diagnostics] == ["PSL415"]
+    assert spec.diagnostics[0].line == 1
