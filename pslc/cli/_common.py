@@ -11,6 +11,7 @@ from pslc.diagnostics import Diagnostic, Severity, render
 from pslc.errors import PslcError
 
 EXIT_OK, EXIT_INPUT, EXIT_TOOL = 0, 1, 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as shells report a Ctrl-C
 
 FORMATS = click.Choice(["full", "concise", "json", "sarif"])
 
@@ -46,7 +47,10 @@ def run_cli(group: click.Group, argv: list[str] | None) -> int:
     except click.ClickException as e:  # usage errors: bad options, missing files
         e.show()
         return EXIT_INPUT if not isinstance(e, click.UsageError) else EXIT_TOOL
-    except click.exceptions.Abort:
+    except click.exceptions.Abort as e:
+        if isinstance(e.__context__, KeyboardInterrupt):  # click turns Ctrl-C into Abort
+            click.echo("interrupted", err=True)
+            return EXIT_INTERRUPTED
         click.echo("aborted", err=True)
         return EXIT_TOOL
     except PslcError as e:
@@ -54,7 +58,7 @@ def run_cli(group: click.Group, argv: list[str] | None) -> int:
         return EXIT_INPUT
     except KeyboardInterrupt:
         click.echo("interrupted", err=True)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         return EXIT_OK
     except Exception as e:  # the tool failed: say so briefly, exit 2

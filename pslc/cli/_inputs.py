@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,21 +85,21 @@ def prepare_output_dir(path: str, force: bool, marker: str = "summary.json", cre
     if out.is_dir() and any(out.iterdir()) and not (out / marker).exists() and not force:
         raise ConfigError(Diagnostic("PSL402", f"output folder `{path}` is not empty", path=path,
                                      help="choose a new folder, or pass --force to write into it"))
+    from pslc.outputs import check_creatable, make_parents
+
+    check_creatable(out, "output folder")
     if create:
-        out.mkdir(parents=True, exist_ok=True)
+        make_parents(out / "x", lambda t: click.echo(t, err=True))
+        out.mkdir(exist_ok=True)
     return out
 
 
 def write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Replace ``path`` in one step (mode kept, symlinks written through, non-regular
+    targets refused): :func:`pslc.outputs.write_atomic`."""
+    from pslc.outputs import write_atomic as write
+
+    write(path, text)
 
 
 def write_json(path: Path, doc) -> None:

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import click
 
+from pslc.outputs import make_parents
+
 
 @click.command("audit")
 @click.argument("model", metavar="MODEL.psl|CONFIG")
@@ -23,9 +25,9 @@ import click
 @click.option("--strict", is_flag=True, help="exit 1 on warnings too")
 @click.option("--no-lint", "no_lint", is_flag=True, help="leave out the lint checks (PSL2xx)")
 @click.option("--no-solve", "no_solve", is_flag=True, help="skip the MAP state (no objective shares)")
-@click.option("--max-conflicts", type=int, default=5, show_default=True,
+@click.option("--max-conflicts", type=click.IntRange(min=0), default=5, show_default=True,
               help="minimal conflicting subsets to extract when the hard constraints are infeasible")
-@click.option("--max-ground-rules", type=int, default=50_000_000, show_default=True,
+@click.option("--max-ground-rules", type=click.IntRange(min=1), default=50_000_000, show_default=True,
               help="refuse a rule estimated to ground to more than this")
 @click.option("--missing-targets", type=click.Choice(["error", "drop"]), default="error", show_default=True,
               help="a ground rule needs an open atom that is not a target")
@@ -50,7 +52,7 @@ def command(model, data, schema, fmt, output, strict, no_lint, no_solve, max_con
         from pslc.cli._inputs import write_atomic
 
         path = Path(output)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        make_parents(path, lambda t: click.echo(t, err=True))  # says which folders it made
         write_atomic(path, text)
         click.echo(f"{summary_line(report)} -> {output}", err=True)
     else:

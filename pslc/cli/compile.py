@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from pslc.outputs import make_parents
+
 from pslc.cli._inputs import load_inputs, stage
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic
@@ -40,7 +42,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
                                     tolerance=tolerance, time_limit=time_limit)
     args = (compiled.program, compiled.conic, compiled.inverse)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    make_parents(out, lambda t: click.echo(t, err=True))  # says which folders it made
     if fmt == "npz":
         export.write_npz(out, *args)
         if out.suffix != ".npz":  # numpy appends .npz

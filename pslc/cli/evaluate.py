@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from pslc.cli._inputs import write_json
+from pslc.cli._params import Finite
 
 _ORDER = ["atoms", "categorical_accuracy", "categorical_groups", "accuracy", "f1", "precision", "recall",
           "negative_precision", "negative_recall", "mae", "mse", "rmse", "auroc", "auprc", "negative_auprc"]
@@ -36,7 +37,7 @@ def format_metrics(doc: dict) -> str:
               help="the data holding the truth: a PSL 2.4 config, a .data file or a folder of TSV files")
 @click.option("--category", "category", multiple=True,
               help="categorical accuracy over PRED:ARG (ARG 0-based, e.g. ISTYPE:1); repeatable")
-@click.option("--threshold", type=float, default=0.5, show_default=True,
+@click.option("--threshold", type=Finite(min=0, max=1), default=0.5, show_default=True,
               help="discrete and ranking metrics: an atom is true when its value is >= this")
 @click.option("--json", "as_json", is_flag=True, help="print the metrics as JSON")
 @click.option("-o", "--output", default=None, help="also write the metrics as JSON to this file")

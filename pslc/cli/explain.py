@@ -20,7 +20,7 @@ import click
                    "declared domain), side by side")
 @click.option("--object", "obj", default=None, help="explain every target atom of this object, side by side")
 @click.option("--image", "image", default=None, help="with --object: only the atoms of this image")
-@click.option("--top", type=int, default=None, help="show only the N largest pulls")
+@click.option("--top", type=click.IntRange(min=1), default=None, help="show only the N largest pulls")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
 @click.option("--schema", default=None, help="predicate declarations (.toml/.json/.yaml)")
 @click.option("--duplicates", type=click.Choice(["first", "sum"]), default="first", show_default=True,

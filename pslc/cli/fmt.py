@@ -8,31 +8,21 @@ A file with syntax errors is never rewritten.
 from __future__ import annotations
 
 import difflib
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import click
 
 from pslc.cli._common import EXIT_INPUT, EXIT_OK, echo_diagnostics
+from pslc.errors import PslcError
 
 
 def write_atomically(path: Path, text: str) -> None:
-    """Replace ``path`` by ``text`` in one step (a temporary file, then ``os.replace``)."""
-    mode = path.stat().st_mode & 0o7777
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Replace ``path`` by ``text`` in one step (:func:`pslc.outputs.write_atomic`: the
+    mode is kept and a symlink is written through to its target)."""
+    from pslc.outputs import write_atomic
+
+    write_atomic(path, text, what="formatted file")
 
 
 def _diff(name: str, before: str, after: str) -> str:
@@ -92,7 +82,11 @@ def command(files, check, show_diff, width):
                 click.echo(f"would reformat {f}", err=True)
             status = EXIT_INPUT
         else:
-            write_atomically(Path(f), after)
+            try:
+                write_atomically(Path(f), after)
+            except PslcError as e:  # e.g. the path is a FIFO, or its folder is read-only
+                echo_diagnostics(e.diagnostics)
+                status, failed, changed = EXIT_INPUT, failed + 1, changed - 1
     if files != ("-",):
         verb = "would be reformatted" if check or show_diff else "reformatted"
         click.echo(f"{changed} file{'s' if changed != 1 else ''} {verb}, "

@@ -8,14 +8,16 @@ from pathlib import Path
 import click
 
 from pslc.cli._inputs import load_inputs, prepare_output_dir, stage, write_atomic, write_json
+from pslc.cli._params import Finite
+from pslc.outputs import output_folder
 
 
 def solver_options(f):
-    f = click.option("--tolerance", type=click.FloatRange(min=1e-14, max=1e-2), default=1e-8, show_default=True,
+    f = click.option("--tolerance", type=Finite(min=1e-14, max=1e-2), default=1e-8, show_default=True,
                      help="the solver's gap and feasibility tolerance")(f)
-    f = click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
+    f = click.option("--time-limit", type=Finite(min=0, min_open=True), default=None,
                      help="seconds the solver may take (per block when solving blocks)")(f)
-    f = click.option("--max-ground-rules", type=int, default=50_000_000, show_default=True,
+    f = click.option("--max-ground-rules", type=click.IntRange(min=1), default=50_000_000, show_default=True,
                      help="refuse a rule estimated to ground to more than this")(f)
     f = click.option("--blocks", type=click.Choice(["auto", "whole", "split"]), default="auto",
                      show_default=True, help="solve independent blocks separately or all at once")(f)
@@ -117,8 +119,6 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
                  f"{prog.n_constraints:,} constraints")
     sol = compiled.solve()
     t_write = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
-    write_predictions(out, sol)
     timings = {"load_s": inputs.timings["load_s"], "ground_s": compiled.timings["ground_s"],
                "compile_s": compiled.timings["compile_s"], "solve_s": compiled.timings["solve_s"]}
     doc = summary(inputs, compiled, sol, timings)
@@ -126,9 +126,11 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
         from pslc.learn.evaluate import evaluate_solution
 
         doc["metrics"] = evaluate_solution(sol, category=category)
-    timings["write_s"] = time.perf_counter() - t_write
-    timings["total_s"] = time.perf_counter() - t_start
-    write_json(out / "summary.json", doc)
+    with output_folder(out, note=lambda t: stage(quiet, t)) as dest:  # this run's whole output, swapped in
+        doc["files"] = write_predictions(dest, sol) + ["summary.json"]
+        timings["write_s"] = time.perf_counter() - t_write
+        timings["total_s"] = time.perf_counter() - t_start
+        write_json(dest / "summary.json", doc)
     if not quiet:
         click.echo(f"{doc['status']}: objective {doc['objective']:.9g}, {doc['ground_rules']:,} ground rules, "
                    f"max constraint violation {doc['max_constraint_violation']:.1e}, "

@@ -9,7 +9,10 @@ from pathlib import Path
 
 import click
 
+from pslc.outputs import make_parents
+
 from pslc.cli._inputs import load_inputs, stage, write_atomic, write_json
+from pslc.cli._params import Finite
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic, Severity, render
 from pslc.errors import ConfigError
@@ -111,9 +114,10 @@ def _progress(quiet: bool):
 @click.option("--method", type=click.Choice(METHOD_CHOICES), default="bilevel-mse", show_default=True,
               help="bilevel-mse/-bce: fit the MAP state to the truth (implicit gradients); mle: the "
                    "reference 2.x MaxLikelihoodMPE; mple: pseudo-likelihood; perceptron: the 3.x default")
-@click.option("--steps", type=int, default=None, help="most learning steps (default: the method's)")
-@click.option("--step-size", type=float, default=None, help="base step size (default: the method's)")
-@click.option("--l2", type=float, default=0.0, show_default=True, help="L2 regularisation")
+@click.option("--steps", type=click.IntRange(min=1), default=None, help="most learning steps (default: the method's)")
+@click.option("--step-size", type=Finite(min=0, min_open=True), default=None,
+              help="base step size (default: the method's)")
+@click.option("--l2", type=Finite(min=0), default=0.0, show_default=True, help="L2 regularisation")
 @click.option("--seed", type=int, default=0, show_default=True, help="random seed (learning is deterministic)")
 @click.option("--solver", "map_solver", type=click.Choice(["auto", "fast", "clarabel"]), default="auto",
               show_default=True, help="MAP solver during learning")
@@ -151,7 +155,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
         if not quiet:
             click.echo(render([d], "concise"), err=True)
     text = learned_text(inputs.model, result.weights)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    make_parents(out, lambda t: click.echo(t, err=True))  # says which folders it made
     write_atomic(out, text)
     timings = {"load_s": inputs.timings["load_s"], "ground_s": compiled.timings["ground_s"],
                "compile_s": compiled.timings["compile_s"], "learn_s": result.seconds}
@@ -166,7 +170,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     doc = report(inputs.model, result, **extra)
     if report_path:
         rp = Path(report_path)
-        rp.parent.mkdir(parents=True, exist_ok=True)
+        make_parents(rp, lambda t: click.echo(t, err=True))  # says which folders it made
         write_json(rp, doc)
     click.echo(format_table(inputs.model, result))
     n_disc = int(result.discarded().sum())

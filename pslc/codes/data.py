@@ -176,4 +176,15 @@ CODES = (
          why="The reference grounds silently until it runs out of memory (its issue #253).",
          example="1: P(A) & Q(B) & R(C) >> T(A, B)   (a cross product of three predicates)",
          instead="1: P(A) & Q(B) & Link(A, B) >> T(A, B)"),
+    Code("PSL460", "unwritable-output", E, "an output path that cannot be written safely",
+         what="Before any work, and again when writing, each output path is checked: its folder "
+              "must exist (or be creatable: missing folders are created and named in a note) and "
+              "be writable, and the path must be a regular file or absent. A symlink is written "
+              "through to its target; a folder, FIFO, device or socket at the path, a symlink "
+              "loop, a read-only folder or a parent that is a file is refused.",
+         why="Outputs are replaced in one step (a temporary file, then a rename); doing that to a "
+             "device or FIFO would replace the node itself, and writing into a path under a "
+             "file or a read-only folder fails halfway.",
+         example="pslc learn model.psl --data d -o /dev/null",
+         instead="pslc learn model.psl --data d -o learned.psl"),
 )

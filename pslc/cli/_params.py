@@ -1,0 +1,22 @@
+"""Click parameter types that refuse what ``float`` accepts but no command can use:
+``nan`` and infinities where a finite number is needed (``click.FloatRange`` lets
+``nan`` through, since every comparison with it is false). A refused value is a usage
+error naming the option (exit 2, as for any bad option)."""
+
+from __future__ import annotations
+
+import math
+
+import click
+
+
+class Finite(click.FloatRange):
+    """A finite float in a range: ``nan``, ``inf`` and ``-inf`` are refused."""
+
+    name = "finite number"
+
+    def convert(self, value, param, ctx):
+        rv = super().convert(value, param, ctx)
+        if not math.isfinite(rv):
+            self.fail(f"{value} is not a finite number", param, ctx)
+        return rv
