@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -212,3 +213,48 @@ def test_absurd_arity_is_a_diagnostic(tmp_path, key):
     spec = read_runtime_config(path)
     assert [d.code for d in spec.diagnostics] == ["PSL415"]
     assert spec.diagnostics[0].line == 1
+
+
+# -- data files that are not files (issue 13 item 8) -------------------------------------------
+def _paper_data(tmp_path):
+    from pslc.data.synthetic import generate_paper_data
+
+    return generate_paper_data(tmp_path / "d", 2, 3, seed=0)
+
+
+@pytest.mark.parametrize("kind", ["folder", "fifo", "dangling", "loop", "dev-zero"])
+def test_a_data_name_that_is_not_a_file_is_an_error(tmp_path, kind, capsys):
+    import os
+
+    from pslc.cli import main
+
+    data = _paper_data(tmp_path)
+    victim = data / "hascolor_obs.tsv"
+    victim.unlink()
+    if kind == "folder":
+        victim.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(victim)
+    elif kind == "dangling":
+        victim.symlink_to(tmp_path / "gone.tsv")
+    elif kind == "loop":
+        victim.symlink_to(victim)
+    else:
+        victim.symlink_to("/dev/zero")
+    paper = str(Path(__file__).resolve().parents[1] / "rules" / "street" / "paper.psl")
+    assert main(["infer", paper, "--data", str(data), "-o", str(tmp_path / "out"), "-q"]) == 1
+    err = capsys.readouterr().err
+    assert "PSL404" in err and "hascolor_obs.tsv" in err and "internal error" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_config_naming_a_fifo_is_an_error(tmp_path):
+    import os
+
+    from pslc.data.config import read_runtime_config
+
+    os.mkfifo(tmp_path / "k.tsv")
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"predicates": {"Knows/2": {"observations": ["k.tsv"]}}}))
+    spec = read_runtime_config(path)
+    assert [d.code for d in spec.diagnostics] == ["PSL404"] and "a FIFO" in spec.diagnostics[0].message

@@ -287,10 +287,13 @@ def looks_like_data_file(raw: Any) -> bool:
 
 
 def _check_path(spec: DataSpec, p: Path, line: int | None, what: str, pred: str) -> bool:
-    if p.is_file():
+    from pslc.data.tsv import not_a_regular_file
+
+    kind = not_a_regular_file(p)
+    if kind is None:
         return True
-    if p.is_dir():
-        spec.error("PSL404", f"{what} of {pred}: `{p}` is a folder, not a file", line=line,
+    if kind != "missing":
+        spec.error("PSL404", f"{what} of {pred}: `{p}` is {kind}, not a readable file", line=line,
                    help="name the data file itself")
         return False
     spec.error("PSL403", f"{what} of {pred}: `{p}` does not exist", line=line,
@@ -659,6 +662,8 @@ def read_data_file(path: Path, raw: Any = None, loc: Locator | None = None) -> D
 def scan_directory(path: Path) -> DataSpec:
     """A folder of ``<pred>_obs|_observations|_targets|_truth`` ``.tsv``/``.txt``/``.csv``
     files, names case-insensitive (the layout ``refpsl.py`` and ``gen_paper_data.py`` use)."""
+    from pslc.data.tsv import not_a_regular_file
+
     spec = DataSpec("directory", path)
     try:
         names = sorted(os.listdir(path))
@@ -669,7 +674,7 @@ def scan_directory(path: Path) -> DataSpec:
     for fname in names:
         fp = path / fname
         base, ext = os.path.splitext(fname)
-        if ext.lower() not in DATA_EXTS or not fp.is_file():
+        if ext.lower() not in DATA_EXTS:
             continue
         if "_" not in base:
             spec.note("PSL420", f"`{fname}` is not loaded: its name does not end in _obs, _targets or _truth",
@@ -682,6 +687,11 @@ def scan_directory(path: Path) -> DataSpec:
                    else f"`{pred}` is not a predicate name")
             spec.note("PSL420", f"`{fname}` is not loaded: {why}", path=str(fp),
                       help="name data files `<predicate>_obs.tsv`, `_targets.tsv` or `_truth.tsv`")
+            continue
+        kind = not_a_regular_file(fp)
+        if kind is not None:  # named like a data file: never skipped without a word
+            spec.error("PSL404", f"data file `{fname}` is {kind}, not a readable file", path=str(fp),
+                       help="replace it with the data file, or rename or remove it")
             continue
         upper = pred.upper()
         ps = spec.predicates.setdefault(upper, PredicateSpec(pred, upper))

@@ -14,6 +14,7 @@ rows is never a million Python lists. Problems are collected as diagnostics with
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 from collections.abc import Sequence
@@ -107,6 +108,31 @@ class ErrorList:
 
 
 # -- reading bytes --------------------------------------------------------------------
+def not_a_regular_file(path: str | os.PathLike) -> str | None:
+    """``None`` for a regular file (through symlinks); else what it is: "missing",
+    "a folder", "a FIFO", "a device", "a socket", "a dangling symlink", "a symlink loop"."""
+    import stat
+
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return "a dangling symlink" if os.path.islink(path) else "missing"
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            return "a symlink loop"
+        return f"unreadable ({e.strerror or e})"
+    m = st.st_mode
+    if stat.S_ISREG(m):
+        return None
+    if stat.S_ISDIR(m):
+        return "a folder"
+    if stat.S_ISFIFO(m):
+        return "a FIFO"
+    if stat.S_ISCHR(m) or stat.S_ISBLK(m):
+        return "a device"
+    return "a socket" if stat.S_ISSOCK(m) else "not a regular file"
+
+
 def read_text_bytes(path: str | os.PathLike, what: str = "data file") -> tuple[bytes | None, Diagnostic | None]:
     """The bytes of a UTF-8 text file, or a PSL403/PSL404 diagnostic.
 
@@ -115,6 +141,10 @@ def read_text_bytes(path: str | os.PathLike, what: str = "data file") -> tuple[b
     A UTF-8 byte-order mark is removed.
     """
     p = str(path)
+    kind = not_a_regular_file(p)
+    if kind not in (None, "missing", "a folder"):  # opening a FIFO or /dev/zero would hang or never end
+        return None, Diagnostic("PSL404", f"{what} `{p}` is {kind}, not a readable file", path=p,
+                                help="name a regular file")
     try:
         with open(p, "rb") as f:
             data = f.read()
