@@ -85,6 +85,12 @@ class Compiled:
         self.timings["solve_s"] = time.perf_counter() - t0
         if check and not sol.status.ok:
             raise SolverError(failure_diagnostics(self, sol))
+        if check:
+            from pslc.backend.accept import acceptance_diagnostics
+
+            bad = acceptance_diagnostics(sol, self.solver.tol_feas, self.solver.accept_inaccurate)
+            if bad:
+                raise SolverError(bad)
         return sol
 
 

@@ -89,7 +89,7 @@ def prepare_output_dir(path: str, force: bool, marker: str = "summary.json", cre
 
     check_creatable(out, "output folder")
     if create:
-        make_parents(out / "x", lambda t: click.echo(t, err=True))
+        make_parents(out, lambda t: click.echo(t, err=True))
         out.mkdir(exist_ok=True)
     return out
 

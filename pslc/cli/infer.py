@@ -19,6 +19,8 @@ def solver_options(f):
                      help="seconds the solver may take (per block when solving blocks)")(f)
     f = click.option("--max-ground-rules", type=click.IntRange(min=1), default=50_000_000, show_default=True,
                      help="refuse a rule estimated to ground to more than this")(f)
+    f = click.option("--accept-inaccurate", is_flag=True,
+                     help="write an optimal_inaccurate answer (never one that breaks a hard constraint)")(f)
     f = click.option("--blocks", type=click.Choice(["auto", "whole", "split"]), default="auto",
                      show_default=True, help="solve independent blocks separately or all at once")(f)
     f = click.option("--missing-targets", type=click.Choice(["error", "drop"]), default="error",
@@ -32,7 +34,8 @@ def solver_options(f):
 
 
 def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, database=None,
-                         tolerance: float = 1e-8, time_limit: float | None = None):
+                         tolerance: float = 1e-8, time_limit: float | None = None,
+                         accept_inaccurate: bool = False):
     from pslc.backend.clarabel_backend import SolverConfig
     from pslc.ground.grounder import GroundConfig
     from pslc.pipeline import compile as compile_program
@@ -42,7 +45,8 @@ def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, data
                            ground_config=GroundConfig(max_ground_rules=max_ground_rules,
                                                       missing_targets=missing_targets),
                            solver=SolverConfig(blocks=blocks, tol_gap_abs=tolerance, tol_gap_rel=tolerance,
-                                               tol_feas=tolerance, time_limit=time_limit or float("inf")))
+                                               tol_feas=tolerance, time_limit=time_limit or float("inf"),
+                                               accept_inaccurate=accept_inaccurate))
 
 
 def summary(inputs, compiled, sol, timings: dict) -> dict:
@@ -100,7 +104,8 @@ def write_predictions(out: Path, sol) -> list[str]:
 @click.option("--eval", "evaluate", is_flag=True, help="compare with the truth in the data and report metrics")
 @click.option("--category", default=None, help="categorical accuracy over PRED:ARG (e.g. ISTYPE:1)")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, time_limit, tolerance,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, max_ground_rules,
+            time_limit, tolerance,
             output, force, evaluate, category, quiet):
     """Infer the MAP state of MODEL over DATA and write it to OUTPUT.
 
@@ -113,7 +118,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
-                                    tolerance=tolerance, time_limit=time_limit)
+                                    tolerance=tolerance, time_limit=time_limit,
+                                    accept_inaccurate=accept_inaccurate)
     prog = compiled.program
     stage(quiet, f"solving: {prog.n_atoms:,} atoms, {prog.n_potentials:,} potentials, "
                  f"{prog.n_constraints:,} constraints")

@@ -124,7 +124,8 @@ def _progress(quiet: bool):
 @click.option("--report", "report_path", default=None, help="write the weights and the losses as JSON")
 @click.option("--category", default=None, help="also report the training categorical accuracy over PRED:ARG")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, time_limit, tolerance,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, max_ground_rules,
+            time_limit, tolerance,
             output, in_place, force, method, steps, step_size, l2, seed, map_solver, report_path, category, quiet):
     """Learn the weights of MODEL's rules from the truth in DATA.
 
@@ -146,7 +147,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
             click.echo(render([d], "concise"), err=True)
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
-                                    database=inputs.dataset.infer, tolerance=tolerance, time_limit=time_limit)
+                                    database=inputs.dataset.infer, tolerance=tolerance, time_limit=time_limit,
+                                    accept_inaccurate=accept_inaccurate)
     prog = compiled.program
     stage(quiet, f"learning ({method}): {prog.n_atoms:,} atoms, {prog.n_potentials:,} potentials, "
                  f"{prog.n_constraints:,} constraints")
@@ -154,6 +156,11 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     for d in result.notes:
         if not quiet:
             click.echo(render([d], "concise"), err=True)
+    from pslc.learn.sanity import diverged_weights
+
+    bad = diverged_weights(inputs.model, result.weights, step_size)
+    if bad is not None:
+        raise ConfigError(bad)
     text = learned_text(inputs.model, result.weights)
     make_parents(out, lambda t: click.echo(t, err=True))  # says which folders it made
     write_atomic(out, text)

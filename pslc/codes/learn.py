@@ -96,6 +96,13 @@ CODES = (
          why="MLE and MPLE take a fixed number of steps in the reference too; more steps "
              "(`--steps`) may change the weights further.",
          example="--method mle (25 steps)", instead="--method mle --steps 200"),
+    Code("PSL719", "learning-diverged", E, "the learned weights are not a usable result",
+         what="Refuses to write learned weights that are NaN or infinite, above 1e12, or all driven to "
+              "(nearly) zero: what a far too large step size gives.",
+         why="Such weights break the MAP solve's precision or make every rule meaningless; writing "
+             "them with exit 0 would hide the failure.",
+         example="pslc learn model.psl --data d -o l.psl --method mle --step-size 1e300",
+         instead="pslc learn model.psl --data d -o l.psl --method mle"),
     Code("PSL720", "bad-category", E, "a `--category` that is not PRED:ARG or names no target",
          what="Reports a category spec that does not parse, names a predicate without targets or "
               "predictions, or an argument index outside the predicate's arity.",

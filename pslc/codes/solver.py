@@ -21,4 +21,19 @@ CODES = (
          what="Iteration or time limit, or numerical trouble.",
          why="The answer would not be the MAP state.",
          instead="raise `max_iter` / `time_limit` in the solver settings"),
+    Code("PSL510", "inaccurate-optimum", E, "the solver reached only an inaccurate optimum",
+         what="Clarabel stopped at `AlmostSolved` or `InsufficientProgress`: the answer meets looser "
+              "tolerances than asked. It is an error unless `--accept-inaccurate` "
+              "(`SolverConfig.accept_inaccurate`) says to take it.",
+         why="The answer may be far from the MAP state, typically because weights differ by many "
+             "orders of magnitude; writing it with exit 0 would hide that.",
+         example="1e100: A(X) >> B(X) ^2\n0.1: B(X) >> C(X) ^2", instead="rescale the weights"),
+    Code("PSL511", "hard-constraint-violated", E, "the solver's answer violates a hard constraint",
+         what="After every solve the hard constraints are evaluated at the answer; a violation above "
+              "ten times the feasibility tolerance (at least 1e-6) means the answer is not a MAP "
+              "state, and it is never written, whatever `--accept-inaccurate` says.",
+         why="With extreme weights an inaccurate solve can set every ISTYPE to 0, breaking each "
+             "sum-to-one constraint, and still report an objective.",
+         example="1e100: INTERSECTIONUNDER(O, 'r', I) >> ISTYPE(O, 'ped', I) ^2   (with the paper's "
+                 "sum-to-one constraint)", instead="rescale the weights"),
 )

@@ -1,0 +1,94 @@
+"""Silent wrong answers (issue 13, item 6): an answer that breaks a hard constraint is
+never written, optimal_inaccurate is an error unless accepted, and diverged learned
+weights are refused."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pslc.backend.accept import acceptance_diagnostics, violation_limit
+from pslc.backend.solution import Status
+from pslc.cli import main
+from pslc.data.synthetic import generate_paper_data
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "rules" / "street" / "paper.psl"
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    return generate_paper_data(tmp_path_factory.mktemp("d") / "3x4", 3, 4, seed=3)
+
+
+def _with_first_weight(tmp_path, weight: str) -> Path:
+    text = PAPER.read_text()
+    text = re.sub(r"^0\.768:", weight + ":", text, count=1, flags=re.M)
+    p = tmp_path / "big.psl"
+    p.write_text(text)
+    return p
+
+
+def test_extreme_weight_answer_is_not_written(data, tmp_path, capsys):
+    model = _with_first_weight(tmp_path, "1e100")
+    for extra in ([], ["--accept-inaccurate"]):
+        out = tmp_path / f"out{len(extra)}"
+        assert main(["infer", str(model), "--data", str(data), "-o", str(out), "-q", *extra]) == 1
+        err = capsys.readouterr().err
+        assert "PSL511" in err and "violates a hard constraint" in err
+        assert not out.exists()
+
+
+def _solution(data, tmp_path):
+    from pslc.api import load
+    from pslc.data.load import load_database
+    from pslc.pipeline import compile as compile_program
+
+    model = load(str(PAPER))
+    db = load_database(str(data), model=model).infer
+    compiled = compile_program(model, db)
+    return compiled, compiled.solve()
+
+
+def test_inaccurate_is_an_error_unless_accepted(data, tmp_path):
+    _, sol = _solution(data, tmp_path)
+    assert acceptance_diagnostics(sol, 1e-8, False) == []
+    sol.status = Status.OPTIMAL_INACCURATE  # the same (feasible) point, reported as inaccurate
+    assert [d.code for d in acceptance_diagnostics(sol, 1e-8, False)] == ["PSL510"]
+    assert acceptance_diagnostics(sol, 1e-8, True) == []
+
+
+def test_a_violated_constraint_is_refused_even_when_accepted(data, tmp_path):
+    _, sol = _solution(data, tmp_path)
+    sol.values = np.zeros_like(sol.values)  # every ISTYPE at 0: no sum-to-one holds
+    for accept in (False, True):
+        d = acceptance_diagnostics(sol, 1e-8, accept)
+        assert [x.code for x in d] == ["PSL511"] and d[0].line == 51
+    assert violation_limit(1e-8) == 1e-6 and violation_limit(1e-3) == pytest.approx(1e-2)
+
+
+@pytest.mark.parametrize("method", ["mle", "mple"])
+def test_learning_with_an_absurd_step_writes_nothing(data, tmp_path, capsys, method):
+    out = tmp_path / "l.psl"
+    code = main(["learn", str(PAPER), "--data", str(data), "-o", str(out), "--method", method,
+                 "--step-size", "1e300", "-q"])
+    err = capsys.readouterr().err
+    assert code == 1 and not out.exists(), err
+    assert "PSL719" in err or "PSL511" in err
+    assert "internal error" not in err
+
+
+def test_diverged_weights_check():
+    from pslc.api import load
+    from pslc.learn.sanity import diverged_weights
+
+    model = load(str(PAPER))
+    soft = np.array([r.weight is not None for r in model.rules])
+    ok = np.where(soft, 0.5, np.nan)
+    assert diverged_weights(model, ok, None) is None
+    for bad in (np.where(soft, 4e299, np.nan), np.where(soft, np.nan, np.nan),
+                np.where(soft, 1e-12, np.nan)):
+        assert diverged_weights(model, bad, 1e300).code == "PSL719"
