@@ -76,13 +76,13 @@ def startup_rss(work: Path) -> int:
     return bench_pslc(data, work, 1)["rss"]
 
 
-def bench_pslc(data: Path, work: Path, repeat: int) -> dict:
+def bench_pslc(data: Path, work: Path, repeat: int, extra: tuple[str, ...] = ()) -> dict:
     walls, rss, summary = [], [], None
     for i in range(repeat):
         out = work / f"pslc-{i}"
         shutil.rmtree(out, ignore_errors=True)
         wall, peak, _ = run_measured([sys.executable, "-m", "pslc", "infer", str(MODEL), "--data", str(data),
-                                      "-o", str(out), "-q"])
+                                      "-o", str(out), "-q", *extra])
         walls.append(wall)
         rss.append(peak)
         summary = json.loads((out / "summary.json").read_text())
@@ -108,6 +108,7 @@ def main() -> None:
     ap.add_argument("--sizes", nargs="+", default=["10x10", "100x10", "100x30", "500x20"])
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--no-reference", action="store_true")
+    ap.add_argument("--pslc-args", default="", help="extra `pslc infer` options, e.g. '--canonical off'")
     args = ap.parse_args()
     rows = []
     with tempfile.TemporaryDirectory(prefix="pslc-bench-") as tmp:
@@ -118,7 +119,7 @@ def main() -> None:
         for size in args.sizes:
             data = work / f"data-{size}"
             source = generate(size, data)
-            p = bench_pslc(data, work, args.repeat)
+            p = bench_pslc(data, work, args.repeat, tuple(args.pslc_args.split()))
             r = None if args.no_reference else bench_reference(data, work, args.repeat)
             s = p["summary"]
             t = s["timings"]

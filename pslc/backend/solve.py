@@ -42,6 +42,9 @@ class BlockResult:
     rounds: int
     hinges_solved: int  # slacks in the last round
     solve_time: float
+    canonical: int = 0  # 1: x is the canonical optimum; -1: its solve failed (x is the first optimum)
+    selected: np.ndarray | None = None  # hinge candidates in the last round (bool)
+    z: np.ndarray | None = None  # the last round's primal: atoms, then the selected hinges' slacks
 
 
 def start_point(t: Terms) -> np.ndarray:
@@ -59,7 +62,12 @@ def start_point(t: Terms) -> np.ndarray:
 
 
 def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
-    """Solve one block; with ``config.screening``, through rounds over growing hinge sets."""
+    """Solve one block; with ``config.screening``, through rounds over growing hinge sets;
+    with ``config.canonical``, then the canonical optimum (:mod:`pslc.backend.canonical`)."""
+    if config.canonical:
+        from pslc.backend.canonical import solve_canonical
+
+        return solve_canonical(t, config, solve_block)
     n = t.n
     obj = atom_objective(t)
     cand = np.flatnonzero(t.hinge_id >= 0)
@@ -99,7 +107,7 @@ def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
     hinge_duals[work] = z[r:r + h]
     r += h + int(np.count_nonzero(t.pot_power[sel] == 1))
     return BlockResult(res.status, res.raw_status, res.x[:n], con_duals, z[r:r + n], z[r + n:r + 2 * n],
-                       hinge_duals, iters, rounds, h, spent)
+                       hinge_duals, iters, rounds, h, spent, 0, work, res.x)
 
 
 _SHARED: dict = {}
@@ -166,6 +174,7 @@ def solve_program(prog: GroundProgram, inv: InverseData, weights: np.ndarray,
         iters = max(iters, res.iterations)
         stats["rounds"] = max(stats["rounds"], res.rounds)
         stats["hinges_solved"] += res.hinges_solved
+        stats["canonical_failed"] = stats.get("canonical_failed", 0) + (res.canonical < 0)
         if _STATUS_ORDER.index(res.status) > _STATUS_ORDER.index(worst):
             worst, raw = res.status, res.raw_status
     stats["raw_status"] = raw

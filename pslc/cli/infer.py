@@ -19,6 +19,9 @@ def solver_options(f):
                      help="seconds the solver may take (per block when solving blocks)")(f)
     f = click.option("--max-ground-rules", type=click.IntRange(min=1), default=50_000_000, show_default=True,
                      help="refuse a rule estimated to ground to more than this")(f)
+    f = click.option("--canonical", type=click.Choice(["on", "off"]), default="on", show_default=True,
+                     help="on: the optimal point nearest ½ (independent of row order and blocks; a second "
+                          "solve); off: the first optimum the solver finds")(f)
     f = click.option("--accept-inaccurate", is_flag=True,
                      help="write an optimal_inaccurate answer (never one that breaks a hard constraint)")(f)
     f = click.option("--blocks", type=click.Choice(["auto", "whole", "split"]), default="auto",
@@ -35,7 +38,7 @@ def solver_options(f):
 
 def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, database=None,
                          tolerance: float = 1e-8, time_limit: float | None = None,
-                         accept_inaccurate: bool = False):
+                         accept_inaccurate: bool = False, canonical: str = "on"):
     from pslc.backend.clarabel_backend import SolverConfig
     from pslc.ground.grounder import GroundConfig
     from pslc.pipeline import compile as compile_program
@@ -46,7 +49,8 @@ def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, data
                                                       missing_targets=missing_targets),
                            solver=SolverConfig(blocks=blocks, tol_gap_abs=tolerance, tol_gap_rel=tolerance,
                                                tol_feas=tolerance, time_limit=time_limit or float("inf"),
-                                               accept_inaccurate=accept_inaccurate))
+                                               accept_inaccurate=accept_inaccurate,
+                                               canonical=canonical == "on"))
 
 
 def summary(inputs, compiled, sol, timings: dict) -> dict:
@@ -69,6 +73,7 @@ def summary(inputs, compiled, sol, timings: dict) -> dict:
         "iterations": sol.iterations,
         "screening": {"rounds": sol.stats.get("rounds"), "hinges_solved": sol.stats.get("hinges_solved"),
                       "hinge_candidates": sol.stats.get("hinge_candidates")},
+        "canonical": {"on": compiled.solver.canonical, "blocks_failed": int(sol.stats.get("canonical_failed", 0))},
         "model": inputs.model_path,
         "data": inputs.data_path,
         "duplicates_dropped": [{"line": model.source.line_col(d.node.span.start)[0], "weight": d.weight,
@@ -104,7 +109,7 @@ def write_predictions(out: Path, sol) -> list[str]:
 @click.option("--eval", "evaluate", is_flag=True, help="compare with the truth in the data and report metrics")
 @click.option("--category", default=None, help="categorical accuracy over PRED:ARG (e.g. ISTYPE:1)")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, max_ground_rules,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical, max_ground_rules,
             time_limit, tolerance,
             output, force, evaluate, category, quiet):
     """Infer the MAP state of MODEL over DATA and write it to OUTPUT.
@@ -119,7 +124,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
                                     tolerance=tolerance, time_limit=time_limit,
-                                    accept_inaccurate=accept_inaccurate)
+                                    accept_inaccurate=accept_inaccurate, canonical=canonical)
     prog = compiled.program
     stage(quiet, f"solving: {prog.n_atoms:,} atoms, {prog.n_potentials:,} potentials, "
                  f"{prog.n_constraints:,} constraints")
@@ -137,6 +142,9 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
         timings["write_s"] = time.perf_counter() - t_write
         timings["total_s"] = time.perf_counter() - t_start
         write_json(dest / "summary.json", doc)
+    if doc["canonical"]["blocks_failed"]:
+        click.echo(f"warning: the canonical optimum's solve failed in {doc['canonical']['blocks_failed']} "
+                   "block(s); they keep the first optimum found", err=True)
     if not quiet:
         click.echo(f"{doc['status']}: objective {doc['objective']:.9g}, {doc['ground_rules']:,} ground rules, "
                    f"max constraint violation {doc['max_constraint_violation']:.1e}, "
