@@ -5,13 +5,23 @@ hash of everything the result depends on: the relevant part of the
 configuration, the keys of the stages it consumes, and the content of its input
 files (rule files, checkpoints, data-set files by size and mtime). A rerun with
 the same inputs finds the folder and loads it instead of recomputing; anything
-that changes an input changes the key. A stage folder is complete only once its
-``done.json`` is written (last, atomically), so an interrupted run never leaves
-a half-written result that a later run would trust.
+that changes an input changes the key.
+
+Integrity (docs/reliability.md):
+
+* an entry is computed into a temporary folder and renamed into place in one step,
+  under an exclusive lock on the key (``.lock-<stage>-<key>``), so two runs sharing a
+  cache never interleave their writes; the second waits and then reuses the entry;
+* ``done.json`` (written last) records the sha256 of every file of the entry; a read
+  verifies them, and an entry whose files were truncated, replaced or edited (a number
+  in ``map.json``, a NaN in ``objects.json``), or whose loader fails (a garbage
+  ``erfnet.pt``, a wrong-shaped ``weights.json``), is recomputed with a note — never
+  trusted, never an internal error.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -24,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-CACHE_VERSION = 3
+CACHE_VERSION = 4
 """Bumped when a stage's stored format or meaning changes (invalidates every key)."""
 
 
@@ -114,6 +124,30 @@ class StageRecord:
     key: str
     cached: bool
     seconds: float
+    note: str | None = None  # why a stored entry was not used
+
+
+def folder_checksums(folder: Path) -> dict[str, str]:
+    """sha256 of every file under ``folder`` but ``done.json``, by relative path."""
+    return {str(p.relative_to(folder)): file_hash(p) for p in sorted(folder.rglob("*"))
+            if p.is_file() and p.name != "done.json"}
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
 
 
 @dataclass
@@ -123,48 +157,101 @@ class Cache:
     Args:
         root: The cache directory (created on first write).
         reuse: Load complete stage folders whose key matches (``--resume``); when
-            False every stage is recomputed (its old folder is replaced).
+            False every stage is recomputed (its old folder is replaced in one step).
+        log: Where notes go (an entry that failed its check and is recomputed).
     """
 
     root: Path
     reuse: bool = True
     records: list[StageRecord] = field(default_factory=list)
+    log: Callable[[str], None] | None = None
 
     def folder(self, stage: str, key: str) -> Path:
         return self.root / f"{stage}-{key}"
 
     def has(self, stage: str, key: str) -> bool:
-        return (self.folder(stage, key) / "done.json").is_file()
+        """A complete entry whose files match their checksums."""
+        return self.check(stage, key) is None
+
+    def check(self, stage: str, key: str) -> str | None:
+        """``None`` for a complete, intact entry; else why it cannot be used."""
+        folder = self.folder(stage, key)
+        done = folder / "done.json"
+        if not done.is_file():
+            return "missing"
+        try:
+            meta = json.loads(done.read_text(encoding="utf-8"))
+            stored = meta["files"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return "its done.json is unreadable"
+        if meta.get("key") != key or meta.get("version") != CACHE_VERSION:
+            return "its done.json names another key or version"
+        try:
+            actual = folder_checksums(folder)
+        except OSError as e:
+            return f"a file cannot be read ({e.strerror or e})"
+        if actual != stored:
+            bad = sorted(k for k in set(stored) | set(actual) if stored.get(k) != actual.get(k))
+            return f"{', '.join(bad[:3])}{' …' if len(bad) > 3 else ''} changed since it was written"
+        return None
+
+    def _note(self, text: str) -> None:
+        if self.log is not None:
+            self.log(text)
 
     def run(self, stage: str, key: str, compute: Callable[[Path], Any],
             load: Callable[[Path], Any]) -> Any:
-        """Load the stage from its folder if complete (and reuse is on), else compute it.
+        """Load the stage from its folder if complete and intact (and reuse is on), else
+        compute it.
 
         ``compute(folder)`` writes its result into ``folder`` and returns it;
-        ``load(folder)`` reads it back.
-        """
+        ``load(folder)`` reads it back. A damaged entry, or one ``load`` fails on, is
+        recomputed (the record says why)."""
         t0 = time.perf_counter()
         folder = self.folder(stage, key)
-        if self.reuse and self.has(stage, key):
-            result = load(folder)
-            self.records.append(StageRecord(stage, key, True, time.perf_counter() - t0))
-            return result
+        note = None
+        with _locked(self.root / f".lock-{stage}-{key}"):
+            if self.reuse:
+                why = self.check(stage, key)
+                if why is None:
+                    try:
+                        result = load(folder)
+                    except Exception as e:  # noqa: BLE001 - any failure: recompute
+                        why = f"it cannot be loaded ({type(e).__name__}: {str(e)[:160]})"
+                    else:
+                        self.records.append(StageRecord(stage, key, True, time.perf_counter() - t0))
+                        return result
+                if why != "missing":
+                    note = f"cache entry {folder.name} not used: {why}; recomputing"
+                    self._note(note)
+            result = self._compute(stage, key, compute, t0)
+        self.records.append(StageRecord(stage, key, False, time.perf_counter() - t0, note))
+        return result
+
+    def _compute(self, stage: str, key: str, compute: Callable[[Path], Any], t0: float) -> Any:
+        folder = self.folder(stage, key)
         tmp = self.root / f".{stage}-{key}.tmp{os.getpid()}"
         if tmp.exists():
             shutil.rmtree(tmp)
         tmp.mkdir(parents=True)
+        old = None
         try:
             result = compute(tmp)
             (tmp / "done.json").write_text(json.dumps(
                 {"stage": stage, "key": key, "version": CACHE_VERSION,
-                 "seconds": round(time.perf_counter() - t0, 3)}) + "\n", encoding="utf-8")
-            if folder.exists():
-                shutil.rmtree(folder)
+                 "seconds": round(time.perf_counter() - t0, 3), "files": folder_checksums(tmp)}) + "\n",
+                encoding="utf-8")
+            if folder.exists():  # replaced in one step: moved aside, then the new one renamed in
+                old = self.root / f".{stage}-{key}.old{os.getpid()}"
+                shutil.rmtree(old, ignore_errors=True)
+                os.replace(folder, old)
             os.replace(tmp, folder)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
-        self.records.append(StageRecord(stage, key, False, time.perf_counter() - t0))
+        finally:
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
         return result
 
     def hits(self) -> int:
@@ -174,5 +261,10 @@ class Cache:
         return sum(not r.cached for r in self.records)
 
     def summary(self) -> list[dict]:
-        return [{"stage": r.stage, "key": r.key, "cached": r.cached,
-                 "seconds": round(r.seconds, 3)} for r in self.records]
+        out = []
+        for r in self.records:
+            d = {"stage": r.stage, "key": r.key, "cached": r.cached, "seconds": round(r.seconds, 3)}
+            if r.note:
+                d["note"] = r.note
+            out.append(d)
+        return out

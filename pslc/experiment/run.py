@@ -31,6 +31,7 @@ import numpy as np
 from pslc.experiment.cache import Cache, code_hash, content_hash, file_hash
 from pslc.experiment.config import ExperimentConfig, dump_yaml
 from pslc.experiment.data import Split
+from pslc.experiment.integrity import mark_failed, user_checkpoint
 from pslc.scenes.classes import NAMES, PSL_CLASSES
 
 MARKER = "experiment.json"
@@ -160,8 +161,8 @@ def stage_network(ctx: Context):
     scale = None
     if net.source == "checkpoint":
         path = Path(net.checkpoint)
+        model, meta = user_checkpoint(path, load_checkpoint)
         key = content_hash("checkpoint", file_hash(path))
-        model, meta = load_checkpoint(path, device="cpu")
         info = {"source": "checkpoint", "path": str(path), "meta": _meta_summary(meta)}
     else:
         tt = net.train
@@ -486,6 +487,9 @@ def run_experiment(config: ExperimentConfig, out: str | Path, *, resume: bool = 
     threads = torch.get_num_threads() if torch is not None else None
     try:
         return _run(config, out, resume, force, quiet, log)
+    except BaseException as e:
+        mark_failed(Path(out) / MARKER, e)
+        raise
     finally:
         if torch is not None:
             torch.set_num_threads(threads)
@@ -500,8 +504,8 @@ def _run(config: ExperimentConfig, out: str | Path, resume: bool, force: bool, q
     check_output(out, force)
     out.mkdir(parents=True, exist_ok=True)
     cache_dir = Path(config.runtime.cache_dir) if config.runtime.cache_dir else out / "cache"
-    cache = Cache(cache_dir, reuse=resume)
     log = log or (lambda s: None)
+    cache = Cache(cache_dir, reuse=resume, log=log)
     ctx = Context(config, out, cache, _progress_factory(quiet), log, quiet)
     ctx.train = Split("train", config.data.train)
     ctx.test = Split("test", config.data.test)
