@@ -20,3 +20,19 @@ class Finite(click.FloatRange):
         if not math.isfinite(rv):
             self.fail(f"{value} is not a finite number", param, ctx)
         return rv
+
+
+class Size(click.ParamType):
+    """A memory size: ``4G``, ``512M``, ``1.5g`` or a number of bytes."""
+
+    name = "size"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, int):
+            return value
+        from pslc.ground.memory import parse_size
+
+        try:
+            return parse_size(value)
+        except ValueError as e:
+            self.fail(str(e), param, ctx)

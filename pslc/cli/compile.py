@@ -23,7 +23,7 @@ from pslc.errors import ConfigError
 @click.option("-o", "--output", "output", required=True, help="output file")
 @click.option("--force", is_flag=True, help="overwrite an existing output file")
 @click.option("-q", "--quiet", is_flag=True)
-def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical, max_ground_rules,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical, max_ground_rules, max_memory,
             time_limit, tolerance,
             fmt, output, force, quiet):
     """Compile MODEL over DATA into the convex program Clarabel solves.
@@ -42,7 +42,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
                                     tolerance=tolerance, time_limit=time_limit,
-                                    accept_inaccurate=accept_inaccurate, canonical=canonical)
+                                    accept_inaccurate=accept_inaccurate, canonical=canonical,
+                                    max_memory=max_memory)
     args = (compiled.program, compiled.conic, compiled.inverse)
     make_parents(out, lambda t: click.echo(t, err=True))  # says which folders it made
     if fmt == "npz":

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from pslc.cli._inputs import load_inputs, prepare_output_dir, stage, write_atomic, write_json
-from pslc.cli._params import Finite
+from pslc.cli._params import Finite, Size
 from pslc.outputs import output_folder
 
 
@@ -17,6 +17,8 @@ def solver_options(f):
                      help="the solver's gap and feasibility tolerance")(f)
     f = click.option("--time-limit", type=Finite(min=0, min_open=True), default=None,
                      help="seconds the solver may take (per block when solving blocks)")(f)
+    f = click.option("--max-memory", type=Size(), default=None,
+                     help="memory grounding may use, e.g. 4G (default: what is available)")(f)
     f = click.option("--max-ground-rules", type=click.IntRange(min=1), default=50_000_000, show_default=True,
                      help="refuse a rule estimated to ground to more than this")(f)
     f = click.option("--canonical", type=click.Choice(["on", "off"]), default="on", show_default=True,
@@ -38,7 +40,7 @@ def solver_options(f):
 
 def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, database=None,
                          tolerance: float = 1e-8, time_limit: float | None = None,
-                         accept_inaccurate: bool = False, canonical: str = "on"):
+                         accept_inaccurate: bool = False, canonical: str = "on", max_memory: int | None = None):
     from pslc.backend.clarabel_backend import SolverConfig
     from pslc.ground.grounder import GroundConfig
     from pslc.pipeline import compile as compile_program
@@ -46,7 +48,7 @@ def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, data
     db = database if database is not None else inputs.dataset.infer
     return compile_program(inputs.model, db,
                            ground_config=GroundConfig(max_ground_rules=max_ground_rules,
-                                                      missing_targets=missing_targets),
+                                                      missing_targets=missing_targets, max_memory=max_memory),
                            solver=SolverConfig(blocks=blocks, tol_gap_abs=tolerance, tol_gap_rel=tolerance,
                                                tol_feas=tolerance, time_limit=time_limit or float("inf"),
                                                accept_inaccurate=accept_inaccurate,
@@ -109,7 +111,7 @@ def write_predictions(out: Path, sol) -> list[str]:
 @click.option("--eval", "evaluate", is_flag=True, help="compare with the truth in the data and report metrics")
 @click.option("--category", default=None, help="categorical accuracy over PRED:ARG (e.g. ISTYPE:1)")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical, max_ground_rules,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical, max_ground_rules, max_memory,
             time_limit, tolerance,
             output, force, evaluate, category, quiet):
     """Infer the MAP state of MODEL over DATA and write it to OUTPUT.
@@ -124,7 +126,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
                                     tolerance=tolerance, time_limit=time_limit,
-                                    accept_inaccurate=accept_inaccurate, canonical=canonical)
+                                    accept_inaccurate=accept_inaccurate, canonical=canonical,
+                                    max_memory=max_memory)
     prog = compiled.program
     stage(quiet, f"solving: {prog.n_atoms:,} atoms, {prog.n_potentials:,} potentials, "
                  f"{prog.n_constraints:,} constraints")

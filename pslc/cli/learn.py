@@ -124,7 +124,7 @@ def _progress(quiet: bool):
 @click.option("--report", "report_path", default=None, help="write the weights and the losses as JSON")
 @click.option("--category", default=None, help="also report the training categorical accuracy over PRED:ARG")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical, max_ground_rules,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical, max_ground_rules, max_memory,
             time_limit, tolerance,
             output, in_place, force, method, steps, step_size, l2, seed, map_solver, report_path, category, quiet):
     """Learn the weights of MODEL's rules from the truth in DATA.
@@ -148,7 +148,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
                                     database=inputs.dataset.infer, tolerance=tolerance, time_limit=time_limit,
-                                    accept_inaccurate=accept_inaccurate, canonical=canonical)
+                                    accept_inaccurate=accept_inaccurate, canonical=canonical,
+                                    max_memory=max_memory)
     prog = compiled.program
     stage(quiet, f"learning ({method}): {prog.n_atoms:,} atoms, {prog.n_potentials:,} potentials, "
                  f"{prog.n_constraints:,} constraints")

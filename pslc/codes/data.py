@@ -176,6 +176,16 @@ CODES = (
          why="The reference grounds silently until it runs out of memory (its issue #253).",
          example="1: P(A) & Q(B) & R(C) >> T(A, B)   (a cross product of three predicates)",
          instead="1: P(A) & Q(B) & Link(A, B) >> T(A, B)"),
+    Code("PSL455", "too-much-memory", E, "a rule would need more memory to ground than is available",
+         what="Each rule's estimated groundings are priced at 1,200 bytes (the measured worst case "
+              "of grounding and solving), and every join's exact size at its index arrays, before anything is "
+              "allocated; above the budget the rule is refused, naming it and the bytes. The budget "
+              "is `--max-memory` (`GroundConfig.max_memory`), else the memory available when "
+              "grounding starts (MemAvailable, the cgroup limit, the address-space limit).",
+         why="A ground-count limit alone does not protect memory: 25 M groundings (under the 50 M "
+             "default) need 4 GB to ground alone, and the process would die out of memory.",
+         example="1: L(X, K) & L(Y, K) >> T(K)   (5,000 rows of L sharing one K: 25 M groundings)",
+         instead="1: L(X, K) & L(Y, K) & Near(X, Y) >> T(K)"),
     Code("PSL460", "unwritable-output", E, "an output path that cannot be written safely",
          what="Before any work, and again when writing, each output path is checked: its folder "
               "must exist (or be creatable: missing folders are created and named in a note) and "

@@ -18,6 +18,7 @@ import scipy.sparse as sp
 from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic, Label
 from pslc.errors import DataError, GroundingError
+from pslc.ground.memory import join_bytes
 from pslc.ground.program import EQ, LE, AtomTable, GroundProgram
 from pslc.ground.relations import AtomIndex, Relation, encode_pair, expand_matches, join, unique_rows
 from pslc.model import ir
@@ -33,12 +34,15 @@ class GroundConfig:
 
     Attributes:
         max_ground_rules: refuse a rule whose estimated (or actual) groundings exceed this.
+        max_memory: refuse a rule (PSL455) whose groundings, or one of whose joins, would
+            need more bytes than this; ``None``: the memory available when grounding starts.
         missing_targets: ``"error"`` (the reference's default, ``pam.throw=true``) or
             ``"drop"`` (drop ground rules that need an unlisted target atom).
     """
 
     max_ground_rules: int = 50_000_000
     missing_targets: str = "error"
+    max_memory: int | None = None  # bytes grounding may use; None: what is available (pslc.ground.memory)
 
 
 @dataclass
@@ -105,6 +109,9 @@ class _Context:
                                np.concatenate(truth) if truth else np.zeros(0),
                                np.concatenate(init) if init else np.zeros(0))
         self.missing: list[Diagnostic] = []
+        from pslc.ground.memory import available_bytes
+
+        self.memory = config.max_memory if config.max_memory is not None else available_bytes()
 
     # -- helpers ---------------------------------------------------------------
     def const_id(self, value: str) -> int:
@@ -171,7 +178,23 @@ class _Context:
         kind = np.where(ok, kind, AtomIndex.MISSING).astype(np.int8)
         return kind, var, value, args
 
+    def check_memory(self, rule: ir.Rule, need: float, what: str) -> None:
+        """PSL455 when ``need`` bytes would not fit the budget (before they are allocated)."""
+        from pslc.ground.memory import format_size
+
+        if self.memory is not None and need > self.memory:
+            line = self.model.rule_line(rule)
+            raise GroundingError(Diagnostic(
+                "PSL455", f"rule at line {line} would need about {format_size(need)} to ground "
+                f"({what}); {format_size(self.memory)} is available", source=self.model.source,
+                span=rule.span, label=f"about {format_size(need)}",
+                help="restrict the rule with more body atoms or `!=`/`%`, or allow more with "
+                     "`--max-memory` (GroundConfig.max_memory)"))
+
     def check_size(self, rule: ir.Rule, n: float, what: str) -> None:
+        from pslc.ground.memory import BYTES_PER_GROUNDING
+
+        self.check_memory(rule, n * BYTES_PER_GROUNDING, f"{int(n):,} {what}")
         if n > self.config.max_ground_rules:
             line = self.model.rule_line(rule)
             raise GroundingError(Diagnostic(
@@ -212,7 +235,9 @@ class _Context:
             nxt = rels[pick]
             if not (set(nxt.vars) & set(cur.vars)):
                 self.check_size(rule, float(len(cur)) * len(nxt), "groundings")
-            cur = join(cur, nxt, self.radix)
+            n_vars = len(set(cur.vars) | set(nxt.vars))
+            cur = join(cur, nxt, self.radix, check=lambda rows, r=rule, k=n_vars: self.check_memory(
+                r, join_bytes(rows, k), f"a join of {rows:,} rows"))
             self.check_size(rule, len(cur), "groundings")
             cur, todo = self._apply_specials(cur, todo)
             if len(cur) == 0:

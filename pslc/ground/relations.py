@@ -78,8 +78,8 @@ def unique_rows(data: np.ndarray, radix: int | None = None) -> np.ndarray:
     return np.sort(first)
 
 
-def expand_matches(left_key: np.ndarray, right_key: np.ndarray, space: int | None = None
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def expand_matches(left_key: np.ndarray, right_key: np.ndarray, space: int | None = None,
+                   check=None) -> tuple[np.ndarray, np.ndarray]:
     """All pairs ``(i, j)`` with ``left_key[i] == right_key[j]`` (an equi-join).
 
     With ``space`` (keys known to lie in ``[0, space)``) and a small enough key
@@ -97,6 +97,8 @@ def expand_matches(left_key: np.ndarray, right_key: np.ndarray, space: int | Non
         hi = np.searchsorted(sorted_keys, left_key, side="right")
         counts = hi - lo
     total = int(counts.sum())
+    if check is not None:
+        check(total)  # may refuse (raise) before the pairs are allocated
     left_idx = np.repeat(np.arange(len(left_key), dtype=np.int64), counts)
     if total == 0:
         return left_idx, np.zeros(0, dtype=np.int64)
@@ -105,18 +107,21 @@ def expand_matches(left_key: np.ndarray, right_key: np.ndarray, space: int | Non
     return left_idx, order[right_pos]
 
 
-def join(left: Relation, right: Relation, radix: int) -> Relation:
-    """Natural join on the shared variables (a cross product when there are none)."""
+def join(left: Relation, right: Relation, radix: int, check=None) -> Relation:
+    """Natural join on the shared variables (a cross product when there are none);
+    ``check(rows)`` is called with the result's exact size before it is allocated."""
     shared = [v for v in left.vars if v in right.vars]
     extra = [v for v in right.vars if v not in left.vars]
     if not shared:
         nl, nr = len(left), len(right)
+        if check is not None:
+            check(nl * nr)
         li = np.repeat(np.arange(nl), nr)
         ri = np.tile(np.arange(nr), nl)
     else:
         lk, rk = encode_pair([left.column(v) for v in shared], [right.column(v) for v in shared], radix)
         space = radix ** len(shared) if radix ** len(shared) < _INT64_LIMIT else None
-        li, ri = expand_matches(lk, rk, space)
+        li, ri = expand_matches(lk, rk, space, check)
     cols = [left.data[li]]
     if extra:
         cols.append(right.data[ri][:, [right.vars.index(v) for v in extra]])
