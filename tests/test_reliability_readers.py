@@ -258,3 +258,25 @@ def test_a_config_naming_a_fifo_is_an_error(tmp_path):
     path.write_text(json.dumps({"predicates": {"Knows/2": {"observations": ["k.tsv"]}}}))
     spec = read_runtime_config(path)
     assert [d.code for d in spec.diagnostics] == ["PSL404"] and "a FIFO" in spec.diagnostics[0].message
+
+
+def test_an_image_over_opencvs_pixel_limit_is_a_diagnostic(tmp_path):
+    """A PNG header claiming 40,000 x 40,000 pixels (OpenCV reads at most 2^30)."""
+    pytest.importorskip("cv2")
+    import struct
+    import zlib
+
+    from pslc.errors import DataError
+    from pslc.scenes.imageio import read_image
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 40_000, 40_000, 8, 2, 0, 0, 0))
+           + chunk(b"IDAT", zlib.compress(b"")) + chunk(b"IEND", b""))
+    path = tmp_path / "huge.png"
+    path.write_bytes(png)
+    with pytest.raises(DataError) as e:
+        read_image(path)
+    d = e.value.diagnostics[0]
+    assert d.code == "PSL601" and "more pixels than OpenCV reads" in d.message

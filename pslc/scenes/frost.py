@@ -92,7 +92,10 @@ def frost_choices(frost_dir: str | Path | None) -> int:
 def _read(path: str) -> np.ndarray:
     import cv2
 
-    img = cv2.imread(path, cv2.IMREAD_COLOR)
+    try:
+        img = cv2.imread(path, cv2.IMREAD_COLOR)
+    except cv2.error:  # e.g. more pixels than OpenCV reads
+        img = None
     if img is None:
         raise DataError(Diagnostic("PSL612", "cannot decode frost image", path=path))
     return img

@@ -50,7 +50,14 @@ def read_raw(path: str | Path, what: str = "image") -> np.ndarray:
     if p.stat().st_size == 0:
         raise data_error("PSL601", f"{what} file is empty", p)
     buf = np.fromfile(str(p), np.uint8)
-    arr = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+    try:
+        arr = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+    except cv2.error as e:  # e.g. more pixels than CV_IO_MAX_IMAGE_PIXELS (2^30)
+        big = "CV_IO_MAX_IMAGE_PIXELS" in str(e)
+        raise data_error("PSL601", f"cannot decode {what}: " + (
+            "it has more pixels than OpenCV reads (2^30)" if big else str(e).strip().splitlines()[-1][:200]), p,
+            help="scale the image down (street frames are about 2 megapixels)" if big else
+            "re-export the file as PNG or JPEG") from None
     if arr is None or arr.size == 0:
         raise data_error("PSL601", f"cannot decode {what} (not an image, or truncated)", p,
                          help="re-export the file as PNG or JPEG")
