@@ -285,3 +285,19 @@ def test_ctrl_c_in_a_real_process_exits_130():
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
+
+
+def test_every_test_named_in_reliability_md_exists():
+    import re
+
+    doc = (ROOT / "docs" / "reliability.md").read_text(encoding="utf-8")
+    current = None
+    missing = []
+    for m in re.finditer(r"`(tests/[\w/]+\.py)(?:::(\w+))?`|`::(\w+)`", doc):
+        if m.group(1):
+            current = ROOT / m.group(1)
+            assert current.is_file(), m.group(1)
+        name = m.group(2) or m.group(3)
+        if name and f"def {name}(" not in current.read_text(encoding="utf-8"):
+            missing.append(f"{current.name}::{name}")
+    assert not missing
