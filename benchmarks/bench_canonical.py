@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_infer import MODEL, generate  # noqa: E402
+from bench_infer import MODEL, generate
 
 REFERENCE_WALL_S = {"100x30": 27.25, "500x20": 62.63, "100x10": 3.17, "10x10": 1.42}
 

@@ -203,10 +203,9 @@ def test_output_folder_is_swapped_whole_or_not_at_all(tmp_path):
     with output_folder(out) as d:
         (d / "A.tsv").write_text("1")
         (d / "summary.json").write_text("{}")
-    with pytest.raises(RuntimeError):
-        with output_folder(out) as d:
-            (d / "B.tsv").write_text("2")
-            raise RuntimeError("the run failed")
+    with pytest.raises(RuntimeError), output_folder(out) as d:
+        (d / "B.tsv").write_text("2")
+        raise RuntimeError("the run failed")
     assert sorted(os.listdir(out)) == ["A.tsv", "summary.json"]
     assert sorted(os.listdir(tmp_path)) == ["out"]
 
@@ -225,7 +224,7 @@ def test_concurrent_swaps_leave_one_runs_whole_output(tmp_path):
                     (d / "ISTYPE.tsv").write_text(str(k))
                     time.sleep(0.001)
                     (d / "summary.json").write_text(str(k))
-        except Exception as e:  # noqa: BLE001 - collected for the assertion
+        except Exception as e:
             errors.append(e)
 
     def read(fd: int, name: str) -> str:

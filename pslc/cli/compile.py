@@ -6,12 +6,11 @@ from pathlib import Path
 
 import click
 
-from pslc.outputs import make_parents
-
 from pslc.cli._inputs import load_inputs, stage
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic
 from pslc.errors import ConfigError
+from pslc.outputs import make_parents
 
 
 @click.command("compile")
@@ -23,8 +22,8 @@ from pslc.errors import ConfigError
 @click.option("-o", "--output", "output", required=True, help="output file")
 @click.option("--force", is_flag=True, help="overwrite an existing output file")
 @click.option("-q", "--quiet", is_flag=True)
-def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical, max_ground_rules, max_memory,
-            time_limit, tolerance,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical,
+            max_ground_rules, max_memory, time_limit, tolerance,
             fmt, output, force, quiet):
     """Compile MODEL over DATA into the convex program Clarabel solves.
 

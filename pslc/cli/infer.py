@@ -40,7 +40,8 @@ def solver_options(f):
 
 def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, database=None,
                          tolerance: float = 1e-8, time_limit: float | None = None,
-                         accept_inaccurate: bool = False, canonical: str = "on", max_memory: int | None = None):
+                         accept_inaccurate: bool = False, canonical: str = "on",
+                         max_memory: int | None = None):
     from pslc.backend.clarabel_backend import SolverConfig
     from pslc.ground.grounder import GroundConfig
     from pslc.pipeline import compile as compile_program
@@ -75,7 +76,8 @@ def summary(inputs, compiled, sol, timings: dict) -> dict:
         "iterations": sol.iterations,
         "screening": {"rounds": sol.stats.get("rounds"), "hinges_solved": sol.stats.get("hinges_solved"),
                       "hinge_candidates": sol.stats.get("hinge_candidates")},
-        "canonical": {"on": compiled.solver.canonical, "blocks_failed": int(sol.stats.get("canonical_failed", 0))},
+        "canonical": {"on": compiled.solver.canonical,
+                      "blocks_failed": int(sol.stats.get("canonical_failed", 0))},
         "model": inputs.model_path,
         "data": inputs.data_path,
         "duplicates_dropped": [{"line": model.source.line_col(d.node.span.start)[0], "weight": d.weight,
@@ -111,8 +113,8 @@ def write_predictions(out: Path, sol) -> list[str]:
 @click.option("--eval", "evaluate", is_flag=True, help="compare with the truth in the data and report metrics")
 @click.option("--category", default=None, help="categorical accuracy over PRED:ARG (e.g. ISTYPE:1)")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical, max_ground_rules, max_memory,
-            time_limit, tolerance,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical,
+            max_ground_rules, max_memory, time_limit, tolerance,
             output, force, evaluate, category, quiet):
     """Infer the MAP state of MODEL over DATA and write it to OUTPUT.
 

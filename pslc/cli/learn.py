@@ -9,13 +9,12 @@ from pathlib import Path
 
 import click
 
-from pslc.outputs import make_parents
-
 from pslc.cli._inputs import load_inputs, stage, write_atomic, write_json
 from pslc.cli._params import Finite
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic, Severity, render
 from pslc.errors import ConfigError
+from pslc.outputs import make_parents
 
 METHOD_CHOICES = ["bilevel-mse", "bilevel-bce", "mle", "mple", "perceptron"]
 
@@ -82,7 +81,7 @@ def learned_text(model, weights) -> str:
                 want = None if np.isnan(w) else float(format_weight(w))
                 ok &= (r2.weight is None) == (r.weight is None) and (
                     want is None or abs(r2.weight - want) <= 1e-12 * max(1.0, want))
-    except Exception:  # noqa: BLE001 - any failure means the check failed
+    except Exception:
         ok = False
     if not ok:
         raise ConfigError(Diagnostic("PSL714", "the rule file with the learned weights does not read back "
@@ -114,7 +113,8 @@ def _progress(quiet: bool):
 @click.option("--method", type=click.Choice(METHOD_CHOICES), default="bilevel-mse", show_default=True,
               help="bilevel-mse/-bce: fit the MAP state to the truth (implicit gradients); mle: the "
                    "reference 2.x MaxLikelihoodMPE; mple: pseudo-likelihood; perceptron: the 3.x default")
-@click.option("--steps", type=click.IntRange(min=1), default=None, help="most learning steps (default: the method's)")
+@click.option("--steps", type=click.IntRange(min=1), default=None,
+              help="most learning steps (default: the method's)")
 @click.option("--step-size", type=Finite(min=0, min_open=True), default=None,
               help="base step size (default: the method's)")
 @click.option("--l2", type=Finite(min=0), default=0.0, show_default=True, help="L2 regularisation")
@@ -124,8 +124,8 @@ def _progress(quiet: bool):
 @click.option("--report", "report_path", default=None, help="write the weights and the losses as JSON")
 @click.option("--category", default=None, help="also report the training categorical accuracy over PRED:ARG")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical, max_ground_rules, max_memory,
-            time_limit, tolerance,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical,
+            max_ground_rules, max_memory, time_limit, tolerance,
             output, in_place, force, method, steps, step_size, l2, seed, map_solver, report_path, category, quiet):
     """Learn the weights of MODEL's rules from the truth in DATA.
 

@@ -17,7 +17,6 @@ message. Reading the data itself is :mod:`pslc.data.tsv`'s job.
 from __future__ import annotations
 
 import difflib
-import json
 import os
 import re
 from dataclasses import dataclass, field

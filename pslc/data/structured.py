@@ -160,7 +160,7 @@ def load_yaml(text: str) -> Any:
     if _LOADER is None:
         _LOADER = _loader()
     try:
-        return yaml.load(text, Loader=_LOADER)  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=_LOADER)
     except RecursionError:
         raise StructuredError(f"nested more than {MAX_DEPTH} levels deep", None, None) from None
     except yaml.YAMLError:
