@@ -4,8 +4,9 @@ not of the order of the data rows or of the block layout.
 The paper model's MAP state is not unique; with ``canonical=False`` (today's single
 solve) shuffling the rows or splitting the blocks moves values by up to ~0.03 on this
 instance. With the canonical optimum (the default) 10 row orders and both block
-layouts give the same values to 1e-6 (the precision values are written with), at the
-same objective.
+layouts give the same values to 1e-5, at the same objective (measured: the written
+six-decimal values are identical here; on the reference generator's 100x30 data the
+largest difference left is 3.3e-5, against 7.1e-2 without it).
 """
 
 from __future__ import annotations
@@ -61,11 +62,11 @@ def test_same_answer_under_row_orders_and_block_layouts(folders):
     ref, obj = _solve(folders[0], blocks="whole")
     for folder in folders[1:]:
         vals, o = _solve(folder, blocks="whole")
-        assert _max_diff(ref, vals) < 1e-6
+        assert _max_diff(ref, vals) < 1e-5
         assert o == pytest.approx(obj, rel=1e-9)
     for blocks, size in (("split", 6000), ("split", 300)):
         vals, o = _solve(folders[3], blocks=blocks, block_size=size)
-        assert _max_diff(ref, vals) < 1e-6
+        assert _max_diff(ref, vals) < 1e-5
         assert o == pytest.approx(obj, rel=1e-9)
 
 

@@ -371,3 +371,45 @@ def test_a2d2_config_runs_and_renders(quick, tmp_path):
     marker = json.loads((out / "experiment.json").read_text())
     cached = {s["stage"] for s in marker["stages"] if s["cached"]}
     assert {"network", "train-data", "weights"} <= cached
+
+
+# ------------------------------------------------------------------ cache integrity (issue 13) ----
+def test_resume_recomputes_damaged_entries_with_a_note(quick, tmp_path):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(quick, run)
+    before = (run / "scores.csv").read_bytes()
+    cache = run / "cache"
+    mapj = next(cache.glob("infer-clean-*/map.json"))
+    doc = json.loads(mapj.read_text())
+    first = next(iter(doc))
+    doc[first] = {k: 0.5 for k in doc[first]}               # an edited number
+    mapj.write_text(json.dumps(doc))
+    objs = next(cache.glob("predict-fog-1-*/objects.json"))
+    recs = json.loads(objs.read_text())
+    objs.write_text(json.dumps(recs + [{"image": "x", "object": "o", "network_ped": float("nan")}]))  # a NaN
+    conf = next(cache.glob("predict-snow-2-*/confusion.npy"))
+    conf.write_bytes(conf.read_bytes()[:40])                 # truncated
+    assert main(["experiment", "--quick", "-q", "-o", str(run), "--resume"]) == 0
+    marker = json.loads((run / "experiment.json").read_text())
+    assert marker["status"] == "complete"
+    noted = sorted(s["stage"] for s in marker["stages"] if "note" in s)
+    assert noted == ["infer-clean", "predict-fog-1", "predict-snow-2"]
+    assert (run / "scores.csv").read_bytes() == before
+
+
+def test_a_failed_run_says_so_in_its_marker(quick, tmp_path, capsys):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(quick, run)
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(f"network:\n  source: checkpoint\n  checkpoint: {bad}\n", encoding="utf-8")
+    assert main(["experiment", str(cfg), "--quick", "-q", "-o", str(run), "--resume"]) == 1
+    err = capsys.readouterr().err
+    assert "PSL750" in err and "network.checkpoint" in err and "internal error" not in err
+    marker = json.loads((run / "experiment.json").read_text())
+    assert marker["status"] == "failed" and "earlier run" in marker["outputs"]

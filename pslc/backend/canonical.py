@@ -67,18 +67,18 @@ def face_program(t: Terms, sel: np.ndarray, obj: AtomObjective, z: np.ndarray, d
 
 
 def canonical_point(t: Terms, cand: np.ndarray, work: np.ndarray, obj: AtomObjective, z: np.ndarray,
-                    config) -> tuple[np.ndarray | None, int, float]:
+                    config, delta: float) -> tuple[np.ndarray | None, int, float]:
     """The canonical optimum of one block (its atoms), the solver iterations it took and
     its seconds; ``None`` when the second solve failed (the caller keeps ``z``).
 
     ``cand`` are the block's hinge rows, ``work`` which of them the first solve had
-    (``z``'s slacks are those of ``cand[work]``, in order)."""
+    (``z``'s slacks are those of ``cand[work]``, in order); ``delta`` is the face's
+    slack."""
     from pslc.backend.clarabel_backend import solve_conic
 
     n = t.n
     H, c = t.pot_matrix[cand], t.pot_constant[cand]
     work = work.copy()
-    delta = SLACK * config.tol_feas
     iters, spent = 0, 0.0
     cfg = config.model_copy(update={"screening": False})
     zc = z
@@ -123,7 +123,7 @@ def solve_canonical(t: Terms, config, solve_block):
     if not res.status.ok:
         return res
     cand = np.flatnonzero(t.hinge_id >= 0)
-    x, iters, spent = canonical_point(t, cand, res.selected, atom_objective(t), res.z, tight)
+    x, iters, spent = canonical_point(t, cand, res.selected, atom_objective(t), res.z, tight, SLACK * tol)
     res.iterations += iters
     res.solve_time += spent
     if x is None:
