@@ -300,3 +300,41 @@ def test_every_test_named_in_reliability_md_exists():
         if name and f"def {name}(" not in current.read_text(encoding="utf-8"):
             missing.append(f"{current.name}::{name}")
     assert not missing
+
+
+@pytest.mark.parametrize("command", ["compile", "learn", "audit"])
+def test_file_outputs_under_a_file_fail_before_any_work(data, tmp_path, capsys, command):
+    f = tmp_path / "file"
+    f.write_text("x")
+    args = {"compile": ["compile", PAPER, "--data", str(data), "--to", "npz", "-o", str(f / "x.npz")],
+            "learn": ["learn", PAPER, "--data", str(data), "-o", str(f / "l.psl")],
+            "audit": ["audit", PAPER, "--data", str(data), "-o", str(f / "a.txt")]}[command]
+    t0 = time.perf_counter()
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "PSL460" in err and "internal error" not in err
+    assert f.read_text() == "x"
+    assert time.perf_counter() - t0 < 5
+
+
+def test_two_infer_processes_into_one_folder(tmp_path):
+    """Two real runs (different data) into the same -o at once, 4 times: the folder always
+    ends as one run's whole output (its ISTYPE.tsv is the answer for its summary's data)."""
+    sets = [str(generate_paper_data(tmp_path / f"d{s}", 3, 4, seed=s)) for s in (5, 6)]
+    code = "import importlib.util, sys; from pslc.cli import main; sys.exit(main(sys.argv[1:]))"
+    answers = {}
+    for d in sets:
+        ref = tmp_path / f"ref-{Path(d).name}"
+        assert main(["infer", PAPER, "--data", d, "-o", str(ref), "-q"]) == 0
+        answers[d] = (ref / "ISTYPE.tsv").read_text()
+    assert answers[sets[0]] != answers[sets[1]]
+    out = tmp_path / "out"
+    for _ in range(4):
+        procs = [subprocess.Popen([sys.executable, "-c", code, "infer", PAPER, "--data", d, "-o", str(out),
+                                   "-q"], stderr=subprocess.PIPE) for d in sets]
+        for p in procs:
+            _, err = p.communicate(timeout=300)
+            assert p.returncode == 0, err
+        doc = json.loads((out / "summary.json").read_text())
+        assert (out / "ISTYPE.tsv").read_text() == answers[doc["data"]]
+        assert sorted(os.listdir(out)) == ["ISTYPE.tsv", "summary.json"]

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from pslc.outputs import make_parents
+from pslc.outputs import check_creatable, make_parents
 
 
 @click.command("audit")
@@ -44,6 +44,8 @@ def command(model, data, schema, fmt, output, strict, no_lint, no_solve, max_con
     from pslc.audit.report import summary_line
     from pslc.ground.grounder import GroundConfig
 
+    if output:
+        check_creatable(output)  # before the audit: a folder that is a file, or read-only, is PSL460
     report = audit(model, data, schema, lint=not no_lint, solve=not no_solve, max_conflicts=max_conflicts,
                    ground_config=GroundConfig(max_ground_rules=max_ground_rules, missing_targets=missing_targets),
                    duplicates=duplicates)

@@ -10,7 +10,7 @@ from pslc.cli._inputs import load_inputs, stage
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic
 from pslc.errors import ConfigError
-from pslc.outputs import make_parents
+from pslc.outputs import check_creatable, make_parents
 
 
 @click.command("compile")
@@ -38,6 +38,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
         if t.exists() and not force:
             raise ConfigError(Diagnostic("PSL402", f"`{t}` exists", path=str(t),
                                          help="choose another name, or pass --force to overwrite it"))
+        check_creatable(t)  # before any work: a folder that is a file, or read-only, is PSL460
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
                                     tolerance=tolerance, time_limit=time_limit,

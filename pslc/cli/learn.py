@@ -14,7 +14,7 @@ from pslc.cli._params import Finite
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic, Severity, render
 from pslc.errors import ConfigError
-from pslc.outputs import make_parents
+from pslc.outputs import check_creatable, make_parents
 
 METHOD_CHOICES = ["bilevel-mse", "bilevel-bce", "mle", "mple", "perceptron"]
 
@@ -139,6 +139,9 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
 
     t_start = time.perf_counter()
     out = check_output(model, output, in_place, force)
+    for p in (out, Path(report_path) if report_path else None):
+        if p is not None:
+            check_creatable(p)  # before learning: a folder that is a file, or read-only, is PSL460
     cfg = LearnConfig(method=method, steps=steps, step_size=step_size, l2=l2, seed=seed, solver=map_solver)
     stage(quiet, f"loading {model}" + (f" and {data}" if data else ""))
     inputs = load_inputs(model, data, schema, split="learn", duplicates=duplicates)
