@@ -338,3 +338,24 @@ def test_two_infer_processes_into_one_folder(tmp_path):
         doc = json.loads((out / "summary.json").read_text())
         assert (out / "ISTYPE.tsv").read_text() == answers[doc["data"]]
         assert sorted(os.listdir(out)) == ["ISTYPE.tsv", "summary.json"]
+
+
+@pytest.mark.parametrize("args", [["generate", "-n", "1", "-o"], ["experiment", "--quick", "-q", "-o"],
+                                  ["example", "-q", "-o"]], ids=["generate", "experiment", "example"])
+def test_folder_outputs_under_a_file_fail_before_any_work(tmp_path, capsys, args):
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main([*args, str(f / "out")]) == 1
+    err = capsys.readouterr().err
+    assert "PSL460" in err and "internal error" not in err
+
+
+@pytest.mark.vision
+def test_extract_under_a_file_fails_before_any_frame(tmp_path, capsys):
+    pytest.importorskip("cv2")
+    scenes = tmp_path / "scenes"
+    assert main(["generate", "-n", "1", "-o", str(scenes), "-q"]) == 0
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert main(["extract", "--dataset", "generated", str(scenes), "-o", str(f / "out"), "-q"]) == 1
+    assert "PSL460" in capsys.readouterr().err

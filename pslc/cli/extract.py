@@ -54,6 +54,11 @@ def command(dataset, path, output, segmentation, corruption, severity, seed, fro
     if (corruption is None) != (severity is None):
         raise ConfigError(Diagnostic("PSL610", "--corruption and --severity go together",
                                      help="e.g. --corruption fog --severity 3"))
+    from pslc.outputs import check_creatable
+
+    for folder in (output, overlay):
+        if folder is not None:
+            check_creatable(folder, "output folder")  # before any frame: PSL460 under a file or read-only
     cfg = load_config(config)
     options = {"classmap": classmap} if dataset == "generic" and classmap else {}
     source = open_source(dataset, path, **options)

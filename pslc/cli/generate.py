@@ -32,6 +32,9 @@ def command(count, seed, output, size, config, force, quiet):
         cfg = GeneratorConfig.model_validate({**cfg.model_dump(), "height": size[0],
                                               "width": size[1]})
     check_outdir(output, force)
+    from pslc.outputs import check_creatable
+
+    check_creatable(output, "output folder")  # under a file or in a read-only folder: PSL460
     frames = (generate_scene(seed, i, cfg) for i in
               progress(range(count), desc="generate", unit="scene", disable=quiet))
     write_scenes(frames, output, seed=seed, config=cfg, force=force)

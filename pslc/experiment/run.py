@@ -86,6 +86,9 @@ def check_output(path: Path, force: bool) -> None:
                          "output", path=str(path),
             help="choose another directory (or an earlier `pslc experiment` output), or pass "
                  "--force to write into it"))
+    from pslc.outputs import check_creatable
+
+    check_creatable(path, "output folder")  # under a file or in a read-only folder: PSL460
 
 
 # ------------------------------------------------------------------ progress ----
