@@ -280,3 +280,22 @@ def test_an_image_over_opencvs_pixel_limit_is_a_diagnostic(tmp_path):
         read_image(path)
     d = e.value.diagnostics[0]
     assert d.code == "PSL601" and "more pixels than OpenCV reads" in d.message
+
+
+@pytest.mark.parametrize("text,suffix,needle", [
+    ('{"predicates": {"Knows/99999999999999999999": {"targets": ["x"]}}}', ".json", "from 1 to 1000"),
+    ('{"predicates": {"Knows/2": {}, "Knows/2": {"targets": ["x"]}}}', ".json", "duplicate key"),
+    ("predicates:\n  KNOWS:\n    arity: 5000\n", ".yaml", "1000"),
+    ("predicates:\n  KNOWS: {arity: 2}\n  KNOWS: {arity: 3}\n", ".yaml", "duplicate key"),
+])
+def test_schema_files_are_read_strictly(tmp_path, capsys, text, suffix, needle):
+    from pslc.cli import main
+
+    schema = tmp_path / f"s{suffix}"
+    schema.write_text(text)
+    rules = tmp_path / "r.psl"
+    rules.write_text("1.0: Knows(A, B) >> Knows(B, A) ^2\n")
+    assert main(["lint", "--schema", str(schema), str(rules)]) == 1
+    cap = capsys.readouterr()
+    text = cap.out + cap.err
+    assert needle in text and "internal error" not in text

@@ -14,7 +14,6 @@ Schema file (``<rules>.schema.toml`` or ``schema.toml`` in the same folder)::
 
 from __future__ import annotations
 
-import json
 import re
 import tomllib
 from pathlib import Path
@@ -31,7 +30,7 @@ class PredicateDecl(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: str = Field(pattern=r"^\w+$")
-    arity: int | None = Field(default=None, ge=1)
+    arity: int | None = Field(default=None, ge=1, le=1000)
     args: list[str] | None = None
     open: bool | None = None
     domains: dict[str, list[str]] = Field(default_factory=dict)
@@ -117,12 +116,15 @@ def load_schema_file(path: Path) -> Schema:
 def _load_json_or_yaml(path: Path, text: str):
     import yaml
 
+    from pslc.data.structured import StructuredError, load_yaml, loads_json
+
     try:
         if path.suffix.lower() == ".json":
-            return json.loads(text)
-        return yaml.safe_load(text)
-    except json.JSONDecodeError as e:
-        raise _error(path, f"invalid JSON: {e.msg}", line=e.lineno)
+            return loads_json(text)
+        return load_yaml(text)
+    except StructuredError as e:  # duplicate keys, deep nesting, unreadable numbers
+        raise _error(path, f"invalid {'JSON' if path.suffix.lower() == '.json' else 'YAML'}: {e.msg}",
+                     line=e.line)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         raise _error(path, f"invalid YAML: {getattr(e, 'problem', e)}",
@@ -130,6 +132,13 @@ def _load_json_or_yaml(path: Path, text: str):
 
 
 _NAME_ARITY = re.compile(r"^(\w+)/(\d+)$")
+
+
+def _check_arity(path, key, arity) -> None:
+    if isinstance(arity, bool) or not isinstance(arity, int) or not 1 <= arity <= 1000:
+        shown = str(key)[:60]
+        raise _error(path, f"predicate `{shown}`: arity must be an integer from 1 to 1000",
+                     help="write it as `Name/2`")
 
 
 def schema_from_runtime_config(raw: dict, path: Path | str) -> Schema:
@@ -147,6 +156,7 @@ def schema_from_runtime_config(raw: dict, path: Path | str) -> Schema:
             arity = len(body["types"])
         if arity is None:
             raise _error(path, f"predicate `{key}` has no arity", help="write it as `Name/2` or give `arity`")
+        _check_arity(path, key, arity)
         targets = body.get("targets")
         is_open = bool(targets) or bool(body.get("force-open", False))
         preds[name.upper()] = PredicateDecl(name=name, arity=int(arity), open=is_open)
@@ -170,6 +180,7 @@ def schema_from_data_file(raw: dict, path: Path | str) -> Schema:
             name, arity = str(key), len(types)
         else:
             raise _error(path, f"predicate `{key}` has no arity", help="write it as `Name/2: open`")
+        _check_arity(path, key, arity)
         if "open" not in props and "closed" not in props:
             raise _error(path, f"predicate `{key}` must be declared `open` or `closed`")
         preds[name.upper()] = PredicateDecl(name=name, arity=arity, open="open" in props)
