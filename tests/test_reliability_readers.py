@@ -299,3 +299,16 @@ def test_schema_files_are_read_strictly(tmp_path, capsys, text, suffix, needle):
     cap = capsys.readouterr()
     text = cap.out + cap.err
     assert needle in text and "internal error" not in text
+
+
+@pytest.mark.parametrize("command", ["experiment", "generate"])
+def test_experiment_and_scene_configs_reject_duplicate_keys(tmp_path, capsys, command):
+    from pslc.cli import main
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("seed: 1\nseed: 2\n" if command == "generate" else "name: a\nname: b\n")
+    args = (["experiment", str(cfg), "--print-config"] if command == "experiment"
+            else ["generate", "-n", "1", "--config", str(cfg), "-o", str(tmp_path / "g")])
+    assert main(args) == 1
+    err = capsys.readouterr().err
+    assert "duplicate key" in err and "internal error" not in err

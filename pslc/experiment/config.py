@@ -398,8 +398,12 @@ def load_config(path: str | Path | None = None, quick: bool = False) -> Experime
         raise _error(f"cannot read configuration: {e.strerror or e}", str(p)) from None
     import yaml
 
+    from pslc.data.structured import StructuredError, load_yaml
+
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml(text)  # strict: duplicate keys, deep nesting are errors too
+    except StructuredError as e:
+        raise _error(f"configuration is not valid YAML (line {e.line}): {e.msg}", str(p)) from None
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark is not None else ""

@@ -7,7 +7,6 @@ unknown keys are errors (PSL607).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Literal
 
@@ -171,14 +170,14 @@ def load_config(path: str | Path | None, model: type[BaseModel] = SceneConfig) -
     except OSError as e:
         raise ConfigError(Diagnostic("PSL607", f"cannot read configuration: {e.strerror}",
                                      path=str(p))) from None
-    try:
-        if p.suffix.lower() == ".json":
-            data = json.loads(text) if text.strip() else {}
-        else:
-            import yaml
+    from pslc.data.structured import load_yaml, loads_json
 
-            data = yaml.safe_load(text) or {}
-    except Exception as e:  # noqa: BLE001 - yaml.YAMLError, json.JSONDecodeError
+    try:  # strict: duplicate keys, deep nesting and unreadable numbers are errors too
+        if p.suffix.lower() == ".json":
+            data = loads_json(text) if text.strip() else {}
+        else:
+            data = load_yaml(text) or {}
+    except Exception as e:  # noqa: BLE001 - yaml.YAMLError, StructuredError
         raise ConfigError(Diagnostic("PSL607", f"configuration does not parse: {e}",
                                      path=str(p))) from None
     if not isinstance(data, dict):
