@@ -312,3 +312,13 @@ def test_experiment_and_scene_configs_reject_duplicate_keys(tmp_path, capsys, co
     assert main(args) == 1
     err = capsys.readouterr().err
     assert "duplicate key" in err and "internal error" not in err
+
+
+def test_a_100k_digit_value_and_a_100k_byte_constant():
+    long_value = b"a\tb\t" + b"9" * 100_000 + b"\n" + b"c\td\t0.5\n"
+    table = parse_table(long_value, "k.tsv", 2, "observations")
+    assert [d.code for d in table.diagnostics] == ["PSL409"] and len(table) == 1
+    long_constant = b"x" * 100_000 + b"\ty\t1\nz\tw\t0\n"
+    table = parse_table(long_constant, "k.tsv", 2, "observations")
+    assert not table.diagnostics
+    assert table.columns[0][0].decode() == "x" * 100_000 and table.columns[0][1] == b"z"
