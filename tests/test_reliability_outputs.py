@@ -359,3 +359,17 @@ def test_extract_under_a_file_fails_before_any_frame(tmp_path, capsys):
     f.write_text("x")
     assert main(["extract", "--dataset", "generated", str(scenes), "-o", str(f / "out"), "-q"]) == 1
     assert "PSL460" in capsys.readouterr().err
+
+
+@pytest.mark.vision
+def test_a_saved_checkpoint_gets_the_umask_mode(tmp_path):
+    pytest.importorskip("torch")
+    from pslc.vision.checkpoint import save_checkpoint
+    from pslc.vision.erfnet import ERFNet
+
+    old = os.umask(0o022)
+    try:
+        path = save_checkpoint(tmp_path / "net.pt", ERFNet(3, width=0.25), ["a", "b", "c"], (32, 64))
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o644

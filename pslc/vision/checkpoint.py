@@ -120,6 +120,9 @@ def save_checkpoint(
             torch.save(payload, fh)
             fh.flush()
             os.fsync(fh.fileno())
+        from pslc.outputs import current_umask
+
+        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp's 0600 would hide it from the group
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
