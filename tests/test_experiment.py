@@ -399,17 +399,23 @@ def test_resume_recomputes_damaged_entries_with_a_note(quick, tmp_path):
 
     run = tmp_path / "run"
     shutil.copytree(quick, run)
+    assert main(["experiment", "--quick", "-q", "-o", str(run), "--resume"]) == 0  # this config's keys
     before = (run / "scores.csv").read_bytes()
     cache = run / "cache"
-    mapj = next(cache.glob("infer-clean-*/map.json"))
+    used = {s["stage"]: s["key"] for s in json.loads((run / "experiment.json").read_text())["stages"]}
+
+    def entry(stage: str, name: str) -> Path:
+        return cache / f"{stage}-{used[stage]}" / name
+
+    mapj = entry("infer-clean", "map.json")
     doc = json.loads(mapj.read_text())
     first = next(iter(doc))
     doc[first] = {k: 0.5 for k in doc[first]}               # an edited number
     mapj.write_text(json.dumps(doc))
-    objs = next(cache.glob("predict-fog-1-*/objects.json"))
+    objs = entry("predict-fog-1", "objects.json")
     recs = json.loads(objs.read_text())
     objs.write_text(json.dumps(recs + [{"image": "x", "object": "o", "network_ped": float("nan")}]))  # a NaN
-    conf = next(cache.glob("predict-snow-2-*/confusion.npy"))
+    conf = entry("predict-snow-2", "confusion.npy")
     conf.write_bytes(conf.read_bytes()[:40])                 # truncated
     assert main(["experiment", "--quick", "-q", "-o", str(run), "--resume"]) == 0
     marker = json.loads((run / "experiment.json").read_text())
