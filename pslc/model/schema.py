@@ -116,15 +116,17 @@ def load_schema_file(path: Path) -> Schema:
 def _load_json_or_yaml(path: Path, text: str):
     import yaml
 
-    from pslc.data.structured import StructuredError, load_yaml, loads_json
+    from pslc.data.config import LenientJSONError, loads_lenient_json
+    from pslc.data.structured import StructuredError, load_yaml
 
     try:
-        if path.suffix.lower() == ".json":
-            return loads_json(text)
+        if path.suffix.lower() == ".json":  # the reference's lenient JSON: comments, trailing commas
+            return loads_lenient_json(text)  # duplicate keys, deep nesting, huge numbers: errors
         return load_yaml(text)
-    except StructuredError as e:  # duplicate keys, deep nesting, unreadable numbers
-        raise _error(path, f"invalid {'JSON' if path.suffix.lower() == '.json' else 'YAML'}: {e.msg}",
-                     line=e.line)
+    except LenientJSONError as e:
+        raise _error(path, f"invalid JSON: {e.msg}", line=e.line)
+    except StructuredError as e:  # YAML: duplicate keys, deep nesting, unreadable numbers
+        raise _error(path, f"invalid YAML: {e.msg}", line=e.line)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         raise _error(path, f"invalid YAML: {getattr(e, 'problem', e)}",
