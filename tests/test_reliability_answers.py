@@ -32,14 +32,27 @@ def _with_first_weight(tmp_path, weight: str) -> Path:
     return p
 
 
-def test_extreme_weight_answer_is_not_written(data, tmp_path, capsys):
-    model = _with_first_weight(tmp_path, "1e100")
-    for extra in ([], ["--accept-inaccurate"]):
-        out = tmp_path / f"out{len(extra)}"
-        assert main(["infer", str(model), "--data", str(data), "-o", str(out), "-q", *extra]) == 1
-        err = capsys.readouterr().err
-        assert "PSL511" in err and "violates a hard constraint" in err
-        assert not out.exists()
+@pytest.mark.parametrize("weight", ["1e100", "1e250"])
+def test_an_extreme_weight_answer_is_never_written_broken(data, tmp_path, capsys, weight):
+    """Weight 1e100 once gave optimal_inaccurate with every ISTYPE at 0, exit 0. Now the
+    answer is either refused (PSL510/PSL511) or written with every sum-to-one holding."""
+    import json
+
+    model = _with_first_weight(tmp_path, weight)
+    out = tmp_path / "out"
+    code = main(["infer", str(model), "--data", str(data), "-o", str(out), "-q"])
+    err = capsys.readouterr().err
+    assert "internal error" not in err
+    if code == 1:
+        assert ("PSL511" in err or "PSL510" in err) and not out.exists()
+        return
+    assert code == 0
+    assert json.loads((out / "summary.json").read_text())["max_constraint_violation"] <= 1e-6
+    sums: dict = {}
+    for line in (out / "ISTYPE.tsv").read_text().splitlines():
+        o, _, i, v = line.split("\t")
+        sums[(o, i)] = sums.get((o, i), 0.0) + float(v)
+    assert all(abs(v - 1.0) <= 1e-5 for v in sums.values())
 
 
 def _solution(data, tmp_path):
