@@ -277,10 +277,26 @@ def test_keyboard_interrupt_exits_130(capsys):
     assert "interrupted" in capsys.readouterr().err
 
 
+def _wait_reading_stdin(proc, limit: float = 120.0) -> None:
+    """Until the process sits in read(0, ...) (x86-64 syscall 0 on fd 0), or ``limit``."""
+    deadline = time.monotonic() + limit
+    path = Path(f"/proc/{proc.pid}/syscall")
+    while time.monotonic() < deadline:
+        try:
+            if path.read_text().split()[:2] == ["0", "0x0"]:
+                time.sleep(0.2)
+                return
+        except OSError:
+            if not Path("/proc").is_dir():  # pragma: no cover - not Linux
+                time.sleep(5)
+                return
+        time.sleep(0.1)
+
+
 def test_ctrl_c_in_a_real_process_exits_130():
     proc = subprocess.Popen([sys.executable, "-m", "pslc", "fmt", "-"], stdin=subprocess.PIPE,
                             stderr=subprocess.PIPE, stdout=subprocess.PIPE)
-    time.sleep(1.5)  # started and blocked reading stdin
+    _wait_reading_stdin(proc)  # started (imports done) and blocked reading stdin
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
