@@ -10,9 +10,11 @@ from pathlib import Path
 import click
 
 from pslc.cli._inputs import load_inputs, stage, write_atomic, write_json
+from pslc.cli._params import Finite
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic, Severity, render
 from pslc.errors import ConfigError
+from pslc.outputs import check_creatable, make_parents
 
 METHOD_CHOICES = ["bilevel-mse", "bilevel-bce", "mle", "mple", "perceptron"]
 
@@ -79,7 +81,7 @@ def learned_text(model, weights) -> str:
                 want = None if np.isnan(w) else float(format_weight(w))
                 ok &= (r2.weight is None) == (r.weight is None) and (
                     want is None or abs(r2.weight - want) <= 1e-12 * max(1.0, want))
-    except Exception:  # noqa: BLE001 - any failure means the check failed
+    except Exception:
         ok = False
     if not ok:
         raise ConfigError(Diagnostic("PSL714", "the rule file with the learned weights does not read back "
@@ -130,16 +132,19 @@ def _weights_changed(result) -> str:
 @click.option("--method", type=click.Choice(METHOD_CHOICES), default="bilevel-mse", show_default=True,
               help="bilevel-mse/-bce: fit the MAP state to the truth (implicit gradients); mle: the "
                    "reference 2.x MaxLikelihoodMPE; mple: pseudo-likelihood; perceptron: the 3.x default")
-@click.option("--steps", type=int, default=None, help="most learning steps (default: the method's)")
-@click.option("--step-size", type=float, default=None, help="base step size (default: the method's)")
-@click.option("--l2", type=float, default=0.0, show_default=True, help="L2 regularisation")
+@click.option("--steps", type=click.IntRange(min=1), default=None,
+              help="most learning steps (default: the method's)")
+@click.option("--step-size", type=Finite(min=0, min_open=True), default=None,
+              help="base step size (default: the method's)")
+@click.option("--l2", type=Finite(min=0), default=0.0, show_default=True, help="L2 regularisation")
 @click.option("--seed", type=int, default=0, show_default=True, help="random seed (learning is deterministic)")
 @click.option("--solver", "map_solver", type=click.Choice(["auto", "fast", "clarabel"]), default="auto",
               show_default=True, help="MAP solver during learning")
 @click.option("--report", "report_path", default=None, help="write the weights and the losses as JSON")
 @click.option("--category", default=None, help="also report the training categorical accuracy over PRED:ARG")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, time_limit, tolerance,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical,
+            max_ground_rules, max_memory, time_limit, tolerance,
             output, in_place, force, method, steps, step_size, l2, seed, map_solver, report_path, category, quiet):
     """Learn the weights of MODEL's rules from the truth in DATA.
 
@@ -153,6 +158,9 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
 
     t_start = time.perf_counter()
     out = check_output(model, output, in_place, force)
+    for p in (out, Path(report_path) if report_path else None):
+        if p is not None:
+            check_creatable(p)  # before learning: a folder that is a file, or read-only, is PSL460
     cfg = LearnConfig(method=method, steps=steps, step_size=step_size, l2=l2, seed=seed, solver=map_solver)
     stage(quiet, f"loading {model}" + (f" and {data}" if data else ""))
     inputs = load_inputs(model, data, schema, split="learn", duplicates=duplicates)
@@ -161,7 +169,9 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
             click.echo(render([d], "concise"), err=True)
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
-                                    database=inputs.dataset.infer, tolerance=tolerance, time_limit=time_limit)
+                                    database=inputs.dataset.infer, tolerance=tolerance, time_limit=time_limit,
+                                    accept_inaccurate=accept_inaccurate, canonical=canonical,
+                                    max_memory=max_memory)
     prog = compiled.program
     stage(quiet, f"learning ({method}): {prog.n_atoms:,} atoms, {prog.n_potentials:,} potentials, "
                  f"{prog.n_constraints:,} constraints")
@@ -169,8 +179,13 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     for d in result.notes:
         if not quiet:
             click.echo(render([d], "concise"), err=True)
+    from pslc.learn.sanity import diverged_weights
+
+    bad = diverged_weights(inputs.model, result.weights, step_size)
+    if bad is not None:
+        raise ConfigError(bad)
     text = learned_text(inputs.model, result.weights)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    make_parents(out, lambda t: click.echo(t, err=True))  # says which folders it made
     write_atomic(out, text)
     timings = {"load_s": inputs.timings["load_s"], "ground_s": compiled.timings["ground_s"],
                "compile_s": compiled.timings["compile_s"], "learn_s": result.seconds}
@@ -185,7 +200,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     doc = report(inputs.model, result, **extra)
     if report_path:
         rp = Path(report_path)
-        rp.parent.mkdir(parents=True, exist_ok=True)
+        make_parents(rp, lambda t: click.echo(t, err=True))  # says which folders it made
         write_json(rp, doc)
     click.echo(format_table(inputs.model, result))
     n_disc = int(result.discarded().sum())
