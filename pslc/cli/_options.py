@@ -28,7 +28,8 @@ def missing_targets_option():
 
 
 def max_ground_rules_option():
-    return click.option("--max-ground-rules", type=int, default=DEFAULT_MAX_GROUND_RULES, show_default=True,
+    return click.option("--max-ground-rules", type=click.IntRange(min=1), default=DEFAULT_MAX_GROUND_RULES,
+                        show_default=True,
                         help="refuse a rule estimated to ground to more than this")
 
 

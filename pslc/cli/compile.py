@@ -10,6 +10,7 @@ from pslc.cli._inputs import stage
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic
 from pslc.errors import ConfigError
+from pslc.outputs import check_creatable, make_parents
 
 
 @click.command("compile")
@@ -21,7 +22,8 @@ from pslc.errors import ConfigError
 @click.option("-o", "--output", "output", required=True, help="output file")
 @click.option("--force", is_flag=True, help="overwrite an existing output file")
 @click.option("-q", "--quiet", is_flag=True)
-def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, time_limit, tolerance,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical,
+            max_ground_rules, max_memory, time_limit, tolerance,
             fmt, output, force, quiet):
     """Compile MODEL over DATA into the convex program Clarabel solves.
 
@@ -36,13 +38,16 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
         if t.exists() and not force:
             raise ConfigError(Diagnostic("PSL402", f"`{t}` exists", path=str(t),
                                          help="choose another name, or pass --force to overwrite it"))
+        check_creatable(t)  # before any work: a folder that is a file, or read-only, is PSL460
     from pslc.pipeline import load_inputs
 
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
-                                    tolerance=tolerance, time_limit=time_limit)
+                                    tolerance=tolerance, time_limit=time_limit,
+                                    accept_inaccurate=accept_inaccurate, canonical=canonical,
+                                    max_memory=max_memory)
     args = (compiled.program, compiled.conic, compiled.inverse)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    make_parents(out, lambda t: click.echo(t, err=True))  # says which folders it made
     if fmt == "npz":
         export.write_npz(out, *args)
         if out.suffix != ".npz":  # numpy appends .npz

@@ -16,14 +16,23 @@ from pslc.cli._options import (
     missing_targets_option,
     schema_option,
 )
+from pslc.cli._params import Finite, Size
+from pslc.outputs import output_folder
 
 
 def solver_options(f):
-    f = click.option("--tolerance", type=click.FloatRange(min=1e-14, max=1e-2), default=1e-8, show_default=True,
+    f = click.option("--tolerance", type=Finite(min=1e-14, max=1e-2), default=1e-8, show_default=True,
                      help="the solver's gap and feasibility tolerance")(f)
-    f = click.option("--time-limit", type=click.FloatRange(min=0, min_open=True), default=None,
+    f = click.option("--time-limit", type=Finite(min=0, min_open=True), default=None,
                      help="seconds the solver may take (per block when solving blocks)")(f)
+    f = click.option("--max-memory", type=Size(), default=None,
+                     help="memory grounding may use, e.g. 4G (default: what is available)")(f)
     f = max_ground_rules_option()(f)
+    f = click.option("--canonical", type=click.Choice(["on", "off"]), default="on", show_default=True,
+                     help="on: the optimal point nearest ½ (independent of row order and blocks; a second "
+                          "solve); off: the first optimum the solver finds")(f)
+    f = click.option("--accept-inaccurate", is_flag=True,
+                     help="write an optimal_inaccurate answer (never one that breaks a hard constraint)")(f)
     f = blocks_option()(f)
     f = missing_targets_option()(f)
     f = duplicates_option()(f)
@@ -33,7 +42,9 @@ def solver_options(f):
 
 
 def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, database=None,
-                         tolerance: float = 1e-8, time_limit: float | None = None):
+                         tolerance: float = 1e-8, time_limit: float | None = None,
+                         accept_inaccurate: bool = False, canonical: str = "on",
+                         max_memory: int | None = None):
     from pslc.backend.clarabel_backend import SolverConfig
     from pslc.ground.grounder import GroundConfig
     from pslc.pipeline import compile as compile_program
@@ -41,9 +52,11 @@ def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, data
     db = database if database is not None else inputs.dataset.infer
     return compile_program(inputs.model, db,
                            ground_config=GroundConfig(max_ground_rules=max_ground_rules,
-                                                      missing_targets=missing_targets),
+                                                      missing_targets=missing_targets, max_memory=max_memory),
                            solver=SolverConfig(blocks=blocks, tol_gap_abs=tolerance, tol_gap_rel=tolerance,
-                                               tol_feas=tolerance, time_limit=time_limit or float("inf")))
+                                               tol_feas=tolerance, time_limit=time_limit or float("inf"),
+                                               accept_inaccurate=accept_inaccurate,
+                                               canonical=canonical == "on"))
 
 
 def summary(inputs, compiled, sol, timings: dict) -> dict:
@@ -69,6 +82,8 @@ def summary(inputs, compiled, sol, timings: dict) -> dict:
         "iterations": sol.iterations,
         "screening": {"rounds": sol.stats.get("rounds"), "hinges_solved": sol.stats.get("hinges_solved"),
                       "hinge_candidates": sol.stats.get("hinge_candidates")},
+        "canonical": {"on": compiled.solver.canonical,
+                      "blocks_failed": int(sol.stats.get("canonical_failed", 0))},
         "model": inputs.model_path,
         "data": inputs.data_path,
         "duplicates_dropped": [{"line": model.source.line_col(d.node.span.start)[0], "weight": d.weight,
@@ -104,7 +119,8 @@ def write_predictions(out: Path, sol) -> list[str]:
 @click.option("--eval", "evaluate", is_flag=True, help="compare with the truth in the data and report metrics")
 @click.option("--category", default=None, help="categorical accuracy over PRED:ARG (e.g. ISTYPE:1)")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
-def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, time_limit, tolerance,
+def command(model, data, schema, duplicates, missing_targets, blocks, accept_inaccurate, canonical,
+            max_ground_rules, max_memory, time_limit, tolerance,
             output, force, evaluate, category, quiet):
     """Infer the MAP state of MODEL over DATA and write it to OUTPUT.
 
@@ -119,14 +135,14 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
-                                    tolerance=tolerance, time_limit=time_limit)
+                                    tolerance=tolerance, time_limit=time_limit,
+                                    accept_inaccurate=accept_inaccurate, canonical=canonical,
+                                    max_memory=max_memory)
     prog = compiled.program
     stage(quiet, f"solving: {prog.n_atoms:,} atoms, {prog.n_potentials:,} potentials, "
                  f"{prog.n_constraints:,} constraints")
     sol = compiled.solve()
     t_write = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
-    write_predictions(out, sol)
     timings = {"load_s": inputs.timings["load_s"], "ground_s": compiled.timings["ground_s"],
                "compile_s": compiled.timings["compile_s"], "solve_s": compiled.timings["solve_s"]}
     doc = summary(inputs, compiled, sol, timings)
@@ -134,9 +150,14 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
         from pslc.learn.evaluate import evaluate_solution
 
         doc["metrics"] = evaluate_solution(sol, category=category)
-    timings["write_s"] = time.perf_counter() - t_write
-    timings["total_s"] = time.perf_counter() - t_start
-    write_json(out / "summary.json", doc)
+    with output_folder(out, note=lambda t: stage(quiet, t)) as dest:  # this run's whole output, swapped in
+        doc["files"] = write_predictions(dest, sol) + ["summary.json"]
+        timings["write_s"] = time.perf_counter() - t_write
+        timings["total_s"] = time.perf_counter() - t_start
+        write_json(dest / "summary.json", doc)
+    if doc["canonical"]["blocks_failed"]:
+        click.echo(f"warning: the canonical optimum's solve failed in {doc['canonical']['blocks_failed']} "
+                   "block(s); they keep the first optimum found", err=True)
     if not quiet:
         click.echo(f"{doc['status']}: objective {doc['objective']:.9g}, {doc['ground_rules']:,} ground rules, "
                    f"max constraint violation {doc['max_constraint_violation']:.1e}, "
