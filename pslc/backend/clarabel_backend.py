@@ -31,6 +31,9 @@ class SolverConfig(BaseModel):
                                     "or choose by size (auto)")
     threads: int = Field(default_factory=lambda: min(2, os.cpu_count() or 1), ge=1,
                          description="worker processes for independent blocks")
+    executor: str = Field("local", pattern="^(local|ray)$",
+                          description="where independent blocks are solved: forked local processes or Ray")
+    address: str | None = Field(None, description="the Ray cluster (None: RAY_ADDRESS or a new local one)")
     block_size: int = Field(6000, ge=1, description="merge independent blocks into solves of about "
                                                     "this many variables")
     iterative_refinement: bool = Field(

@@ -102,34 +102,24 @@ def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
                        hinge_duals, iters, rounds, h, spent)
 
 
-_SHARED: dict = {}
-
-
-def _solve_range(bounds: tuple[int, int]) -> list[BlockResult]:
-    blocks, config = _SHARED["blocks"], _SHARED["config"]
+def _solve_range(shared: tuple, bounds: tuple[int, int]) -> list[BlockResult]:
+    blocks, config = shared
     return [solve_block(blocks.terms(k), config) for k in range(*bounds)]
 
 
 def _solve_blocks(blocks: Blocks, config: SolverConfig) -> list[BlockResult]:
+    """The blocks' results in order, solved here or by the executor (pslc.executor): forked
+    workers inherit the blocks, Ray tasks read them from the object store; each task builds
+    its own sub-problems, so only index ranges and results travel."""
     workers = min(config.threads, blocks.n)
-    if workers > 1:
-        import multiprocessing as mp
-
-        if "fork" not in mp.get_all_start_methods():  # Windows: one process
-            workers = 1
-    if workers <= 1:
+    if config.executor == "local" and workers <= 1:
         return [solve_block(blocks.terms(k), config) for k in range(blocks.n)]
+    from pslc.executor import Executor, run_map
 
-    # forked workers inherit the blocks and build their own sub-problems;
-    # only index ranges and results travel
-    _SHARED.update(blocks=blocks, config=config)
-    edges = np.linspace(0, blocks.n, 4 * workers + 1).astype(int)
+    edges = np.linspace(0, blocks.n, 4 * max(workers, 1) + 1).astype(int)
     ranges = [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
-    try:
-        with mp.get_context("fork").Pool(workers) as pool:
-            return [r for chunk in pool.map(_solve_range, ranges) for r in chunk]
-    finally:
-        _SHARED.clear()
+    ex = Executor(config.executor, workers=workers, address=config.address)
+    return [r for chunk in run_map(_solve_range, ranges, (blocks, config), ex) for r in chunk]
 
 
 def solve_program(prog: GroundProgram, inv: InverseData, weights: np.ndarray,

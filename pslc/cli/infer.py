@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from pslc.cli._inputs import load_inputs, prepare_output_dir, stage, write_atomic, write_json
+from pslc.cli._scale import executor_from, executor_options, run_stream, stream_options
 
 
 def solver_options(f):
@@ -29,18 +30,26 @@ def solver_options(f):
     return f
 
 
-def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, database=None,
-                         tolerance: float = 1e-8, time_limit: float | None = None):
+def configs_from_options(max_ground_rules, blocks, missing_targets, tolerance: float = 1e-8,
+                         time_limit: float | None = None, executor: str = "local", address: str | None = None):
+    """(GroundConfig, SolverConfig) of the command-line options."""
     from pslc.backend.clarabel_backend import SolverConfig
     from pslc.ground.grounder import GroundConfig
+
+    return (GroundConfig(max_ground_rules=max_ground_rules, missing_targets=missing_targets),
+            SolverConfig(blocks=blocks, tol_gap_abs=tolerance, tol_gap_rel=tolerance, tol_feas=tolerance,
+                         time_limit=time_limit or float("inf"), executor=executor, address=address))
+
+
+def compile_from_options(inputs, max_ground_rules, blocks, missing_targets, database=None,
+                         tolerance: float = 1e-8, time_limit: float | None = None, executor: str = "local",
+                         address: str | None = None):
     from pslc.pipeline import compile as compile_program
 
     db = database if database is not None else inputs.dataset.infer
-    return compile_program(inputs.model, db,
-                           ground_config=GroundConfig(max_ground_rules=max_ground_rules,
-                                                      missing_targets=missing_targets),
-                           solver=SolverConfig(blocks=blocks, tol_gap_abs=tolerance, tol_gap_rel=tolerance,
-                                               tol_feas=tolerance, time_limit=time_limit or float("inf")))
+    ground, solver = configs_from_options(max_ground_rules, blocks, missing_targets, tolerance, time_limit,
+                                          executor, address)
+    return compile_program(inputs.model, db, ground_config=ground, solver=solver)
 
 
 def summary(inputs, compiled, sol, timings: dict) -> dict:
@@ -98,20 +107,38 @@ def write_predictions(out: Path, sol) -> list[str]:
 @click.option("--eval", "evaluate", is_flag=True, help="compare with the truth in the data and report metrics")
 @click.option("--category", default=None, help="categorical accuracy over PRED:ARG (e.g. ISTYPE:1)")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
+@stream_options
+@executor_options
 def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, time_limit, tolerance,
-            output, force, evaluate, category, quiet):
+            output, force, evaluate, category, quiet, stream, partition_by, batch_mb, executor, address):
     """Infer the MAP state of MODEL over DATA and write it to OUTPUT.
 
     MODEL is a rule file with --data, or a PSL 2.4 runtime config (JSON/YAML)
     that names its rules. Writes OUTPUT/<PRED>.tsv and OUTPUT/summary.json.
     """
     t_start = time.perf_counter()
+    if stream:
+        from pslc.stream.run import STATE
+
+        resuming = (Path(output) / STATE / "manifest.json").exists()
+        out = Path(output) if resuming else prepare_output_dir(output, force, create=False)
+        ground, solver = configs_from_options(max_ground_rules, blocks, missing_targets, tolerance, time_limit)
+        doc = run_stream(model, data, schema, duplicates, out, partition_by=partition_by, batch_mb=batch_mb,
+                         ground_config=ground, solver=solver, quiet=quiet, evaluate=evaluate or category,
+                         executor=executor_from(executor, address, solver.threads))
+        doc["timings"]["total_s"] = time.perf_counter() - t_start
+        write_json(out / "summary.json", doc)
+        if not quiet:
+            click.echo(f"{doc['status']}: objective {doc['objective']:.9g}, {doc['ground_rules']:,} ground rules "
+                       f"in {doc['stream']['batches']} batches, max constraint violation "
+                       f"{doc['max_constraint_violation']:.1e}, {doc['timings']['total_s']:.2f} s -> {out}", err=True)
+        return
     out = prepare_output_dir(output, force, create=False)  # created once there is a result
     stage(quiet, f"loading {model}" + (f" and {data}" if data else ""))
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
-                                    tolerance=tolerance, time_limit=time_limit)
+                                    tolerance=tolerance, time_limit=time_limit, executor=executor, address=address)
     prog = compiled.program
     stage(quiet, f"solving: {prog.n_atoms:,} atoms, {prog.n_potentials:,} potentials, "
                  f"{prog.n_constraints:,} constraints")

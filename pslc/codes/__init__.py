@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 from pslc.diagnostics import Severity
 
-BANDS = ("syntax", "resolve", "lint", "audit", "data", "solver", "scene", "learn")
+BANDS = ("syntax", "resolve", "lint", "audit", "data", "scale", "solver", "scene", "learn")
 
 
 @dataclass(frozen=True)

@@ -400,9 +400,17 @@ def _arity_from_data(ps: PredicateSpec, reader: _Reader) -> int | None:
     return None
 
 
-def _load(spec: DataSpec, model, partition: str, max_errors: int) -> DataSet:
+def load_from_spec(spec: DataSpec, *, model: ir.Model | None = None, partition: str = "infer",
+                   max_errors: int = MAX_ERRORS, reader=None) -> DataSet:
+    """:func:`load_database` for a spec already read; ``reader`` (an object with
+    ``table(item, arity, part, predicate) -> Table``) serves the rows instead of the
+    files (streaming inference serves one batch of partitions at a time)."""
+    return _load(spec, model, partition, max_errors, reader)
+
+
+def _load(spec: DataSpec, model, partition: str, max_errors: int, reader=None) -> DataSet:
     diags: list[Diagnostic] = list(spec.diagnostics)
-    reader = _Reader(max_errors)
+    reader = reader if reader is not None else _Reader(max_errors)
     origin = str(spec.origin) if spec.origin else None
 
     # -- declarations against the model ------------------------------------------------------
@@ -575,5 +583,6 @@ __all__ = (
     "check_targets_cover",
     "format_atom",
     "load_database",
+    "load_from_spec",
     "missing_target_diagnostic",
 )

@@ -1,0 +1,313 @@
+"""Pass 1 of streaming inference: read every data source once, in chunks, check it,
+and spill its rows into buckets by the partition constant.
+
+A file is read ``chunk_bytes`` at a time (cut after a newline) and each chunk is
+parsed and checked by the same reader as a whole file (:func:`pslc.data.tsv.parse_table`)
+with the file's first row put in front of it, so that the column count the first row
+decides applies to every chunk; line numbers are those of the file. A row goes to
+bucket ``hash(constant) mod n_buckets`` (a hash of its bytes, the same for every
+file and run), stored as numpy arrays (``.npz``, read back without pickle). Memory is
+one chunk, whatever the file's size.
+
+Inline rows of a runtime config are read with the config (they are part of it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pslc.data.config import PARTS, DataSpec, Item
+from pslc.data.rows import table_from_rows
+from pslc.data.tsv import MAX_ERRORS, Table, parse_table, read_text_bytes
+from pslc.diagnostics import Diagnostic, Severity
+
+CHUNK_BYTES = 8 << 20
+_HIDDEN = re.compile(r"and (\d+) more error")
+# odd multipliers, one per 8-byte word of a constant: trailing zero words add nothing,
+# so a constant hashes the same in a column of any width
+_K = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9, 0xD6E8FEB86659FD93,
+               0xFF51AFD7ED558CCD, 0xC4CEB9FE1A85EC53, 0x27D4EB2F165667C5, 0x94D049BB133111EB],
+              dtype=np.uint64)
+
+
+def bucket_of(col: np.ndarray, n_buckets: int) -> np.ndarray:
+    """Bucket of each constant of a fixed-width bytes column (or any string column)."""
+    col = _as_bytes(col)
+    n, w = len(col), col.dtype.itemsize
+    k = max(1, (w + 7) // 8)
+    raw = np.zeros((n, 8 * k), dtype=np.uint8)
+    raw[:, :w] = np.ascontiguousarray(col).view(np.uint8).reshape(n, w)
+    words = raw.view("<u8").reshape(n, k)
+    h = np.zeros(n, dtype=np.uint64)
+    with np.errstate(over="ignore"):
+        for j in range(k):
+            h += words[:, j] * (_K[j % 8] + np.uint64(2 * (j // 8)))
+        h ^= h >> np.uint64(29)
+        h *= np.uint64(0xBF58476D1CE4E5B9)
+        h ^= h >> np.uint64(32)
+    return (h % np.uint64(n_buckets)).astype(np.int64)
+
+
+@dataclass
+class SourceRef:
+    """One data source of the spec, in the order the spill visits them."""
+
+    index: int
+    predicate: str
+    part: str
+    item: Item
+    position: int | None  # the partition argument; None: the rules do not use the predicate
+
+
+@dataclass
+class SpillResult:
+    n_buckets: int
+    sources: list[SourceRef]
+    arities: dict[str, int]
+    rows: int = 0
+    bytes_read: int = 0
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+
+    @property
+    def errors(self) -> list[Diagnostic]:
+        return [d for d in self.diagnostics if d.severity is Severity.ERROR]
+
+
+def sources_of(spec: DataSpec, positions: dict[str, int], split: str = "infer") -> list[SourceRef]:
+    out = []
+    for ps in spec.predicates.values():
+        for part in PARTS:
+            for it in ps.items(part, ("all", split)):
+                out.append(SourceRef(len(out), ps.name, part, it, positions.get(ps.name)))
+    return out
+
+
+def data_bytes(spec: DataSpec, split: str = "infer") -> int:
+    total = 0
+    for ref in sources_of(spec, {}, split):
+        if ref.item.path is not None:
+            try:
+                total += os.stat(ref.item.path).st_size
+            except OSError:
+                pass
+    return total
+
+
+# -- chunked reading ------------------------------------------------------------------------
+def _check_chunk(data: bytes, path: str, line0: int) -> Diagnostic | None:
+    """The checks :func:`read_text_bytes` makes on a whole file, on one chunk (lines offset)."""
+    nul = data.find(b"\x00")
+    if nul != -1:
+        return Diagnostic("PSL404", f"data file `{path}` is binary (it holds NUL bytes), not text", path=path,
+                          line=line0 + data.count(b"\n", 0, nul),
+                          help="data files are UTF-8 text, tab-separated; export the data as TSV")
+    if not data.isascii():
+        try:
+            data.decode("utf-8")
+        except UnicodeDecodeError as e:
+            line = line0 + data.count(b"\n", 0, e.start)
+            col = e.start - (data.rfind(b"\n", 0, e.start) + 1) + 1
+            return Diagnostic("PSL404", f"data file `{path}` is not valid UTF-8 (byte 0x{data[e.start]:02x})",
+                              path=path, line=line, column=col,
+                              help="re-save the file as UTF-8, e.g. `iconv -f latin1 -t utf-8 in.tsv > out.tsv`")
+    return None
+
+
+def _n_lines(data: bytes) -> int:
+    if b"\r" in data:
+        data = data.replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+    return data.count(b"\n")
+
+
+def read_chunks(path: str, chunk_bytes: int = CHUNK_BYTES) -> Iterator[tuple[bytes, int]]:
+    """(bytes, line number of its first line) of ``path``, each cut after a newline."""
+    line = 1
+    rest = b""
+    with open(path, "rb") as f:
+        first = True
+        while True:
+            block = f.read(chunk_bytes)
+            if not block:
+                break
+            data = rest + block
+            cut = data.rfind(b"\n") + 1
+            if cut == 0:  # no newline yet: keep reading
+                rest = data
+                continue
+            chunk, rest = data[:cut], data[cut:]
+            if first and chunk.startswith(b"\xef\xbb\xbf"):
+                chunk = chunk[3:]
+            first = False
+            yield chunk, line
+            line += _n_lines(chunk)
+    if rest:
+        if first and rest.startswith(b"\xef\xbb\xbf"):
+            rest = rest[3:]
+        yield rest, line
+
+
+def _first_row(chunk: bytes) -> bytes | None:
+    for raw in chunk.replace(b"\r\n", b"\n").replace(b"\r", b"\n").split(b"\n"):
+        s = raw.strip(bytes(range(33)))
+        if s:
+            return s
+    return None
+
+
+def _shift(d: Diagnostic, offset: int) -> Diagnostic:
+    return dataclasses.replace(d, line=d.line + offset) if d.line is not None else d
+
+
+def iter_tables(path: str, arity: int | None, part: str, predicate: str, max_errors: int = MAX_ERRORS,
+                chunk_bytes: int = CHUNK_BYTES) -> Iterator[Table]:
+    """The tables of ``path``'s chunks, with the file's line numbers and at most ``max_errors``
+    errors in all (then one PSL422 with the count)."""
+    try:
+        chunks = read_chunks(path, chunk_bytes)
+        first = next(chunks, None)
+    except OSError:
+        _, err = read_text_bytes(path)
+        yield Table.empty(path, arity or 0, [err] if err else [])
+        return
+    if first is None:  # an empty file: the whole-file reader's message
+        yield parse_table(b"", path, arity, part, predicate=predicate, max_errors=max_errors)
+        return
+    head, shown, hidden = None, 0, 0
+
+    def chunk_tables():
+        yield first
+        yield from chunks
+
+    for k, (data, line0) in enumerate(chunk_tables()):
+        bad = _check_chunk(data, path, line0)
+        if bad is not None:
+            yield Table.empty(path, arity or 0, [bad])
+            return
+        if head is None:
+            t = parse_table(data, path, arity, part, predicate=predicate, max_errors=max_errors)
+            head = _first_row(data)
+            arity = t.arity
+            offset = line0 - 1
+            diags = [_shift(d, offset) for d in t.diagnostics]
+        else:
+            t = parse_table(head + b"\n" + data, path, arity, part, predicate=predicate, max_errors=max_errors)
+            keep = t.lines != 1
+            offset = line0 - 2
+            diags = [_shift(d, offset) for d in t.diagnostics if d.line != 1]
+            t = Table(path, t.arity, [c[keep] for c in t.columns], None if t.values is None else t.values[keep],
+                      t.lines[keep], [], t.row_word)
+        out = []
+        for d in diags:
+            m = _HIDDEN.search(d.message) if d.code == "PSL422" else None
+            if m:
+                hidden += int(m.group(1))
+            elif d.severity is Severity.ERROR:
+                if shown < max_errors:
+                    out.append(d)
+                    shown += 1
+                else:
+                    hidden += 1
+            else:
+                out.append(d)
+        t.lines = (t.lines + offset).astype(np.int32)
+        t.diagnostics = out
+        yield t
+    if hidden:
+        yield Table.empty(path, arity or 0, [Diagnostic(
+            "PSL422", f"and {hidden} more error{'s' if hidden > 1 else ''} in this file "
+            f"(the first {max_errors} are shown)", path=path,
+            help="fix the errors above; they often share one cause")])
+
+
+# -- the spill ------------------------------------------------------------------------------
+def _tables(ref: SourceRef, arity: int | None, max_errors: int, chunk_bytes: int) -> Iterator[Table]:
+    it = ref.item
+    if it.path is not None:
+        yield from iter_tables(str(it.path), arity, ref.part, ref.predicate, max_errors, chunk_bytes)
+    elif it.rows is not None:
+        yield table_from_rows(it.rows, arity, ref.part, label=it.origin or "<config>", line=it.line,
+                              predicate=ref.predicate, inline=True, max_errors=max_errors)
+    else:
+        yield table_from_rows(it.obj, arity, ref.part, label=it.origin or "<python>", predicate=ref.predicate,
+                              max_errors=max_errors)
+
+
+def _as_bytes(col: np.ndarray) -> np.ndarray:
+    """A column as fixed-width UTF-8 bytes (what the file reader makes; saved without pickle)."""
+    if col.dtype.kind == "S":
+        return col
+    return np.char.encode(np.asarray(col, dtype=str), "utf-8")
+
+
+def _save(path: Path, t: Table, rows: np.ndarray) -> None:
+    arrays = {f"c{j}": _as_bytes(c[rows]) for j, c in enumerate(t.columns)}
+    arrays["lines"] = t.lines[rows]
+    if t.values is not None:
+        arrays["values"] = t.values[rows]
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as f:
+        np.savez(f, **arrays)
+    os.replace(tmp, path)
+
+
+def spill(spec: DataSpec, arities: dict[str, int], positions: dict[str, int], store: Path, n_buckets: int,
+          split: str = "infer", max_errors: int = MAX_ERRORS, chunk_bytes: int = CHUNK_BYTES) -> SpillResult:
+    """Read every source of ``spec`` once and write its rows to ``store/b<bucket>/``.
+
+    Sources of predicates the rules do not use are read only for their first chunk
+    (their arity, when nothing else gives it); the loader reports them.
+    """
+    store = Path(store)
+    for b in range(n_buckets):
+        (store / f"b{b:05d}").mkdir(parents=True, exist_ok=True)
+    refs = sources_of(spec, positions, split)
+    res = SpillResult(n_buckets, refs, dict(arities))
+    for ref in refs:
+        arity = res.arities.get(ref.predicate)
+        for k, t in enumerate(_tables(ref, arity, max_errors, chunk_bytes)):
+            res.diagnostics.extend(t.diagnostics)
+            if t.arity and ref.predicate not in res.arities:
+                res.arities[ref.predicate] = t.arity
+            if ref.position is None:
+                break  # an unused predicate: its first rows only
+            if not len(t) or t.arity <= ref.position:
+                continue
+            res.rows += len(t)
+            bucket = bucket_of(t.columns[ref.position], n_buckets)
+            order = np.argsort(bucket, kind="stable")
+            bounds = np.searchsorted(bucket[order], np.arange(n_buckets + 1))
+            for b in np.flatnonzero(np.diff(bounds)).tolist():
+                _save(store / f"b{b:05d}" / f"s{ref.index:05d}-{k:06d}.npz", t, order[bounds[b]:bounds[b + 1]])
+        if ref.item.path is not None:
+            try:
+                res.bytes_read += os.stat(ref.item.path).st_size
+            except OSError:
+                pass
+    return res
+
+
+def load_bucket(store: Path, bucket: int, ref: SourceRef, arity: int) -> Table:
+    """The rows of one source that fell in ``bucket``, in file order (an empty table if none)."""
+    files = sorted((Path(store) / f"b{bucket:05d}").glob(f"s{ref.index:05d}-*.npz"))
+    label = str(ref.item.path) if ref.item.path is not None else (ref.item.origin or "<config>")
+    word = "line" if ref.item.path is not None else "inline row"
+    if not files:
+        return Table.empty(label, arity, row_word=word)
+    cols: list[list[np.ndarray]] = [[] for _ in range(arity)]
+    lines, values = [], []
+    for f in files:
+        with np.load(f, allow_pickle=False) as z:
+            for j in range(arity):
+                cols[j].append(z[f"c{j}"])
+            lines.append(z["lines"])
+            if "values" in z.files:
+                values.append(z["values"])
+    cat = (lambda xs: xs[0]) if len(files) == 1 else np.concatenate
+    return Table(label, arity, [cat(c) for c in cols], cat(values) if values else None, cat(lines), [], word)

@@ -1,0 +1,271 @@
+"""Streaming inference (`pslc infer --stream`): partition detection, chunked reading,
+buckets, equality with the in-memory path, resuming, and errors."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pslc.cli import main
+from pslc.data.synthetic import generate_paper_data
+from pslc.data.tsv import parse_table
+from pslc.executor import Executor
+from pslc.model.load import model_from_text
+from pslc.stream import run as stream_run
+from pslc.stream.partition import detect
+from pslc.stream.spill import bucket_of, iter_tables
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = str(ROOT / "rules" / "street" / "paper.psl")
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    return generate_paper_data(tmp_path_factory.mktemp("d") / "12x6", 12, 6, seed=3)
+
+
+def read_tsv(path: Path) -> dict:
+    out = {}
+    for line in path.read_text().splitlines():
+        *args, v = line.split("\t")
+        out[tuple(args)] = float(v)
+    return out
+
+
+# -- partition detection -------------------------------------------------------------------
+def test_the_paper_model_is_partitioned_by_the_image():
+    from pslc.api import load
+
+    part, why = detect(load(PAPER))
+    assert part is not None, why
+    assert part.variable == "I" and set(part.positions.values()) == {2}
+    assert set(part.positions) == {"ISTYPE", "DISTANCE", "HASCOLOR", "INTERSECTIONUNDER", "INTERSECTIONBEHIND"}
+
+
+def test_a_rule_that_links_two_partitions_is_found():
+    m = model_from_text("1: Near(A, B, I) & T(B, I) >> T(A, I) ^2\n1: T(A, I) & Same(I, J) >> T(A, J) ^2\n")
+    part, why = detect(m)
+    assert part is None and "no variable is shared" in why
+    part, why = detect(m, "I")
+    assert part is None and why == "T on line 2 does not have I as an argument"
+
+
+def test_partition_by_names_the_variable_and_checks_it():
+    m2 = model_from_text("1: Link(A, B, G) & T(B, G) >> T(A, G) ^2\n1.0 * T(+A, G) = 1.0 .\n")
+    part, why = detect(m2, "G")
+    assert part is not None, why
+    assert part.positions == {"LINK": 2, "T": 1}
+    part, why = detect(m2, "B")
+    assert part is None and why == "T on line 1 does not have B as an argument"
+
+
+def test_a_summed_or_constant_argument_does_not_partition():
+    m = model_from_text("1: P(A, 'x') >> T(A, 'x') ^2\n")
+    part, why = detect(m)
+    assert part is not None and part.positions == {"P": 0, "T": 0}  # A, not the constant
+    m = model_from_text("1: P(A, I) >> T(A, I) ^2\n1.0 * T(+A, I) = 1.0 .\n1.0 * T(A, +I) <= 5 .\n")
+    assert detect(m)[0] is None
+
+
+# -- chunked reading ----------------------------------------------------------------------
+TEXT = "\ufeffa\tb\t0.5\n\nc\td\t1\r\nel\tfg\t0.25\n  h\ti\t0\t\n" + "".join(f"x{k}\ty{k % 7}\t0.{k}\n" for k in range(40))
+
+
+def _concat(tables):
+    cols = [np.concatenate([t.columns[j] for t in tables]) for j in range(2)]
+    return cols, np.concatenate([t.values for t in tables]), np.concatenate([t.lines for t in tables])
+
+
+@pytest.mark.parametrize("chunk", [16, 33, 100, 1 << 20])
+def test_chunks_read_as_the_whole_file(tmp_path, chunk):
+    p = tmp_path / "p_obs.tsv"
+    p.write_bytes(TEXT.encode())
+    whole = parse_table(TEXT.encode()[3:], str(p), 2, "observations")
+    tables = [t for t in iter_tables(str(p), 2, "observations", "P", chunk_bytes=chunk) if len(t)]
+    if chunk < len(TEXT):
+        assert len(tables) > 1
+    cols, vals, lines = _concat(tables)
+    for j in range(2):
+        assert [c.rstrip(b"\0") for c in cols[j].tolist()] == [c.rstrip(b"\0") for c in whole.columns[j].tolist()]
+    assert vals.tolist() == whole.values.tolist()
+    assert lines.tolist() == whole.lines.tolist()
+
+
+@pytest.mark.parametrize("chunk", [24, 1 << 20])
+def test_errors_in_later_chunks_have_the_files_line_numbers(tmp_path, chunk):
+    rows = [f"o{k}\timg{k}\t0.5" for k in range(30)]
+    rows[17] = "o17\timg17\t1.5"  # out of range
+    rows[25] = "o25 img25 0.5"  # spaces
+    rows[26] = "o26\timg26"  # no value column
+    p = tmp_path / "p_obs.tsv"
+    p.write_text("\n".join(rows) + "\n")
+    diags = [d for t in iter_tables(str(p), 2, "observations", "P", chunk_bytes=chunk) for d in t.diagnostics]
+    whole = parse_table(p.read_bytes(), str(p), 2, "observations").diagnostics
+    assert sorted((d.code, d.line) for d in diags) == sorted((d.code, d.line) for d in whole)
+    assert ("PSL409", 18) in [(d.code, d.line) for d in diags]
+
+
+def test_the_error_cap_counts_the_rest(tmp_path):
+    p = tmp_path / "p_obs.tsv"
+    p.write_text("a\tb\t0.5\n" + "".join(f"o{k}\ti\t7\n" for k in range(60)))
+    diags = [d for t in iter_tables(str(p), 2, "observations", "P", max_errors=5, chunk_bytes=64)
+             for d in t.diagnostics]
+    assert [d.code for d in diags].count("PSL409") == 5
+    more = [d for d in diags if d.code == "PSL422"]
+    assert len(more) == 1 and "and 55 more errors" in more[0].message
+
+
+def test_a_constant_falls_in_the_same_bucket_in_any_column_width():
+    a = np.array([b"img0001", b"img0002", b"x"], dtype="S8")
+    b = np.array([b"img0001", b"img0002", b"x", b"a-much-longer-constant"], dtype="S24")
+    assert bucket_of(a, 13).tolist() == bucket_of(b, 13)[:3].tolist()
+    assert bucket_of(np.array(["img0001", "img0002", "x"]), 13).tolist() == bucket_of(a, 13).tolist()
+    many = bucket_of(np.array([f"img{k:05d}".encode() for k in range(5000)]), 10)
+    assert np.bincount(many, minlength=10).min() > 400  # spread evenly
+
+
+# -- end to end ------------------------------------------------------------------------------
+def test_stream_equals_the_in_memory_path(data, tmp_path):
+    mem, st = tmp_path / "mem", tmp_path / "st"
+    assert main(["infer", PAPER, "--data", str(data), "-o", str(mem), "-q", "--tolerance", "1e-10"]) == 0
+    assert main(["infer", PAPER, "--data", str(data), "-o", str(st), "-q", "--tolerance", "1e-10",
+                 "--stream", "--batch-mb", "0.01"]) == 0
+    a, b = json.loads((mem / "summary.json").read_text()), json.loads((st / "summary.json").read_text())
+    assert b["stream"]["batches"] >= 3 and b["stream"]["partitions"] == 12 and b["stream"]["partitioned_by"] == "I"
+    assert abs(a["objective"] - b["objective"]) <= 1e-9 * abs(a["objective"])
+    for k in ("ground_rules", "atoms", "potentials", "constraints", "status"):
+        assert a[k] == b[k], k
+    assert [r["ground_rules"] for r in a["ground_rules_per_rule"]] == [r["ground_rules"] for r in b["ground_rules_per_rule"]]
+    va, vb = read_tsv(mem / "ISTYPE.tsv"), read_tsv(st / "ISTYPE.tsv")
+    assert va.keys() == vb.keys() and len(vb) == 12 * 6 * 3
+    per_object: dict = {}
+    for (o, _, i), v in vb.items():
+        per_object[o, i] = per_object.get((o, i), 0.0) + v
+    assert max(abs(s - 1) for s in per_object.values()) < 2e-6  # three values written to 6 decimals
+    assert not (st / stream_run.STATE).exists()  # the state is removed when done
+
+
+def test_stream_from_a_runtime_config_with_inline_rows(data, tmp_path):
+    cfg = {"rules": PAPER, "predicates": {
+        "INTERSECTIONUNDER/3": {"observations": [str(data / "intersectionunder_obs.tsv")]},
+        "INTERSECTIONBEHIND/3": {"observations": [str(data / "intersectionbehind_obs.tsv")]},
+        "DISTANCE/3": {"observations": [str(data / "distance_obs.tsv")]},
+        "HASCOLOR/3": {"observations": [["o00", "white", "img0000", "0.9"], ["o00", "blue", "img0000", "0.8"]]},
+        "ISTYPE/3": {"targets": [str(data / "istype_targets.tsv")]}}}
+    path = tmp_path / "cfg.json"
+    path.write_text(json.dumps(cfg))
+    mem, st = tmp_path / "mem", tmp_path / "st"
+    assert main(["infer", str(path), "-o", str(mem), "-q", "--tolerance", "1e-10"]) == 0
+    assert main(["infer", str(path), "-o", str(st), "-q", "--tolerance", "1e-10", "--stream", "--batch-mb", "0.01"]) == 0
+    a, b = json.loads((mem / "summary.json").read_text()), json.loads((st / "summary.json").read_text())
+    assert a["ground_rules"] == b["ground_rules"]
+    assert abs(a["objective"] - b["objective"]) <= 1e-9 * abs(a["objective"])
+
+
+def _stream(model, data, out, **kw):
+    from pslc.backend.clarabel_backend import SolverConfig
+    from pslc.stream.run import StreamConfig, stream_infer
+
+    part, _ = detect(model)
+    cfg = StreamConfig(batch_bytes=kw.pop("batch_bytes", 3000), executor=Executor(workers=1))
+    return stream_infer(model, data, out, part, solver=SolverConfig(tol_gap_abs=1e-10, tol_gap_rel=1e-10,
+                                                                    tol_feas=1e-10), config=cfg)
+
+
+def test_an_interrupted_run_resumes_where_it_stopped(data, tmp_path, monkeypatch):
+    from pslc.api import load
+
+    model = load(PAPER)
+    fresh = _stream(model, data, tmp_path / "fresh")
+    out = tmp_path / "run"
+    real, calls = stream_run.run_batch, []
+
+    def flaky(job, bucket):
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        calls.append(bucket)
+        return real(job, bucket)
+
+    monkeypatch.setattr(stream_run, "run_batch", flaky)
+    with pytest.raises(KeyboardInterrupt):
+        _stream(model, data, out)
+    assert (out / stream_run.STATE / "batches").exists() and not (out / "ISTYPE.tsv").exists()
+    assert len(list((out / stream_run.STATE / "batches").glob("*.json"))) == 3
+    monkeypatch.setattr(stream_run, "run_batch", real)
+    again = _stream(model, data, out)
+    assert again["stream"]["resumed_batches"] == 3
+    assert again["objective"] == pytest.approx(fresh["objective"], rel=1e-12)
+    assert read_tsv(out / "ISTYPE.tsv") == read_tsv(tmp_path / "fresh" / "ISTYPE.tsv")
+
+
+def test_changed_data_starts_over(data, tmp_path, monkeypatch):
+    import shutil
+
+    from pslc.api import load
+
+    model = load(PAPER)
+    mine = tmp_path / "data"
+    shutil.copytree(data, mine)
+    out = tmp_path / "run"
+    real = stream_run.run_batch
+    monkeypatch.setattr(stream_run, "run_batch", lambda job, b: (_ for _ in ()).throw(KeyboardInterrupt) if b == 2
+                        else real(job, b))
+    with pytest.raises(KeyboardInterrupt):
+        _stream(model, mine, out)
+    monkeypatch.setattr(stream_run, "run_batch", real)
+    rows = (mine / "hascolor_obs.tsv").read_text().splitlines()
+    (mine / "hascolor_obs.tsv").write_text("\n".join(rows[:-3]) + "\n")
+    again = _stream(model, mine, out)
+    assert again["stream"]["resumed_batches"] == 0
+
+
+def test_a_bad_row_stops_the_run_before_anything_is_solved(data, tmp_path, capsys):
+    import shutil
+
+    mine = tmp_path / "data"
+    shutil.copytree(data, mine)
+    lines = (mine / "distance_obs.tsv").read_text().splitlines()
+    lines[40] = lines[40].rsplit("\t", 1)[0] + "\t1.7"
+    (mine / "distance_obs.tsv").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out"
+    assert main(["infer", PAPER, "--data", str(mine), "-o", str(out), "-q", "--stream", "--batch-mb", "0.01"]) == 1
+    err = capsys.readouterr().err
+    assert "PSL409" in err and "distance_obs.tsv:41" in err
+    assert not (out / "ISTYPE.tsv").exists() and not (out / stream_run.STATE).exists()
+
+
+def test_a_conflict_inside_one_batch_is_reported_with_its_line(data, tmp_path, capsys):
+    import shutil
+
+    mine = tmp_path / "data"
+    shutil.copytree(data, mine)
+    lines = (mine / "hascolor_obs.tsv").read_text().splitlines()
+    first = lines[5].rsplit("\t", 1)[0]
+    lines.append(first + "\t0.0123")
+    (mine / "hascolor_obs.tsv").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out"
+    assert main(["infer", PAPER, "--data", str(mine), "-o", str(out), "-q", "--stream", "--batch-mb", "0.01"]) == 1
+    err = capsys.readouterr().err
+    assert "PSL410" in err and f"hascolor_obs.tsv:{len(lines)}" in err
+    assert not (out / "ISTYPE.tsv").exists()
+
+
+def test_stream_needs_a_partitioned_model(data, tmp_path, capsys):
+    rules = tmp_path / "cross.psl"
+    rules.write_text("1: DISTANCE(A, B, I) & ISTYPE(B, 'ped', J) >> ISTYPE(A, 'ped', I) ^2\n")
+    assert main(["infer", str(rules), "--data", str(data), "-o", str(tmp_path / "o"), "-q", "--stream"]) == 1
+    assert "PSL460" in capsys.readouterr().err
+    assert main(["infer", PAPER, "--data", str(data), "-o", str(tmp_path / "o"), "-q", "--stream",
+                 "--partition-by", "O"]) == 1
+    assert "PSL460" in capsys.readouterr().err
+    assert main(["infer", PAPER, "--data", str(data), "-o", str(tmp_path / "o"), "-q", "--stream", "--eval"]) == 1
+    assert "PSL461" in capsys.readouterr().err
+
+
+def test_stream_refuses_a_folder_with_other_files(data, tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("precious")
+    assert main(["infer", PAPER, "--data", str(data), "-o", str(out), "-q", "--stream"]) == 1
+    assert (out / "notes.txt").read_text() == "precious"
