@@ -96,16 +96,22 @@ def ray_module():
 def ray_connect(address: str | None = None):
     """Connect to (or start) a Ray cluster once per process; returns the ``ray`` module."""
     ray = ray_module()
-    if not ray.is_initialized():
-        addr = address or os.environ.get("RAY_ADDRESS") or None
-        try:
-            ray.init(address=addr, ignore_reinit_error=True, log_to_driver=False,
-                     include_dashboard=False, configure_logging=False)
-        except (ConnectionError, RuntimeError, ValueError) as e:
-            raise ConfigError(Diagnostic(
-                "PSL471", f"cannot connect to the Ray cluster at {addr or 'a new local cluster'}: {e}",
-                help="start it with `ray start --head` (then pass `--address HOST:6379` or set "
-                     "RAY_ADDRESS), or use `--executor local`")) from None
+    if ray.is_initialized():
+        return ray
+    addr = address or os.environ.get("RAY_ADDRESS") or None
+    kw: dict = {"log_to_driver": False, "configure_logging": False}
+    host = (addr or "").split("://")[-1].rsplit(":", 1)[0]
+    if addr is None:  # a new local cluster, on the loopback address
+        kw.update(include_dashboard=False, _node_ip_address="127.0.0.1")
+    elif host in ("127.0.0.1", "localhost"):
+        kw["_node_ip_address"] = "127.0.0.1"
+    try:
+        ray.init(address=addr, **kw)
+    except (ConnectionError, RuntimeError, ValueError) as e:
+        raise ConfigError(Diagnostic(
+            "PSL471", f"cannot connect to the Ray cluster at {addr or 'a new local cluster'}: {e}",
+            help="start it with `ray start --head` (then pass `--address HOST:6379` or set "
+                 "RAY_ADDRESS), or use `--executor local`")) from None
     return ray
 
 
@@ -120,18 +126,14 @@ def _ray_map(fn, items: list, shared, ex: Executor) -> Iterator:
     ray = ray_connect(ex.address)
     remote = _REMOTE.get("call")
     if remote is None:
-        remote = _REMOTE["call"] = ray.remote(num_cpus=1, max_retries=0)(_ray_call)
-    ref = ray.put(shared)
+        remote = _REMOTE["call"] = ray.remote(num_cpus=1, max_retries=0, scheduling_strategy="SPREAD")(_ray_call)
+    ref = ray.put(shared)  # once: every task reads it from the object store
     futures = [remote.remote(fn, ref, it) for it in items]
+    done = 0
     try:
         for f in futures:
             yield ray.get(f)
+            done += 1
     finally:
-        for f in futures:
-            ray.cancel(f, force=False) if not _done(ray, f) else None
-        del ref
-
-
-def _done(ray, f) -> bool:
-    ready, _ = ray.wait([f], timeout=0)
-    return bool(ready)
+        for f in futures[done:]:  # the caller stopped early (an error, Ctrl-C)
+            ray.cancel(f)

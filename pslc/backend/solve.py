@@ -112,7 +112,7 @@ def _solve_blocks(blocks: Blocks, config: SolverConfig) -> list[BlockResult]:
     workers inherit the blocks, Ray tasks read them from the object store; each task builds
     its own sub-problems, so only index ranges and results travel."""
     workers = min(config.threads, blocks.n)
-    if config.executor == "local" and workers <= 1:
+    if blocks.n <= 1 or (config.executor == "local" and workers <= 1):
         return [solve_block(blocks.terms(k), config) for k in range(blocks.n)]
     from pslc.executor import Executor, run_map
 

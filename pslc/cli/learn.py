@@ -10,6 +10,7 @@ from pathlib import Path
 import click
 
 from pslc.cli._inputs import load_inputs, stage, write_atomic, write_json
+from pslc.cli._scale import executor_options
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic, Severity, render
 from pslc.errors import ConfigError
@@ -120,8 +121,10 @@ def _progress(quiet: bool):
 @click.option("--report", "report_path", default=None, help="write the weights and the losses as JSON")
 @click.option("--category", default=None, help="also report the training categorical accuracy over PRED:ARG")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
+@executor_options
 def command(model, data, schema, duplicates, missing_targets, blocks, max_ground_rules, time_limit, tolerance,
-            output, in_place, force, method, steps, step_size, l2, seed, map_solver, report_path, category, quiet):
+            output, in_place, force, method, steps, step_size, l2, seed, map_solver, report_path, category, quiet,
+            executor, address):
     """Learn the weights of MODEL's rules from the truth in DATA.
 
     Writes LEARNED.psl: MODEL's text with only the weight tokens changed
@@ -142,7 +145,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
             click.echo(render([d], "concise"), err=True)
     stage(quiet, f"grounding {len(inputs.model.rules)} rules")
     compiled = compile_from_options(inputs, max_ground_rules, blocks, missing_targets,
-                                    database=inputs.dataset.infer, tolerance=tolerance, time_limit=time_limit)
+                                    database=inputs.dataset.infer, tolerance=tolerance, time_limit=time_limit,
+                                    executor=executor, address=address)
     prog = compiled.program
     stage(quiet, f"learning ({method}): {prog.n_atoms:,} atoms, {prog.n_potentials:,} potentials, "
                  f"{prog.n_constraints:,} constraints")

@@ -46,7 +46,7 @@ from pslc.stream.spill import CHUNK_BYTES, SourceRef, data_bytes, load_bucket, s
 
 STATE = ".pslc-stream"
 VERSION = 1
-BATCH_BYTES = 24 << 20  # input bytes per batch (about); see docs/scale.md
+BATCH_BYTES = 2 << 20  # input bytes per batch (about); see docs/scale.md
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ from pslc.data.rows import table_from_rows
 from pslc.data.tsv import MAX_ERRORS, Table, parse_table, read_text_bytes
 from pslc.diagnostics import Diagnostic, Severity
 
-CHUNK_BYTES = 8 << 20
+CHUNK_BYTES = 2 << 20
 _HIDDEN = re.compile(r"and (\d+) more error")
 # odd multipliers, one per 8-byte word of a constant: trailing zero words add nothing,
 # so a constant hashes the same in a column of any width
