@@ -12,7 +12,8 @@ Memory is the peak, sampled every 20 ms, of the whole process tree (the command 
 its worker processes) in two measures: the sum of RSS (counts pages the workers
 share with their parent once per process, an upper bound) and the sum of PSS
 (shared pages divided among the processes that share them: what the tree really
-holds). Rate = ground rules / end-to-end wall time (process start to files written).
+holds). Rate = ground rules / end-to-end wall time (process start to files written); CPU s = user +
+system time of the process and its workers (a figure that machine load changes less).
 The load average is printed before and after each run (the machine may be shared).
 It prints a markdown table, and with ``--plot PNG`` draws peak memory against images.
 Figures only; nothing is asserted.
@@ -108,7 +109,7 @@ def run_sampled(cmd: list[str]) -> dict:
     if os.waitstatus_to_exitcode(status) != 0:
         raise RuntimeError(f"{' '.join(cmd[-8:])} failed:\n{err[-3000:]}")
     return {"wall": wall, "rss": peak["rss"], "pss": peak["pss"], "procs": peak["procs"],
-            "maxrss_main": usage.ru_maxrss * 1024}
+            "maxrss": usage.ru_maxrss * 1024, "cpu": usage.ru_utime + usage.ru_stime}
 
 
 def bench(data: Path, out: Path, stream: bool, args) -> dict:
@@ -121,6 +122,7 @@ def bench(data: Path, out: Path, stream: bool, args) -> dict:
     r["load"] = (load0, os.getloadavg()[0])
     s = json.loads((out / "summary.json").read_text())
     r.update(ground_rules=s["ground_rules"], objective=s["objective"], rate=s["ground_rules"] / r["wall"],
+             cpu_rate=s["ground_rules"] / r["cpu"],
              batches=s.get("stream", {}).get("batches"), timings=s["timings"])
     return r
 
@@ -152,9 +154,10 @@ def main() -> None:
             print(json.dumps(row), file=sys.stderr, flush=True)
             shutil.rmtree(data, ignore_errors=True)
     mib = 2**20
-    print("| size | data MiB | ground rules | path | wall s | ground rules/s | peak PSS MiB (tree) | "
-          "peak RSS MiB (tree, sum) | processes | batches | load avg before/after | objective | rel. diff |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| size | data MiB | ground rules | path | wall s | ground rules/s (wall) | CPU s | ground rules per CPU s | "
+          "peak PSS MiB (tree) | peak RSS MiB (tree, sum) | processes | batches | load avg before/after | objective | "
+          "rel. diff |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         for path in ("memory", "stream"):
             if path not in r:
@@ -162,7 +165,7 @@ def main() -> None:
             m = r[path]
             diff = f"{r['objective_rel_diff']:.1e}" if "objective_rel_diff" in r and path == "stream" else ""
             print(f"| {r['size']} | {r['data_mb']:.1f} | {m['ground_rules']:,} | {path} | {m['wall']:.2f} | "
-                  f"{m['rate']:,.0f} | {m['pss'] / mib:.0f} | {m['rss'] / mib:.0f} | {m['procs']} | "
+                  f"{m['rate']:,.0f} | {m['cpu']:.2f} | {m['cpu_rate']:,.0f} | {m['pss'] / mib:.0f} | {m['rss'] / mib:.0f} | {m['procs']} | "
                   f"{m['batches'] or '-'} | {m['load'][0]:.1f} / {m['load'][1]:.1f} | {m['objective']:.10g} | {diff} |")
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
