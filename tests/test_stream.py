@@ -209,7 +209,7 @@ def test_changed_data_starts_over(data, tmp_path, monkeypatch):
     shutil.copytree(data, mine)
     out = tmp_path / "run"
     real = stream_run.run_batch
-    monkeypatch.setattr(stream_run, "run_batch", lambda job, b: (_ for _ in ()).throw(KeyboardInterrupt) if b == 2
+    monkeypatch.setattr(stream_run, "run_batch", lambda job, b: (_ for _ in ()).throw(KeyboardInterrupt) if b[0] == 2
                         else real(job, b))
     with pytest.raises(KeyboardInterrupt):
         _stream(model, mine, out)
@@ -269,3 +269,14 @@ def test_stream_refuses_a_folder_with_other_files(data, tmp_path, capsys):
     (out / "notes.txt").write_text("precious")
     assert main(["infer", PAPER, "--data", str(data), "-o", str(out), "-q", "--stream"]) == 1
     assert (out / "notes.txt").read_text() == "precious"
+
+
+def test_batches_are_packed_from_consecutive_buckets_below_the_size():
+    from pslc.stream.spill import pack
+
+    sizes = [5, 1, 7, 3, 3, 9, 2, 2, 2, 6, 1, 1]
+    groups = pack(sizes, 4)
+    assert [b for g in groups for b in g] == list(range(len(sizes)))
+    target = sum(sizes) / 4
+    assert all(sum(sizes[b] for b in g) <= target or len(g) == 1 for g in groups)
+    assert pack([0, 0, 0], 2) == [[0, 1, 2]] and pack([], 3) == [[]]

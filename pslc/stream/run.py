@@ -2,9 +2,10 @@
 
 1. **Spill** (:mod:`pslc.stream.spill`): every data file is read once, in chunks,
    checked, and its rows written to buckets by the partition constant (the argument
-   :mod:`pslc.stream.partition` found). Any error in the files stops the run here,
-   before anything is solved, with every error found.
-2. **Batches**: each bucket is a batch of whole partitions. It is loaded through the
+   :mod:`pslc.stream.partition` found), four buckets per batch. Any error in the files
+   stops the run here, before anything is solved, with every error found.
+2. **Batches**: consecutive buckets are packed into batches of about the batch size
+   (none much above it), each of whole partitions. A batch is loaded through the
    ordinary loader (the same checks, messages with the files' own paths and lines),
    grounded, solved and written to ``OUT/.pslc-stream/batches/`` (each file
    atomically; the batch's summary last, as its completion mark). Batches run in the
@@ -42,11 +43,12 @@ from pslc.diagnostics import Diagnostic
 from pslc.errors import DataError, PslcError, SolverError
 from pslc.executor import Executor, run_map
 from pslc.stream.partition import Partitioning
-from pslc.stream.spill import CHUNK_BYTES, SourceRef, data_bytes, load_bucket, sources_of, spill
+from pslc.stream.spill import CHUNK_BYTES, SourceRef, data_bytes, load_buckets, pack, sources_of, spill
 
 STATE = ".pslc-stream"
 VERSION = 1
 BATCH_BYTES = 2 << 20  # input bytes per batch (about); see docs/scale.md
+FINE = 4  # buckets per batch: batches are packed from consecutive buckets, so none is much above the size
 
 
 @dataclass(frozen=True)
@@ -74,10 +76,10 @@ class _Job:
 
 
 class _BucketReader:
-    """Serves the loader the rows of one bucket instead of whole files."""
+    """Serves the loader the rows of one batch's buckets instead of whole files."""
 
-    def __init__(self, job: _Job, bucket: int):
-        self.job, self.bucket = job, bucket
+    def __init__(self, job: _Job, buckets: list[int]):
+        self.job, self.buckets = job, buckets
         self.by_item = {id(r.item): r for r in job.refs}
 
     def table(self, item, arity, part, pred) -> Table:
@@ -85,7 +87,7 @@ class _BucketReader:
         arity = arity if arity is not None else self.job.arities.get(pred, 0)
         if ref is None or ref.position is None:
             return Table.empty(str(item.label), arity)
-        return load_bucket(self.job.store, self.bucket, ref, arity)
+        return load_buckets(self.job.store, self.buckets, ref, arity)
 
 
 class _EmptyReader:
@@ -110,22 +112,24 @@ def _partitions(db, positions: dict[str, int]) -> int:
     return int(len(np.unique(np.concatenate(cols)))) if cols else 0
 
 
-def run_batch(job: _Job, bucket: int) -> dict:
-    """Load, ground, solve and write one bucket; its summary (or its error diagnostics)."""
+def run_batch(job: _Job, batch: tuple[int, list[int]]) -> dict:
+    """Load, ground, solve and write one batch (its number and buckets); its summary (or
+    its error diagnostics)."""
     from pslc.data.load import load_from_spec
     from pslc.pipeline import _release_memory, compile as compile_program
 
     t0 = time.perf_counter()
     try:
         ds = load_from_spec(job.spec, model=job.model, partition="infer", max_errors=job.max_errors,
-                            reader=_BucketReader(job, bucket))
+                            reader=_BucketReader(job, batch[1]))
         t1 = time.perf_counter()
         compiled = compile_program(job.model, ds.infer, ground_config=job.ground_config, solver=job.solver)
         sol = compiled.solve()
     except PslcError as e:
-        return {"bucket": bucket, "error": list(e.diagnostics), "kind": type(e).__name__}
+        return {"batch": batch[0], "error": list(e.diagnostics), "kind": type(e).__name__}
     prog = compiled.program
-    out = job.batches / f"b{bucket:05d}"
+    number = batch[0]
+    out = job.batches / f"b{number:05d}"
     out.mkdir(parents=True, exist_ok=True)
     consts = prog.database.constants
     files = []
@@ -139,7 +143,7 @@ def run_batch(job: _Job, bucket: int) -> dict:
         _write_atomic(out / f"{name}.tsv", "\n".join(lines) + "\n")
         files.append(name)
     doc = {
-        "bucket": bucket, "status": sol.status.value, "raw_status": sol.stats.get("raw_status"),
+        "batch": number, "buckets": batch[1], "status": sol.status.value, "raw_status": sol.stats.get("raw_status"),
         "objective": float(sol.objective), "ground_rules_per_rule": prog.ground_counts().tolist(),
         "max_constraint_violation": float(sol.max_constraint_violation), "atoms": int(prog.n_atoms),
         "potentials": int(prog.n_potentials), "constraints": int(prog.n_constraints),
@@ -151,7 +155,7 @@ def run_batch(job: _Job, bucket: int) -> dict:
                     "compile_s": compiled.timings["compile_s"], "solve_s": compiled.timings["solve_s"],
                     "total_s": time.perf_counter() - t0},
     }
-    _write_atomic(job.batches / f"b{bucket:05d}.json", json.dumps(doc))
+    _write_atomic(job.batches / f"b{number:05d}.json", json.dumps(doc))
     del compiled, sol, prog, ds
     _release_memory()
     return doc
@@ -206,7 +210,8 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
     if spec.has_errors:
         raise DataError([d for d in spec.diagnostics])
     total = data_bytes(spec)
-    n_buckets = max(1, math.ceil(total / cfg.batch_bytes))
+    n_batches = max(1, math.ceil(total / cfg.batch_bytes))
+    n_buckets = FINE * n_batches
     settings = {"positions": partitioning.positions, "buckets": n_buckets, "ground": repr(ground_config),
                 "solver": solver.model_dump(), "chunk": cfg.chunk_bytes}
     fp = fingerprint(model, spec, settings)
@@ -229,18 +234,19 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
     t0 = time.perf_counter()
     if spilled.exists():
         info = json.loads(spilled.read_text())
-        say(f"resuming: {info['rows']:,} rows already spilled into {n_buckets} batches")
+        say(f"resuming: {info['rows']:,} rows already spilled into {len(info['batches'])} batches")
     else:
         shutil.rmtree(store, ignore_errors=True)
         arities = {p.name: p.arity for p in model.predicates}
-        say(f"reading {total / 2**20:.1f} MiB of data into {n_buckets} batches "
+        say(f"reading {total / 2**20:.1f} MiB of data into about {n_batches} batches "
             f"(partitioned by {partitioning.variable})")
         res = spill(spec, arities, partitioning.positions, store, n_buckets, max_errors=cfg.max_errors,
                     chunk_bytes=cfg.chunk_bytes)
         if res.errors:
             shutil.rmtree(state, ignore_errors=True)
             raise DataError(res.diagnostics)
-        info = {"rows": res.rows, "bytes": res.bytes_read, "arities": res.arities}
+        info = {"rows": res.rows, "bytes": res.bytes_read, "arities": res.arities,
+                "batches": pack(res.sizes, n_batches)}
         _write_atomic(spilled, json.dumps(info))
         _release_memory()
     spill_s = time.perf_counter() - t0
@@ -252,12 +258,14 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
     load_from_spec(spec, model=model, partition="infer", max_errors=cfg.max_errors, reader=_EmptyReader(arities))
     job = _Job(model, spec, sources_of(spec, partitioning.positions), arities, partitioning.positions,
                store, batches, ground_config, solver, cfg.max_errors)
+    groups = info["batches"]
+    n_batches = len(groups)
     docs: dict[int, dict] = {}
-    for b in range(n_buckets):
+    for b in range(n_batches):
         p = batches / f"b{b:05d}.json"
         if p.exists():
             docs[b] = json.loads(p.read_text())
-    todo = [b for b in range(n_buckets) if b not in docs]
+    todo = [(b, groups[b]) for b in range(n_batches) if b not in docs]
     done_before = len(docs)
     errors, kinds = [], set()
     for doc in run_map(run_batch, todo, job, cfg.executor):
@@ -265,24 +273,24 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
             errors.extend(doc["error"])
             kinds.add(doc["kind"])
             continue
-        docs[doc["bucket"]] = doc
-        say(f"batch {len(docs)}/{n_buckets}: {sum(doc['ground_rules_per_rule']):,} ground rules, "
+        docs[doc["batch"]] = doc
+        say(f"batch {len(docs)}/{n_batches}: {sum(doc['ground_rules_per_rule']):,} ground rules, "
             f"{doc['partitions']:,} partitions, {doc['status']}")
     if errors:
         raise _fail(errors, kinds)
-    summary = _merge(model, out, docs, n_buckets, batches)
-    summary.update(_stream_info(partitioning, n_buckets, done_before, cfg, info, docs))
+    summary = _merge(model, out, docs, n_batches, batches)
+    summary.update(_stream_info(partitioning, n_batches, done_before, cfg, info, docs))
     summary["timings"] = {"spill_s": spill_s, **_sum_timings(docs), "total_s": time.perf_counter() - t_start}
     shutil.rmtree(state, ignore_errors=True)
     return summary
 
 
-def _merge(model, out: Path, docs: dict[int, dict], n_buckets: int, batches: Path) -> dict:
+def _merge(model, out: Path, docs: dict[int, dict], n_batches: int, batches: Path) -> dict:
     names = [p.name for p in model.predicates if any(p.name in d["files"] for d in docs.values())]
     for name in names:
         tmp = out / f".{name}.tsv.tmp"
         with open(tmp, "wb") as f:
-            for b in range(n_buckets):
+            for b in range(n_batches):
                 if name in docs[b]["files"]:
                     with open(batches / f"b{b:05d}" / f"{name}.tsv", "rb") as src:
                         shutil.copyfileobj(src, f, 1 << 20)
@@ -310,10 +318,10 @@ def _merge(model, out: Path, docs: dict[int, dict], n_buckets: int, batches: Pat
     }
 
 
-def _stream_info(partitioning: Partitioning, n_buckets: int, done_before: int, cfg: StreamConfig, info: dict,
+def _stream_info(partitioning: Partitioning, n_batches: int, done_before: int, cfg: StreamConfig, info: dict,
                  docs: dict) -> dict:
     return {"stream": {
-        "partitioned_by": partitioning.variable, "positions": partitioning.positions, "batches": n_buckets,
+        "partitioned_by": partitioning.variable, "positions": partitioning.positions, "batches": n_batches,
         "partitions": int(sum(d["partitions"] for d in docs.values())), "resumed_batches": done_before,
         "rows": info["rows"], "executor": cfg.executor.kind, "workers": cfg.executor.workers}}
 

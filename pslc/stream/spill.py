@@ -73,6 +73,7 @@ class SpillResult:
     arities: dict[str, int]
     rows: int = 0
     bytes_read: int = 0
+    sizes: list[int] = field(default_factory=list)  # bytes spilled per bucket
     diagnostics: list[Diagnostic] = field(default_factory=list)
 
     @property
@@ -246,19 +247,50 @@ def _as_bytes(col: np.ndarray) -> np.ndarray:
     return np.char.encode(np.asarray(col, dtype=str), "utf-8")
 
 
-def _save(path: Path, t: Table, rows: np.ndarray) -> None:
-    arrays = {f"c{j}": _as_bytes(c[rows]) for j, c in enumerate(t.columns)}
-    arrays["lines"] = t.lines[rows]
-    if t.values is not None:
-        arrays["values"] = t.values[rows]
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        np.savez(f, **arrays)
-    os.replace(tmp, path)
+class _Buffers:
+    """Rows waiting to be written, per bucket and source; one ``.npz`` per flush, so that a
+    bucket gets a few files per source rather than one per chunk."""
+
+    def __init__(self, store: Path, n_buckets: int, flush_bytes: int):
+        self.store, self.flush_bytes = store, flush_bytes
+        self.parts: dict[int, list[Table]] = {}
+        self.held: dict[int, int] = {}
+        self.seq: dict[tuple[int, int], int] = {}
+        self.sizes = np.zeros(n_buckets, dtype=np.int64)
+
+    def add(self, b: int, t: Table, src: int) -> None:
+        self.parts.setdefault(b, []).append(t)
+        n = sum(c.nbytes for c in t.columns) + t.lines.nbytes + (t.values.nbytes if t.values is not None else 0)
+        self.held[b] = self.held.get(b, 0) + n
+        self.sizes[b] += n
+        if self.held[b] >= self.flush_bytes:
+            self.flush(b, src)
+
+    def flush(self, b: int, src: int) -> None:
+        parts = self.parts.pop(b, [])
+        self.held.pop(b, None)
+        if not parts:
+            return
+        k = self.seq.get((b, src), 0)
+        self.seq[b, src] = k + 1
+        arrays = {f"c{j}": np.concatenate([_as_bytes(t.columns[j]) for t in parts]) for j in range(parts[0].arity)}
+        arrays["lines"] = np.concatenate([t.lines for t in parts])
+        if parts[0].values is not None:
+            arrays["values"] = np.concatenate([t.values for t in parts])
+        path = self.store / f"b{b:05d}" / f"s{src:05d}-{k:06d}.npz"
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+        os.replace(tmp, path)
+
+    def flush_all(self, src: int) -> None:
+        for b in list(self.parts):
+            self.flush(b, src)
 
 
 def spill(spec: DataSpec, arities: dict[str, int], positions: dict[str, int], store: Path, n_buckets: int,
-          split: str = "infer", max_errors: int = MAX_ERRORS, chunk_bytes: int = CHUNK_BYTES) -> SpillResult:
+          split: str = "infer", max_errors: int = MAX_ERRORS, chunk_bytes: int = CHUNK_BYTES,
+          flush_bytes: int = 1 << 17) -> SpillResult:
     """Read every source of ``spec`` once and write its rows to ``store/b<bucket>/``.
 
     Sources of predicates the rules do not use are read only for their first chunk
@@ -269,9 +301,10 @@ def spill(spec: DataSpec, arities: dict[str, int], positions: dict[str, int], st
         (store / f"b{b:05d}").mkdir(parents=True, exist_ok=True)
     refs = sources_of(spec, positions, split)
     res = SpillResult(n_buckets, refs, dict(arities))
+    buf = _Buffers(store, n_buckets, flush_bytes)
     for ref in refs:
         arity = res.arities.get(ref.predicate)
-        for k, t in enumerate(_tables(ref, arity, max_errors, chunk_bytes)):
+        for t in _tables(ref, arity, max_errors, chunk_bytes):
             res.diagnostics.extend(t.diagnostics)
             if t.arity and ref.predicate not in res.arities:
                 res.arities[ref.predicate] = t.arity
@@ -284,13 +317,45 @@ def spill(spec: DataSpec, arities: dict[str, int], positions: dict[str, int], st
             order = np.argsort(bucket, kind="stable")
             bounds = np.searchsorted(bucket[order], np.arange(n_buckets + 1))
             for b in np.flatnonzero(np.diff(bounds)).tolist():
-                _save(store / f"b{b:05d}" / f"s{ref.index:05d}-{k:06d}.npz", t, order[bounds[b]:bounds[b + 1]])
+                rows = order[bounds[b]:bounds[b + 1]]
+                buf.add(b, Table(t.path, t.arity, [c[rows] for c in t.columns],
+                                 None if t.values is None else t.values[rows], t.lines[rows], [], t.row_word),
+                        ref.index)
+        buf.flush_all(ref.index)
         if ref.item.path is not None:
             try:
                 res.bytes_read += os.stat(ref.item.path).st_size
             except OSError:
                 pass
+    res.sizes = buf.sizes.tolist()
     return res
+
+
+def pack(sizes: list[int], n_batches: int) -> list[list[int]]:
+    """Consecutive buckets grouped into batches of at most about ``sum / n_batches`` each
+    (a new batch starts when the next bucket would pass it)."""
+    target = max(sum(sizes) / max(n_batches, 1), 1)
+    groups: list[list[int]] = [[]]
+    acc = 0
+    for b, s in enumerate(sizes):
+        if groups[-1] and acc + s > target:
+            groups.append([])
+            acc = 0
+        groups[-1].append(b)
+        acc += s
+    return groups
+
+
+def load_buckets(store: Path, buckets: list[int], ref: SourceRef, arity: int) -> Table:
+    """:func:`load_bucket` over several buckets, concatenated."""
+    tables = [load_bucket(store, b, ref, arity) for b in buckets]
+    tables = [t for t in tables if len(t)] or tables[:1]
+    if len(tables) == 1:
+        return tables[0]
+    t0 = tables[0]
+    values = None if t0.values is None else np.concatenate([t.values for t in tables])
+    return Table(t0.path, arity, [np.concatenate([t.columns[j] for t in tables]) for j in range(arity)], values,
+                 np.concatenate([t.lines for t in tables]), [], t0.row_word)
 
 
 def load_bucket(store: Path, bucket: int, ref: SourceRef, arity: int) -> Table:
