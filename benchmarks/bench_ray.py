@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from bench_infer import MODEL, generate  # noqa: E402
+from bench_infer import MODEL, generate
 
 
 def _noop(shared, k):
@@ -101,16 +101,16 @@ def main() -> None:
         base_t, base = timed(lambda: blocks("local", 1), args.repeat)
         load0 = os.getloadavg()[0]
         for kind, nodes_or_workers in (("local", 1), ("local", 2)):
-            t, sol = timed(lambda: blocks(kind, nodes_or_workers), args.repeat)
-            ts, doc = timed(lambda: stream(kind, nodes_or_workers), args.repeat)
+            t, sol = timed(lambda k=kind, w=nodes_or_workers: blocks(k, w), args.repeat)
+            ts, doc = timed(lambda k=kind, w=nodes_or_workers: stream(k, w), args.repeat)
             rows.append((kind, nodes_or_workers, t, sol.objective, ts, doc["objective"], sol.blocks, doc["stream"]["batches"],
                          None, None))
         for nodes in (1, 2):
             c = LocalCluster(nodes=nodes, cpus_per_node=1).start()
             try:
                 empty, with_array = per_task(Executor("ray"))
-                t, sol = timed(lambda: blocks("ray", nodes), args.repeat)
-                ts, doc = timed(lambda: stream("ray", nodes), args.repeat)
+                t, sol = timed(lambda n=nodes: blocks("ray", n), args.repeat)
+                ts, doc = timed(lambda n=nodes: stream("ray", n), args.repeat)
                 rows.append(("ray", nodes, t, sol.objective, ts, doc["objective"], sol.blocks,
                              doc["stream"]["batches"], empty, with_array))
                 print(f"ray cluster of {nodes} node(s) started in {c.start_s:.1f} s", file=sys.stderr)

@@ -38,10 +38,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_infer import MODEL, generate  # noqa: E402
+from bench_infer import MODEL, generate
 
-PSLC = [sys.executable, "-c", "import importlib.util, sys; from pslc.cli import main; sys.argv[0] = 'pslc'; "
-        "sys.exit(main())"]
+PSLC = [sys.executable, "-c", ("import importlib.util, sys; from pslc.cli import main; sys.argv[0] = 'pslc'; "
+                               "sys.exit(main())")]
 
 
 def _children() -> dict[int, list[int]]:

@@ -39,7 +39,7 @@ class LocalCluster:
              "--disable-usage-stats", *args], env=self.env, start_new_session=True,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
 
-    def start(self) -> "LocalCluster":
+    def start(self) -> LocalCluster:
         import ray
 
         t0 = time.monotonic()
@@ -65,12 +65,9 @@ class LocalCluster:
         return self
 
     def stop(self) -> None:
-        try:
-            import ray
+        import ray
 
-            ray.shutdown()
-        except Exception:
-            pass
+        ray.shutdown()
         for p in reversed(self.procs):
             if p.poll() is None:
                 os.killpg(p.pid, signal.SIGTERM)

@@ -41,9 +41,8 @@ def test_the_local_executor_keeps_item_order():
 def cluster():
     pytest.importorskip("ray", reason='Ray is not installed (pip install "pslc[ray]")')
     sys.path.insert(0, str(Path(__file__).parent))
-    from helpers_ray import LocalCluster
-
     import ray
+    from helpers_ray import LocalCluster
 
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the workers cannot import this file
     c = LocalCluster(nodes=2, cpus_per_node=1).start()

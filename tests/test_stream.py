@@ -62,7 +62,7 @@ def test_partition_by_names_the_variable_and_checks_it():
 
 def test_a_summed_or_constant_argument_does_not_partition():
     m = model_from_text("1: P(A, 'x') >> T(A, 'x') ^2\n")
-    part, why = detect(m)
+    part, _ = detect(m)
     assert part is not None and part.positions == {"P": 0, "T": 0}  # A, not the constant
     m = model_from_text("1: P(A, I) >> T(A, I) ^2\n1.0 * T(+A, I) = 1.0 .\n1.0 * T(A, +I) <= 5 .\n")
     assert detect(m)[0] is None

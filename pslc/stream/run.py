@@ -43,7 +43,15 @@ from pslc.diagnostics import Diagnostic
 from pslc.errors import DataError, PslcError, SolverError
 from pslc.executor import Executor, run_map
 from pslc.stream.partition import Partitioning
-from pslc.stream.spill import CHUNK_BYTES, SourceRef, data_bytes, load_buckets, pack, sources_of, spill
+from pslc.stream.spill import (
+    CHUNK_BYTES,
+    SourceRef,
+    data_bytes,
+    load_buckets,
+    pack,
+    sources_of,
+    spill,
+)
 
 STATE = ".pslc-stream"
 VERSION = 1
@@ -109,14 +117,15 @@ def _partitions(db, positions: dict[str, int]) -> int:
     cols = [getattr(pd, part).args[:, positions[name]] for name, pd in db.predicates.items()
             if name in positions for part in ("observed", "targets")]
     cols = [c for c in cols if len(c)]
-    return int(len(np.unique(np.concatenate(cols)))) if cols else 0
+    return len(np.unique(np.concatenate(cols))) if cols else 0
 
 
 def run_batch(job: _Job, batch: tuple[int, list[int]]) -> dict:
     """Load, ground, solve and write one batch (its number and buckets); its summary (or
     its error diagnostics)."""
     from pslc.data.load import load_from_spec
-    from pslc.pipeline import _release_memory, compile as compile_program
+    from pslc.pipeline import _release_memory
+    from pslc.pipeline import compile as compile_program
 
     t0 = time.perf_counter()
     try:
