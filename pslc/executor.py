@@ -34,6 +34,7 @@ class Executor:
     kind: str = "local"
     workers: int = 1
     address: str | None = None
+    tasks_per_worker: int | None = None  # local: a fresh forked worker after this many tasks
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -66,7 +67,7 @@ def run_map(fn: Callable[[Any, Any], Any], items: Iterable, shared: Any = None,
     key = object()
     _SHARED[id(key)] = (fn, shared)
     try:
-        with mp.get_context("fork").Pool(workers) as pool:
+        with mp.get_context("fork").Pool(workers, maxtasksperchild=ex.tasks_per_worker) as pool:
             yield from pool.imap(_call_local, [(id(key), it) for it in items], chunksize=1)
     finally:
         _SHARED.pop(id(key), None)

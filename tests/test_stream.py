@@ -280,3 +280,25 @@ def test_batches_are_packed_from_consecutive_buckets_below_the_size():
     target = sum(sizes) / 4
     assert all(sum(sizes[b] for b in g) <= target or len(g) == 1 for g in groups)
     assert pack([0, 0, 0], 2) == [[0, 1, 2]] and pack([], 3) == [[]]
+
+
+def test_the_spill_keeps_every_row_once_in_file_order(data, tmp_path):
+    from pslc.api import load
+    from pslc.data.config import load_spec
+    from pslc.stream.spill import load_buckets, spill
+
+    model = load(PAPER)
+    part, _ = detect(model)
+    spec = load_spec(str(data))
+    res = spill(spec, {p.name: p.arity for p in model.predicates}, part.positions, tmp_path / "s", 7,
+                chunk_bytes=200, flush_bytes=300, budget=2000)
+    assert not res.errors and sum(res.sizes) > 0
+    ref = next(r for r in res.sources if r.predicate == "DISTANCE")
+    t = load_buckets(tmp_path / "s", list(range(7)), ref, 3)
+    whole = parse_table((data / "distance_obs.tsv").read_bytes(), "x", 3, "observations")
+    assert sorted(t.lines.tolist()) == whole.lines.tolist()  # each row once
+    for b in range(7):  # within a bucket, in file order; a bucket holds whole images
+        tb = load_buckets(tmp_path / "s", [b], ref, 3)
+        assert tb.lines.tolist() == sorted(tb.lines.tolist())
+        assert (bucket_of(tb.columns[2], 7) == b).all()
+    assert len(list((tmp_path / "s").rglob("*.npz"))) > 7  # flushed as the budget filled

@@ -28,10 +28,11 @@ def stream_options(f):
     return f
 
 
-def executor_from(kind: str, address: str | None, workers: int):
+def executor_from(kind: str, address: str | None, workers: int, tasks_per_worker: int | None = None):
     from pslc.executor import Executor
 
-    return Executor(kind, workers=workers, address=address if kind == "ray" else None)
+    return Executor(kind, workers=workers, address=address if kind == "ray" else None,
+                    tasks_per_worker=tasks_per_worker)
 
 
 def partitioning_for(model, variable: str | None):

@@ -125,7 +125,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, max_ground
         ground, solver = configs_from_options(max_ground_rules, blocks, missing_targets, tolerance, time_limit)
         doc = run_stream(model, data, schema, duplicates, out, partition_by=partition_by, batch_mb=batch_mb,
                          ground_config=ground, solver=solver, quiet=quiet, evaluate=evaluate or category,
-                         executor=executor_from(executor, address, solver.threads))
+                         executor=executor_from(executor, address, solver.threads, tasks_per_worker=4))
         doc["timings"]["total_s"] = time.perf_counter() - t_start
         write_json(out / "summary.json", doc)
         if not quiet:

@@ -63,7 +63,8 @@ FINE = 4  # buckets per batch: batches are packed from consecutive buckets, so n
 class StreamConfig:
     batch_bytes: int = BATCH_BYTES
     chunk_bytes: int = CHUNK_BYTES
-    executor: Executor = field(default_factory=lambda: Executor(workers=min(2, os.cpu_count() or 1)))
+    executor: Executor = field(default_factory=lambda: Executor(workers=min(2, os.cpu_count() or 1),
+                                                                tasks_per_worker=4))
     max_errors: int = MAX_ERRORS
 
 

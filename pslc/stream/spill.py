@@ -251,10 +251,11 @@ class _Buffers:
     """Rows waiting to be written, per bucket and source; one ``.npz`` per flush, so that a
     bucket gets a few files per source rather than one per chunk."""
 
-    def __init__(self, store: Path, n_buckets: int, flush_bytes: int):
-        self.store, self.flush_bytes = store, flush_bytes
+    def __init__(self, store: Path, n_buckets: int, flush_bytes: int, budget: int):
+        self.store, self.flush_bytes, self.budget = store, flush_bytes, budget
         self.parts: dict[int, list[Table]] = {}
         self.held: dict[int, int] = {}
+        self.total = 0
         self.seq: dict[tuple[int, int], int] = {}
         self.sizes = np.zeros(n_buckets, dtype=np.int64)
 
@@ -263,12 +264,15 @@ class _Buffers:
         n = sum(c.nbytes for c in t.columns) + t.lines.nbytes + (t.values.nbytes if t.values is not None else 0)
         self.held[b] = self.held.get(b, 0) + n
         self.sizes[b] += n
+        self.total += n
         if self.held[b] >= self.flush_bytes:
             self.flush(b, src)
+        elif self.total > self.budget:  # all buffers together stay below the budget, whatever the buckets
+            self.flush_all(src)
 
     def flush(self, b: int, src: int) -> None:
         parts = self.parts.pop(b, [])
-        self.held.pop(b, None)
+        self.total -= self.held.pop(b, 0)
         if not parts:
             return
         k = self.seq.get((b, src), 0)
@@ -290,7 +294,7 @@ class _Buffers:
 
 def spill(spec: DataSpec, arities: dict[str, int], positions: dict[str, int], store: Path, n_buckets: int,
           split: str = "infer", max_errors: int = MAX_ERRORS, chunk_bytes: int = CHUNK_BYTES,
-          flush_bytes: int = 1 << 17) -> SpillResult:
+          flush_bytes: int = 1 << 17, budget: int = 4 << 20) -> SpillResult:
     """Read every source of ``spec`` once and write its rows to ``store/b<bucket>/``.
 
     Sources of predicates the rules do not use are read only for their first chunk
@@ -301,7 +305,7 @@ def spill(spec: DataSpec, arities: dict[str, int], positions: dict[str, int], st
         (store / f"b{b:05d}").mkdir(parents=True, exist_ok=True)
     refs = sources_of(spec, positions, split)
     res = SpillResult(n_buckets, refs, dict(arities))
-    buf = _Buffers(store, n_buckets, flush_bytes)
+    buf = _Buffers(store, n_buckets, flush_bytes, budget)
     for ref in refs:
         arity = res.arities.get(ref.predicate)
         for t in _tables(ref, arity, max_errors, chunk_bytes):
