@@ -132,10 +132,31 @@ def main() -> None:
     ap.add_argument("--sizes", nargs="+", default=["500x30", "2000x30", "5000x30"])
     ap.add_argument("--memory-max-images", type=int, default=2000, help="in-memory runs up to this size")
     ap.add_argument("--no-memory-path", action="store_true")
-    ap.add_argument("--batch-mb", type=float, default=2.0)
+    ap.add_argument("--batch-mb", type=float, default=1.0)
     ap.add_argument("--plot", default=None, help="write the memory curve to this PNG")
     ap.add_argument("--json", default=None, help="also write the rows as JSON here")
+    ap.add_argument("--from", dest="sources", nargs="+", default=None, metavar="JSON",
+                    help="no runs: table and plot from earlier --json files (rows of one size merged, "
+                         "later files' paths winning)")
     args = ap.parse_args()
+    rows = merged(args.sources) if args.sources else run_all(args)
+    report(rows, args)
+
+
+def merged(paths: list[str]) -> list[dict]:
+    by_size: dict[str, dict] = {}
+    for p in paths:
+        for r in json.loads(Path(p).read_text()):
+            by_size.setdefault(r["size"], {}).update(r)
+    rows = sorted(by_size.values(), key=lambda r: r["images"])
+    for r in rows:
+        if "memory" in r and "stream" in r:
+            a, b = r["memory"]["objective"], r["stream"]["objective"]
+            r["objective_rel_diff"] = abs(a - b) / max(abs(a), 1e-300)
+    return rows
+
+
+def run_all(args) -> list[dict]:
     rows = []
     with tempfile.TemporaryDirectory(prefix="pslc-stream-bench-") as tmp:
         work = Path(tmp)
@@ -153,6 +174,12 @@ def main() -> None:
             rows.append(row)
             print(json.dumps(row), file=sys.stderr, flush=True)
             shutil.rmtree(data, ignore_errors=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
+    return rows
+
+
+def report(rows: list[dict], args) -> None:
     mib = 2**20
     print("| size | data MiB | ground rules | path | wall s | ground rules/s (wall) | CPU s | ground rules per CPU s | "
           "peak PSS MiB (tree) | peak RSS MiB (tree, sum) | processes | batches | load avg before/after | objective | "
@@ -167,8 +194,6 @@ def main() -> None:
             print(f"| {r['size']} | {r['data_mb']:.1f} | {m['ground_rules']:,} | {path} | {m['wall']:.2f} | "
                   f"{m['rate']:,.0f} | {m['cpu']:.2f} | {m['cpu_rate']:,.0f} | {m['pss'] / mib:.0f} | {m['rss'] / mib:.0f} | {m['procs']} | "
                   f"{m['batches'] or '-'} | {m['load'][0]:.1f} / {m['load'][1]:.1f} | {m['objective']:.10g} | {diff} |")
-    if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=1) + "\n")
     if args.plot:
         plot(rows, Path(args.plot))
 
@@ -184,12 +209,13 @@ def plot(rows: list[dict], path: Path) -> None:
         pts = [(r["images"], r[key]["pss"] / 2**20) for r in rows if key in r]
         if pts:
             ax.plot(*zip(*pts), style, label=f"{label} (PSS of the process tree)")
-    pts = [(r["images"], r["stream"]["rss"] / 2**20) for r in rows]
-    ax.plot(*zip(*pts), "s:", alpha=0.6, label="--stream (RSS summed over processes)")
+    pts = [(r["images"], r["stream"]["rss"] / 2**20) for r in rows if "stream" in r]
+    if pts:
+        ax.plot(*zip(*pts), "s:", alpha=0.6, label="--stream (RSS summed over processes)")
     ax.axhline(300, color="grey", lw=0.8, ls="--")
     ax.set_xlabel("images (30 objects each)")
     ax.set_ylabel("peak memory, MiB")
-    ax.set_title("pslc infer, paper model: peak memory against data size")
+    ax.set_title("pslc infer, paper model: peak memory against data size", fontsize=10)
     ax.set_ylim(bottom=0)
     ax.legend(fontsize=8)
     fig.tight_layout()

@@ -55,7 +55,7 @@ from pslc.stream.spill import (
 
 STATE = ".pslc-stream"
 VERSION = 1
-BATCH_BYTES = 2 << 20  # input bytes per batch (about); see docs/scale.md
+BATCH_BYTES = 1 << 20  # input bytes per batch (about); see docs/scale.md
 FINE = 4  # buckets per batch: batches are packed from consecutive buckets, so none is much above the size
 
 
