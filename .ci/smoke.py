@@ -74,11 +74,11 @@ def main() -> None:
     run("audit", "rules/paper.psl", "--data", "data")
     run("explain", "rules/paper.psl", "--data", "data", "--atom", "ISTYPE('o00', 'ped', 'img0000')")
     run("learn", "rules/paper.psl", "--data", "data", "-o", "learned.psl")
-    run("eval", "out", "--data", "data")
+    run("eval", "out", "--truth", "data", "--category", "ISTYPE:1")
 
     run("generate", "-n", "3", "--size", "128", "256", "-o", "scenes", "-q")
     run("extract", "--dataset", "generated", "scenes", "-o", "scene-data", "-q")
-    image = next(p for p in sorted((WORK / "scenes").rglob("*.png")))
+    image = sorted((WORK / "scenes" / "rgb").glob("*.png"))[0]
     out = run("corrupt", str(image), "--corruption", "fog", "--severity", "3", "-o", "fog.png")
     assert (WORK / "fog.png").is_file() and "fog.png" in out, out
 
