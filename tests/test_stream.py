@@ -136,7 +136,11 @@ def test_stream_equals_the_in_memory_path(data, tmp_path):
     assert abs(a["objective"] - b["objective"]) <= 1e-9 * abs(a["objective"])
     for k in ("ground_rules", "atoms", "potentials", "constraints", "status"):
         assert a[k] == b[k], k
-    assert [r["ground_rules"] for r in a["ground_rules_per_rule"]] == [r["ground_rules"] for r in b["ground_rules_per_rule"]]
+    assert [{k: v for k, v in r.items() if k != "line"} for r in a["ground_rules_per_rule"]] == \
+        [{k: v for k, v in r.items() if k != "line"} for r in b["ground_rules_per_rule"]]
+    screened = "hinges_screened_out"  # how many hinges screening left out depends on the blocks solved
+    assert {k: v for k, v in a["pslc_counts"].items() if k != screened} == \
+        {k: v for k, v in b["pslc_counts"].items() if k != screened}
     va, vb = read_tsv(mem / "ISTYPE.tsv"), read_tsv(st / "ISTYPE.tsv")
     assert va.keys() == vb.keys() and len(vb) == 12 * 6 * 3
     per_object: dict = {}

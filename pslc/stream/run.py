@@ -155,6 +155,7 @@ def run_batch(job: _Job, batch: tuple[int, list[int]]) -> dict:
     doc = {
         "batch": number, "buckets": batch[1], "status": sol.status.value, "raw_status": sol.stats.get("raw_status"),
         "objective": float(sol.objective), "ground_rules_per_rule": prog.ground_counts().tolist(),
+        "counts": prog.count_report(),
         "max_constraint_violation": float(sol.max_constraint_violation), "atoms": int(prog.n_atoms),
         "potentials": int(prog.n_potentials), "constraints": int(prog.n_constraints),
         "blocks": int(sol.blocks), "iterations": int(sol.iterations),
@@ -313,13 +314,24 @@ def _merge(model, out: Path, docs: dict[int, dict], n_batches: int, batches: Pat
     def total(k):
         return int(sum(d[k] for d in docs.values()))
 
+    per_rule = [{"ground_rules": int(counts[i])} for i in range(len(model.rules))]
+    pslc_counts: dict = {}
+    for d in docs.values():  # pslc's own figures (summary.json of the in-memory path), added up
+        for i, row in enumerate(d["counts"]["per_rule"]):
+            for k, v in row.items():
+                if k != "ground_rules":
+                    per_rule[i][k] = per_rule[i].get(k, 0) + v
+        for k, v in d["counts"]["pslc"].items():
+            pslc_counts[k] = pslc_counts.get(k, 0) + v
+    pslc_counts["hinges_screened_out"] = total("hinge_candidates") - total("hinges_solved")
     return {
         "status": status,
         "objective": math.fsum(d["objective"] for d in docs.values()),
         "ground_rules": int(counts.sum()),
         "ground_rules_per_rule": [
             {"rule": i, "line": model.rule_line(r), "kind": r.kind, "weight": r.weight, "squared": r.squared,
-             "ground_rules": int(counts[i])} for i, r in enumerate(model.rules)],
+             **per_rule[i]} for i, r in enumerate(model.rules)],
+        "pslc_counts": pslc_counts,
         "max_constraint_violation": max((d["max_constraint_violation"] for d in docs.values()), default=0.0),
         "atoms": total("atoms"), "potentials": total("potentials"), "constraints": total("constraints"),
         "blocks": total("blocks"), "iterations": max((d["iterations"] for d in docs.values()), default=0),
