@@ -42,7 +42,7 @@ CONFIG_SUFFIXES = (".json", ".yaml", ".yml")
 
 
 # ------------------------------------------------------------- inputs ----
-def _config_rules_model(config_path: str, rules, schema: SchemaArg, duplicates: Policy) -> ir.Model:
+def config_rules_model(config_path: str, rules, schema: SchemaArg, duplicates: Policy) -> ir.Model:
     """The model of a config's inline rules, with positions in the config and its
     declarations (as ``pslc lint CONFIG`` reads them)."""
     from pslc.errors import ParseError
@@ -94,7 +94,7 @@ def load_inputs(model_arg: str, data_arg: str | None, schema: SchemaArg = None,
             raise ConfigError(Diagnostic("PSL401", "config has no `rules`", path=model_arg,
                                          help="add `\"rules\": \"model.psl\"` (or a list of rule strings)"))
         if isinstance(rules, (list, tuple)):
-            model = _config_rules_model(model_arg, rules, schema, duplicates)
+            model = config_rules_model(model_arg, rules, schema, duplicates)
         else:
             model = load(str(rules), schema=schema, data=model_arg, duplicates=duplicates)
         dataset = load_database(model_arg, model=model, partition=split)

@@ -27,7 +27,7 @@ class Severity(str, enum.Enum):
         return {"error": 2, "warning": 1, "info": 0}[self.value]
 
 
-BANDS = ("syntax", "resolve", "lint", "audit", "data", "solver", "scene", "learn")
+BANDS = ("syntax", "resolve", "lint", "audit", "data", "scale", "solver", "scene", "learn")
 
 
 @dataclass(frozen=True)

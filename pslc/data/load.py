@@ -400,6 +400,14 @@ def _arity_from_data(ps: PredicateSpec, reader: _Reader) -> int | None:
     return None
 
 
+def load_from_spec(spec: DataSpec, *, model: ir.Model | None = None, partition: str = "infer",
+                   max_errors: int = MAX_ERRORS, reader=None) -> DataSet:
+    """:func:`load_database` for a spec already read; ``reader`` (an object with
+    ``table(item, arity, part, predicate) -> Table``) serves the rows instead of the
+    files (streaming inference serves one batch of partitions at a time)."""
+    return _load(spec, model, partition, max_errors, reader)
+
+
 def _check_declarations(spec: DataSpec, model, origin: str | None, diags: list[Diagnostic]) -> None:
     """The data's predicates against the model's: arities (taken from the model where the
     data has none), open/closed for a folder or dict, predicates the rules do not use."""
@@ -434,9 +442,9 @@ def _check_declarations(spec: DataSpec, model, origin: str | None, diags: list[D
                     line=ps.line, help=hint + "remove it from the config if it is not needed"))
 
 
-def _load(spec: DataSpec, model, partition: str, max_errors: int) -> DataSet:
+def _load(spec: DataSpec, model, partition: str, max_errors: int, reader=None) -> DataSet:
     diags: list[Diagnostic] = list(spec.diagnostics)
-    reader = _Reader(max_errors)
+    reader = reader if reader is not None else _Reader(max_errors)
     origin = str(spec.origin) if spec.origin else None
 
     _check_declarations(spec, model, origin, diags)
@@ -580,5 +588,6 @@ __all__ = (
     "check_targets_cover",
     "format_atom",
     "load_database",
+    "load_from_spec",
     "missing_target_diagnostic",
 )
