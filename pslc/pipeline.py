@@ -220,7 +220,7 @@ def failure_diagnostics(compiled: Compiled, sol: Solution) -> list[Diagnostic]:
                             "`pslc audit` lists a minimal conflicting set")]
 
 
-def _release_memory() -> None:
+def release_memory() -> None:
     """Hand freed heap memory back to the system (glibc keeps it otherwise); a no-op elsewhere."""
     try:
         import ctypes
@@ -240,12 +240,12 @@ def compile(model: ir.Model, database: ObjectDatabase, *, ground_config: GroundC
     """
     t0 = time.perf_counter()
     prog = ground(model, database, ground_config)
-    _release_memory()  # grounding's transients would otherwise stay resident under the later stages
+    release_memory()  # grounding's transients would otherwise stay resident under the later stages
     t1 = time.perf_counter()
     w = prog.weights if weights is None else np.asarray(weights, dtype=np.float64)
     _check_weights(model, w)
     inv = classify(prog)
-    _release_memory()
+    release_memory()
     t2 = time.perf_counter()
     return Compiled(prog, inv, w, solver or SolverConfig(), {"ground_s": t1 - t0, "compile_s": t2 - t1})
 

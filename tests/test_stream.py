@@ -11,7 +11,7 @@ from pslc.cli import main
 from pslc.data.synthetic import generate_paper_data
 from pslc.data.tsv import parse_table
 from pslc.executor import Executor
-from pslc.model.load import model_from_text
+from pslc.front import model_from_text
 from pslc.stream import run as stream_run
 from pslc.stream.partition import detect
 from pslc.stream.spill import bucket_of, iter_tables

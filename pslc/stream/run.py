@@ -125,7 +125,7 @@ def run_batch(job: _Job, batch: tuple[int, list[int]]) -> dict:
     """Load, ground, solve and write one batch (its number and buckets); its summary (or
     its error diagnostics)."""
     from pslc.data.load import load_from_spec
-    from pslc.pipeline import _release_memory
+    from pslc.pipeline import release_memory
     from pslc.pipeline import compile as compile_program
 
     t0 = time.perf_counter()
@@ -168,7 +168,7 @@ def run_batch(job: _Job, batch: tuple[int, list[int]]) -> dict:
     }
     _write_atomic(job.batches / f"b{number:05d}.json", json.dumps(doc))
     del compiled, sol, prog, ds
-    _release_memory()
+    release_memory()
     return doc
 
 
@@ -207,7 +207,7 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
     from pslc.backend.clarabel_backend import SolverConfig
     from pslc.data.load import load_from_spec
     from pslc.ground.grounder import GroundConfig
-    from pslc.pipeline import _release_memory
+    from pslc.pipeline import release_memory
 
     cfg = config or StreamConfig()
     say = progress or (lambda s: None)
@@ -259,7 +259,7 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
         info = {"rows": res.rows, "bytes": res.bytes_read, "arities": res.arities,
                 "batches": pack(res.sizes, n_batches)}
         _write_atomic(spilled, json.dumps(info))
-        _release_memory()
+        release_memory()
     spill_s = time.perf_counter() - t0
     arities = {k: int(v) for k, v in info["arities"].items()}
     for ps in spec.predicates.values():
