@@ -20,6 +20,7 @@ def open_source(dataset: str, path: str | Path, **options) -> SceneSource:
         dataset: One of :data:`DATASETS`.
         path: Its root directory.
         **options: Adapter options (``classmap`` for generic, ``ids`` for Cityscapes,
+            ``split`` for CamVid,
             ``geometry``/``class_list``/``cams_lidars`` for A2D2).
 
     Raises:
@@ -34,7 +35,7 @@ def open_source(dataset: str, path: str | Path, **options) -> SceneSource:
 
         return CityscapesSource(path, **options)
     if dataset == "camvid":
-        from pslc.scenes.adapters.cityscapes import CamVidSource
+        from pslc.scenes.adapters.camvid import CamVidSource
 
         return CamVidSource(path, **options)
     if dataset == "generic":

@@ -1,4 +1,4 @@
-"""Cityscapes (gtFine labelIds or labelTrainIds), and CamVid (SegNet's 11-class index PNGs)."""
+"""Cityscapes (gtFine labelIds or labelTrainIds). CamVid lives in :mod:`pslc.scenes.adapters.camvid`."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Literal
 
 import numpy as np
 
-from pslc.scenes.classes import ROAD, apply_lut, camvid_lut, cityscapes_lut
+from pslc.scenes.classes import apply_lut, cityscapes_lut
 from pslc.scenes.frame import Frame, Intrinsics
 from pslc.scenes.imageio import check_size, data_error, read_image, read_index
 
@@ -16,9 +16,6 @@ from pslc.scenes.imageio import check_size, data_error, read_image, read_index
 CITYSCAPES_DEFAULT = {"fx": 2262.52, "fy": 2265.30, "u0": 1096.98, "v0": 513.14,
                       "width": 2048, "height": 1024, "camera_height": 1.22, "pitch": 0.038,
                       "baseline": 0.209313}
-CAMVID_HFOV_DEG = 60.0
-"""CamVid has no calibration: an assumed horizontal field of view (ranking-quality depth)."""
-CAMVID_CAMERA_HEIGHT_M = 1.2
 
 
 def _swap(path: Path, old_dir: str, new_dir: str, old: str, new: str) -> Path:
@@ -112,56 +109,4 @@ class CityscapesSource:
                 depth = np.where(p > 1, intr.fx * cam["baseline"] / d, np.nan).astype(np.float32)
         return Frame(frame_id, rgb, labels, intr, depth,
                      {"dataset": "cityscapes", "label_kind": kind,
-                      "paths": {"image": str(img_path), "label": str(lab_path)}})
-
-
-class CamVidSource:
-    """Frames of SegNet's CamVid layout: ``<split>/*.png`` with ``<split>annot/*.png``."""
-
-    name = "camvid"
-
-    def __init__(self, root: str | Path):
-        self.root = Path(root)
-        if not self.root.exists():
-            raise data_error("PSL606", "CamVid path does not exist", self.root)
-        self._pairs: dict[str, tuple[Path, Path]] = {}
-        for d in sorted(p for p in self.root.rglob("*") if p.is_dir()) + [self.root]:
-            ann = d.parent / (d.name + "annot")
-            if d.name.endswith("annot") or not ann.is_dir():
-                continue
-            for img in sorted(d.glob("*.png")):
-                self._pairs[img.stem] = (img, ann / img.name)
-        if not self._pairs:
-            raise data_error("PSL606", "no CamVid frames found (expected <split>/ and "
-                                       "<split>annot/ folders)", self.root)
-
-    def ids(self) -> list[str]:
-        return sorted(self._pairs)
-
-    def path_of(self, frame_id: str) -> str:
-        return str(self._pairs[frame_id][0])
-
-    @staticmethod
-    def estimate_intrinsics(labels: np.ndarray) -> Intrinsics | None:
-        """Assumed field of view; horizon from the top of the road region (§5.3)."""
-        h, w = labels.shape
-        f = w / 2 / np.tan(np.deg2rad(CAMVID_HFOV_DEG) / 2)
-        rows = np.flatnonzero((labels == ROAD).sum(axis=1) > 0.01 * w)
-        horizon = float(rows[0]) if rows.size else h / 2
-        pitch = float(np.arctan((h / 2 - horizon) / f))
-        return Intrinsics(float(f), float(f), w / 2, h / 2, w, h, CAMVID_CAMERA_HEIGHT_M, pitch)
-
-    def load(self, frame_id: str) -> Frame:
-        img_path, lab_path = self._pairs[frame_id]
-        rgb = read_image(img_path)
-        if not lab_path.is_file():
-            raise data_error("PSL605", f"no label for this image (expected {lab_path})", img_path)
-        raw = read_index(lab_path, "label")
-        check_size(raw.shape, rgb.shape, lab_path, "label", img_path)
-        labels, unknown = apply_lut(raw, camvid_lut())
-        if unknown.size:
-            raise data_error("PSL604", f"label holds ids outside CamVid's 0..11: "
-                                       f"{unknown[:8].tolist()}", lab_path)
-        return Frame(frame_id, rgb, labels, self.estimate_intrinsics(labels), None,
-                     {"dataset": "camvid", "intrinsics": "estimated",
                       "paths": {"image": str(img_path), "label": str(lab_path)}})

@@ -1,0 +1,95 @@
+"""Train ERFNet on CamVid train (model selection on val), resumably, on the CPU.
+
+    nice -n 19 python benchmarks/train_camvid.py /work/data/camvid -o runs/camvid-net \\
+        --steps 1000 --size 176 240            # run again to continue after a stop
+
+Frames are resized to ``--size`` (images antialiased, labels nearest) and the network
+is trained on whole frames with pslc.vision.resumable (step budget, seeded, state
+saved every 10 steps, val mIoU every epoch, ``best.pt`` = the best val step). The
+network has the 13 group13 outputs the experiment needs; CamVid's 11 classes map to 11
+of them (no ``ground``, no separate ``traffic_signal``), and the mIoU is over those 11.
+``--time-steps N`` only measures N steps and prints seconds per step.
+The data stays outside the repository (CamVid is research-only: commit nothing of it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+import time
+
+
+def load_split(root: str, split: str, size: tuple[int, int]):
+    import numpy as np
+
+    from pslc.scenes.adapters.camvid import CamVidSource
+    from pslc.vision.train import resize_images, resize_labels
+
+    src = CamVidSource(root, split=split)
+    frames = [src.load(i) for i in src.ids()]
+    x = resize_images(np.stack([f.rgb for f in frames]), size)
+    y = resize_labels(np.stack([f.labels13 for f in frames]), size)
+    return src.ids(), x, y
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("root")
+    ap.add_argument("-o", "--out", required=True)
+    ap.add_argument("--steps", type=int, default=1000)
+    ap.add_argument("--size", type=int, nargs=2, default=(176, 240))
+    ap.add_argument("--width", type=float, default=0.5)
+    ap.add_argument("--lr", type=float, default=2e-3)
+    ap.add_argument("--batch-size", type=int, default=8)
+    ap.add_argument("--class-weight-c", type=float, default=1.10)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--stop-after", type=int, default=None)
+    ap.add_argument("--time-steps", type=int, default=None)
+    args = ap.parse_args(argv)
+
+    import torch
+
+    from pslc.experiment.cache import tree_signature
+    from pslc.scenes.classes import NAMES, camvid_lut
+    from pslc.vision.resumable import ResumableConfig, train_resumable
+
+    torch.set_num_threads(args.threads)
+    size = (int(args.size[0]), int(args.size[1]))
+    t = time.perf_counter()
+    ids, x, y = load_split(args.root, "train", size)
+    vids, vx, vy = load_split(args.root, "val", size)
+    print(f"loaded {len(ids)} train, {len(vids)} val frames at {size} "
+          f"in {time.perf_counter() - t:.0f} s", flush=True)
+    lut = camvid_lut()
+    classes = sorted({int(v) for v in lut[:11]})
+    sig = json.dumps([tree_signature(f"{args.root}/{d}") for d in
+                      ("train", "trainannot", "val", "valannot")])
+    ident = hashlib.sha256(sig.encode()).hexdigest()[:16]
+    per_epoch = -(-len(ids) // args.batch_size)
+    cfg = ResumableConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
+                          width=args.width, class_weight_c=args.class_weight_c,
+                          seed=args.seed, eval_every=per_epoch)
+    if args.time_steps:
+        out = f"{args.out}/.timing"
+        import shutil
+
+        shutil.rmtree(out, ignore_errors=True)
+        t = time.perf_counter()
+        train_resumable(out, x, y, NAMES, cfg, None, classes, ident, stop_after=args.time_steps)
+        dt = (time.perf_counter() - t) / args.time_steps
+        print(f"{dt:.2f} s/step ({dt / args.batch_size:.3f} s/frame) at {size}, "
+              f"width {args.width}; epoch = {per_epoch} steps = {dt * per_epoch / 60:.1f} min")
+        shutil.rmtree(out, ignore_errors=True)
+        return 0
+    hist = train_resumable(args.out, x, y, NAMES, cfg, (vx, vy), classes, ident,
+                           stop_after=args.stop_after,
+                           log=lambda s: print(time.strftime("%H:%M:%S"), s, flush=True))
+    print(json.dumps({"best": hist["best"], "done": hist["done"]}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
