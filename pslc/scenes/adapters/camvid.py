@@ -6,10 +6,12 @@ labels 0..10, 11 = unlabelled), splits ``train`` (367), ``val`` (101) and ``test
 
 CamVid has no calibration and no depth. The camera model is a flat-ground pinhole:
 an assumed horizontal field of view (:data:`CAMVID_HFOV_DEG`), and a horizon row and
-camera height that :mod:`pslc.scenes.camvid_geometry` estimates from the sizes of
-labelled pedestrians and cars (docs/scenes.md, "CamVid geometry"). The horizon is
-per data set, not per frame; the focal length cannot be estimated from object sizes on
-flat ground (it cancels), so depths are metric only up to the assumed field of view.
+camera height per recording sequence (the frame id's prefix) that
+:mod:`pslc.scenes.camvid_geometry` estimated from the sizes of the labelled pedestrians
+of train + val (``benchmarks/camvid_geometry.py``; docs/scenes.md, "CamVid geometry").
+A sequence without training frames (Seq05VD, test only) gets the fit over all of them.
+The focal length cannot be estimated from object sizes on flat ground (it cancels), so
+depths are metric only up to the assumed field of view.
 """
 
 from __future__ import annotations
@@ -24,11 +26,17 @@ from pslc.scenes.imageio import check_size, data_error, read_image, read_index
 
 CAMVID_HFOV_DEG = 60.0
 """Assumed horizontal field of view (CamVid publishes no calibration)."""
-CAMVID_CAMERA_HEIGHT_M = 1.27
-"""Camera height above the road, estimated from the training labels (pedestrian heights
-against their foot rows, :func:`pslc.scenes.camvid_geometry.fit_ground_model`)."""
-CAMVID_HORIZON_FRAC = 0.445
-"""Horizon row as a fraction of the image height, estimated with the camera height."""
+SEQUENCE_CAMERAS: dict[str, tuple[float, float]] = {
+    "0001TP": (0.629, 1.19),
+    "0006R0": (0.477, 1.45),
+    "0016E5": (0.481, 1.44),
+}
+"""Sequence -> (horizon row as a fraction of the height, camera height in metres), fitted
+on the pedestrians of train + val with 1.70 m pedestrians (Theil-Sen)."""
+CAMVID_HORIZON_FRAC = 0.464
+"""Horizon of a sequence without its own fit: the fit over every train + val pedestrian."""
+CAMVID_CAMERA_HEIGHT_M = 1.70
+"""Camera height of a sequence without its own fit (the same pooled fit)."""
 SPLITS = ("train", "val", "test")
 
 
@@ -40,23 +48,24 @@ class CamVidSource:
             folder below which such pairs of folders are found.
         split: Only the frames of this split (``train``, ``val``, ``test``), or a list
             of splits; None: every pair of folders found.
-        horizon: Horizon row as a fraction of the height (default: the estimate).
-        camera_height: Camera height in metres (default: the estimate).
+        horizon: Horizon row as a fraction of the height for every frame (default: the
+            estimate of the frame's sequence).
+        camera_height: Camera height in metres for every frame (default: the estimate).
     """
 
     name = "camvid"
 
     def __init__(self, root: str | Path, split: str | list[str] | None = None,
-                 horizon: float = CAMVID_HORIZON_FRAC,
-                 camera_height: float = CAMVID_CAMERA_HEIGHT_M):
+                 horizon: float | None = None, camera_height: float | None = None):
         self.root = Path(root)
         if not self.root.exists():
             raise data_error("PSL606", "CamVid path does not exist", self.root)
         wanted = _splits(split)
-        if not 0.0 < float(horizon) < 1.0 or not float(camera_height) > 0:
+        if (horizon is not None and not 0.0 < float(horizon) < 1.0) or (
+                camera_height is not None and not float(camera_height) > 0):
             raise data_error("PSL606", f"CamVid horizon must be in (0, 1) and camera_height "
                                        f"positive, got {horizon}, {camera_height}", self.root)
-        self.horizon, self.camera_height = float(horizon), float(camera_height)
+        self.horizon, self.camera_height = horizon, camera_height
         self._pairs: dict[str, tuple[Path, Path]] = {}
         self._split_of: dict[str, str] = {}
         for d in sorted(p for p in self.root.rglob("*") if p.is_dir()) + [self.root]:
@@ -83,13 +92,21 @@ class CamVidSource:
         """The folder name (split) the frame comes from."""
         return self._split_of[frame_id]
 
-    def intrinsics(self, shape: tuple[int, int]) -> Intrinsics:
-        """The flat-ground camera for an image of ``shape``: assumed field of view, the
+    def camera(self, frame_id: str) -> tuple[float, float]:
+        """(horizon fraction, camera height) of a frame: the options, else its sequence's."""
+        hor, cam = SEQUENCE_CAMERAS.get(frame_id.split("_")[0],
+                                        (CAMVID_HORIZON_FRAC, CAMVID_CAMERA_HEIGHT_M))
+        return (float(self.horizon) if self.horizon is not None else hor,
+                float(self.camera_height) if self.camera_height is not None else cam)
+
+    def intrinsics(self, frame_id: str, shape: tuple[int, int]) -> Intrinsics:
+        """The flat-ground camera of a frame of ``shape``: assumed field of view, the
         estimated horizon (as a pitch) and camera height."""
         h, w = shape
+        hor, cam = self.camera(frame_id)
         f = w / 2 / np.tan(np.deg2rad(CAMVID_HFOV_DEG) / 2)
-        pitch = float(np.arctan((h / 2 - self.horizon * h) / f))
-        return Intrinsics(float(f), float(f), w / 2, h / 2, w, h, self.camera_height, pitch)
+        pitch = float(np.arctan((h / 2 - hor * h) / f))
+        return Intrinsics(float(f), float(f), w / 2, h / 2, w, h, cam, pitch)
 
     def load_index(self, frame_id: str) -> np.ndarray:
         """The raw CamVid label (0..10, 11 = unlabelled) of a frame."""
@@ -109,7 +126,7 @@ class CamVidSource:
         raw = self.load_index(frame_id)
         check_size(raw.shape, rgb.shape, lab_path, "label", img_path)
         labels, _ = apply_lut(raw, camvid_lut())
-        return Frame(frame_id, rgb, labels, self.intrinsics(labels.shape), None,
+        return Frame(frame_id, rgb, labels, self.intrinsics(frame_id, labels.shape), None,
                      {"dataset": "camvid", "intrinsics": "estimated",
                       "split": self._split_of[frame_id],
                       "paths": {"image": str(img_path), "label": str(lab_path)}})
