@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 
 class _Strict(BaseModel):
@@ -111,7 +111,24 @@ class FeatureConfig(_Strict):
         0.01, ge=0, le=1,
         description="DISTANCE atoms below this closeness are not written (closed world: "
                     "missing = 0), which keeps the database sparse.")
+    background: tuple[str, ...] = Field(
+        ("building", "nature"),
+        description="group13 classes that INTERSECTIONBEHIND(O, 'bckgr') counts as "
+                    "background (the paper: buildings and nature; the CamVid experiment "
+                    "adds sky, see rules/street/camvid.psl).")
     colours: ColourConfig = Field(default_factory=ColourConfig)
+
+    @field_validator("background")
+    @classmethod
+    def _background(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        from pslc.scenes.classes import NAMES
+
+        bad = [c for c in value if c not in NAMES]
+        if bad or not value:
+            raise ValueError(f"background must be group13 class names ({', '.join(NAMES)}), "
+                             f"got {list(value)}")
+        return value
+
     write_zeros: bool = Field(
         True, description="Write INTERSECTION*/HASCOLOR atoms whose value is 0 (explicit "
                           "observations); False leaves them to the closed world.")

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pslc.scenes.classes import BACKGROUND, COLOURS, REGIONS, VOID
+from pslc.scenes.classes import COLOURS, REGIONS, VOID, group13_id
 from pslc.scenes.config import ColourConfig, FeatureConfig
 from pslc.scenes.objects import SceneObject
 from pslc.scenes.segmentation import Segmentation
@@ -159,11 +159,12 @@ def extract_features(rgb: np.ndarray, objects: list[SceneObject], seg: Segmentat
     cfg = config or FeatureConfig()
     shape = seg.labels.shape
     out = FrameFeatures(white_level=white_level(rgb))
+    background = {"bckgr": tuple(group13_id(c) for c in cfg.background)}
     for obj in objects:
         rr, cc = under_band(obj, shape, cfg)
         out.under[obj.id] = seg.fractions(rr, cc, REGIONS)
         rr, cc = ring(obj, shape, cfg)
-        out.behind[obj.id] = seg.fractions(rr, cc, BACKGROUND)
+        out.behind[obj.id] = seg.fractions(rr, cc, background)
         out.colour[obj.id] = has_colour(obj, rgb, cfg.colours, out.white_level)
     out.distance = distances(objects, cfg)
     return out
