@@ -269,7 +269,8 @@ def _png_size(path: Path) -> tuple[int, int]:
 def test_figures_are_drawn_from_the_numbers(quick):
     scores = _csv(quick / "scores.csv")
     figs = sorted((quick / "figures").glob("*.png"))
-    assert len(figs) == 2 * 3 + 4 * 4 + 1            # histograms, severity curves, grid
+    # histograms, severity curves, grid; histogram grids per class, the mIoU curve
+    assert len(figs) == 2 * 3 + 4 * 4 + 1 + 3 + 1
     for png in figs:
         w, h = _png_size(png)
         assert w >= 300 and h >= 200 and png.stat().st_size > 8000, png.name
@@ -367,7 +368,8 @@ def test_a2d2_config_runs_and_renders(quick, tmp_path):
     assert len(objs) > 0
     assert {o["image"] for o in objs} <= {p.stem for p in root.glob("camera/*.png")}
     text = (out / "report.html").read_text(encoding="utf-8")
-    assert "a2d2" in text and text.count("data:image/png;base64,") == 23
+    n_png = len(list((out / "figures").glob("*.png")))
+    assert "a2d2" in text and text.count("data:image/png;base64,") == n_png >= 24
     marker = json.loads((out / "experiment.json").read_text())
     cached = {s["stage"] for s in marker["stages"] if s["cached"]}
     assert {"network", "train-data", "weights"} <= cached

@@ -53,10 +53,19 @@ def histogram_data(records: list[dict], condition: str, cls: str, bins: int) -> 
 
 
 def severity_data(records: list[dict], corruption: str, cls: str,
-                  severities: tuple[int, ...]) -> dict:
-    """Mean true-class score per severity (0 = clean) for each method."""
+                  severities: tuple[int, ...], intervals: dict | None = None) -> dict:
+    """Mean true-class score per severity (0 = clean) for each method, and with
+    ``intervals`` (pslc.experiment.measure.object_intervals) their bootstrap 95 %
+    intervals as ``<method>_lo`` / ``<method>_hi``."""
     xs = [0, *severities]
     data = {"kind": "severity", "corruption": corruption, "class": cls, "severity": xs}
+    iv = ((intervals or {}).get("classes") or {}).get(cls)
+    if iv is not None:
+        for m in METHODS:
+            for end in ("lo", "hi"):
+                data[f"{m}_{end}"] = [
+                    iv["conditions"].get("clean" if s == 0 else f"{corruption}-{s}", {})
+                    .get(m, {}).get(end) for s in xs]
     counts = []
     for m in METHODS:
         ys = []
@@ -110,12 +119,24 @@ def plot_histogram(data: dict, path: Path, dpi: int) -> None:
     fig.savefig(path)
 
 
+STYLES = {"network": ("-", "o", 5), "rules": ("--", "s", 4), "combined": (":", "^", 6)}
+"""Line style, marker and size per method: a curve drawn over an identical one (rules +
+prior equal to the rules where the network sees nothing) stays visible beside it."""
+
+
 def _plot_severity_axes(ax, data: dict, small: bool = False) -> None:
     xs = data["severity"]
-    for m in METHODS:
+    for k, m in enumerate(METHODS):
         ys = [np.nan if y is None else y for y in data[m]]
-        ax.plot(xs, ys, marker="o", color=COLOURS[m], label=LABELS[m], linewidth=1.5,
-                markersize=3 if small else 5)
+        ls, marker, size = STYLES[m]
+        lo, hi = data.get(f"{m}_lo"), data.get(f"{m}_hi")
+        if lo is not None and hi is not None:
+            ax.fill_between(xs, [np.nan if v is None else v for v in lo],
+                            [np.nan if v is None else v for v in hi], color=COLOURS[m],
+                            alpha=0.15, linewidth=0, zorder=1)
+        ax.plot(xs, ys, marker=marker, color=COLOURS[m], label=LABELS[m], linewidth=1.5,
+                linestyle=ls, markersize=(size - 2) if small else size,
+                markerfacecolor="none" if m == "combined" else COLOURS[m], zorder=3 + k)
     ax.set_ylim(-0.02, 1.02)
     ax.set_xticks(xs)
     ax.grid(alpha=0.3)
@@ -136,20 +157,28 @@ def plot_severity(data: dict, path: Path, dpi: int) -> None:
 
 
 def plot_grid(grid: list[dict], corruptions, classes, path: Path, dpi: int) -> None:
-    fig = _figure(3 * len(classes), 2.4 * len(corruptions), dpi)
+    fig = _figure(3 * len(classes), 2.4 * len(corruptions) + 0.5, dpi)
     for i, corr in enumerate(corruptions):
         for j, cls in enumerate(classes):
             d = next(g for g in grid if g["corruption"] == corr and g["class"] == cls)
             ax = fig.add_subplot(len(corruptions), len(classes), i * len(classes) + j + 1)
             _plot_severity_axes(ax, d, small=True)
-            if i == 0 and j == 0:
-                ax.legend(fontsize=6)
-    fig.tight_layout()
+            if i == len(corruptions) - 1:
+                ax.set_xlabel("severity (0 = clean)", fontsize=7)
+            if j == 0:
+                ax.set_ylabel("mean true-class score", fontsize=7)
+            ax.tick_params(labelsize=6)
+    handles, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8,
+               frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / (2.4 * len(corruptions) + 0.5)))
     fig.savefig(path)
 
 
-def make_all(folder: Path, records: list[dict], config) -> list[dict]:
-    """Draw every figure into ``folder``; returns [{name, png, json, title}]."""
+def make_all(folder: Path, records: list[dict], config, intervals: dict | None = None
+             ) -> list[dict]:
+    """Draw every figure into ``folder``; returns [{name, png, json, title}]. With
+    ``intervals`` the severity curves carry their bootstrap 95 % bands."""
     dpi = config.figures.dpi
     out = []
 
@@ -169,7 +198,7 @@ def make_all(folder: Path, records: list[dict], config) -> list[dict]:
     classes = (*PSL_CLASSES, "all")
     for corr in config.conditions.corruptions:
         for cls in classes:
-            d = severity_data(records, corr, cls, config.conditions.severities)
+            d = severity_data(records, corr, cls, config.conditions.severities, intervals)
             grid.append(d)
             save(f"severity_{corr}_{cls}", d,
                  f"Mean score against severity: {corr}, {CLASS_NAMES[cls]}", plot_severity)

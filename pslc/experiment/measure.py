@@ -246,7 +246,8 @@ def claims_with_intervals(intervals: dict, conditions: list[str], top: int) -> l
     interval (same resampled objects for every quantity of a class):
 
     * network drop: clean mean minus the mean over the corruptions at severity ``top``;
-    * rules drop: the same for the rules alone (the paper: nearly unaffected);
+    * rules drop: the same for the rules alone (the paper: nearly unaffected), and the
+      network's drop minus the rules' (paired);
     * rules + prior minus network, averaged over every corrupted condition, with the
       sign-flip p-value of the per-object averages.
     """
@@ -266,6 +267,14 @@ def claims_with_intervals(intervals: dict, conditions: list[str], top: int) -> l
             samples = b["boots"][m][:, cj] - np.nanmean(b["boots"][m][:, top_cols], axis=1)
             lo, hi = interval(samples)
             row[f"{m}_drop"] = {"mean": drop, "lo": lo, "hi": hi}
+            row[f"_{m}_samples"] = samples
+        gap = row["_network_samples"] - row["_rules_samples"]
+        lo, hi = interval(gap)
+        est = (None if None in (row["network_drop"]["mean"], row["rules_drop"]["mean"])
+               else row["network_drop"]["mean"] - row["rules_drop"]["mean"])
+        row["network_minus_rules_drop"] = {"mean": est, "lo": lo, "hi": hi}
+        for m in ("network", "rules", "combined"):
+            del row[f"_{m}_samples"]
         d = b["mats"]["combined"] - b["mats"]["network"]
         with np.errstate(invalid="ignore"):
             per_obj = np.nanmean(d[:, corr_cols], axis=1) if corr_cols else np.zeros(0)

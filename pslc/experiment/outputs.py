@@ -217,9 +217,14 @@ def write_all(out: Path, config, records: list[dict], confusions: dict, info: di
     for old in fig_dir.glob("*"):
         if old.suffix in (".png", ".json"):
             old.unlink()
-    figs = figures.make_all(fig_dir, records, config)
+    from pslc.experiment import robust_report
+
+    robust, intervals = robust_report.summarise(records, confusions, config)
+    figs = figures.make_all(fig_dir, records, config, intervals)
+    figs += robust_report.make_figures(fig_dir, records, robust, config)
     summary = {"summary": summ, "segmentation": seg, "claims": checks, "figures": figs,
                "info": info, "timings_s": {k: round(v, 2) for k, v in timings.items()},
+               "robustness": robust,
                "stages": cache.summary(), "stages_cached": cache.hits(),
                "stages_computed": cache.misses(),
                "objects_per_class": {c: sum(1 for r in records if r["condition"] == "clean"

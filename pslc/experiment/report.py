@@ -24,6 +24,8 @@ img{max-width:100%;border:1px solid #eee;margin:.4em 0}
 .figs{display:grid;grid-template-columns:repeat(auto-fill,minmax(340px,1fr));gap:.6em}
 pre{background:#f7f7f7;padding:.8em;overflow-x:auto;font-size:.8em}
 .small{font-size:.85em;color:#555}
+.tw{overflow-x:auto;max-width:100%}td,th{white-space:nowrap}td code{white-space:normal}
+.ci{color:#666;font-size:.85em}details{margin:.6em 0}summary{cursor:pointer}
 """
 
 
@@ -42,7 +44,7 @@ def _table(header: list[str], rows: list[list], left: int = 1) -> str:
     for r in rows:
         body.append("<tr>" + "".join(f"<td class='{'l' if i < left else ''}'>{c}</td>"
                                      for i, c in enumerate(r)) + "</tr>")
-    return f"<table><tr>{h}</tr>{''.join(body)}</table>"
+    return f"<div class='tw'><table><tr>{h}</tr>{''.join(body)}</table></div>"
 
 
 def _img(path: Path, alt: str) -> str:
@@ -109,6 +111,11 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
                          "rules+prior > network", "in most conditions"], crow))
 
     figs = summary["figures"]
+    if summary.get("robustness"):
+        from pslc.experiment import robust_report
+
+        parts.append(robust_report.html(summary["robustness"], config, figs,
+                                        lambda png, title: _img(fig_dir / png, title)))
     grid = [f for f in figs if f["name"] == "severity_grid"]
     if grid:
         parts.append("<h2>Mean score against severity (Fig. 5 and appendix)</h2>")
@@ -167,9 +174,14 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
     parts.append(_table(["#", "rule", "initial", "learned"], wrows, left=2))
     hist = w.get("history") or []
     if hist:
-        parts.append("<p class='small'>Learning: " + ", ".join(
-            f"step {h.get('step')}: train accuracy {_f(h.get('accuracy'))}"
-            for h in hist[:: max(1, len(hist) // 6)]) + "</p>")
+        shown = hist[:: max(1, len(hist) // 8)]
+        if shown[-1] is not hist[-1]:
+            shown.append(hist[-1])
+        parts.append("<p class='small'>Learning (every few steps): the objective and how "
+                     "far the weights moved.</p>")
+        parts.append(_table(["step", "loss", "weight movement"],
+                            [[str(h.get("step")), _f(h.get("loss"), 4),
+                              _f(h.get("movement"), 4)] for h in shown]))
 
     # --- run facts
     parts.append("<h2>Run</h2>")

@@ -1,0 +1,40 @@
+# The CamVid experiment in small (what CI runs, about 2 minutes on 2 cores): the 12-frame
+# CamVid subset in shared/data/real/camvid (7 train, 4 test frames; the val frame is not
+# used), a quarter-width ERFNet trained inside the experiment on the 7 training frames,
+# every corruption at every severity. The full experiment is experiment-camvid.yaml.
+#   pslc experiment configs/experiment-camvid-quick.yaml -o runs/camvid-quick
+# Relative paths are relative to this file.
+name: camvid-quick
+data:
+  train:
+    source: camvid
+    path: ../../shared/data/real/camvid
+    count: null
+    size: [176, 240]
+    options: {split: train}
+  test:
+    source: camvid
+    path: ../../shared/data/real/camvid
+    count: null
+    size: [176, 240]
+    options: {split: test}
+network:
+  source: train
+  train:
+    epochs: 60
+    batch_size: 7
+    input_size: [176, 240]
+    crops: false
+    width: 0.25
+    max_seconds: 25.0
+rules:
+  rules: camvid
+  prior_rules: camvid-prior
+learn:
+  method: mle
+  steps: 10
+scenes:
+  features:
+    background: [building, nature, sky]
+runtime:
+  num_threads: 1
