@@ -307,10 +307,12 @@ def test_figures_are_drawn_from_the_numbers(quick):
 def test_report_embeds_figures_and_tables(quick):
     text = (quick / "report.html").read_text(encoding="utf-8")
     imgs = re.findall(r"src='data:image/png;base64,([A-Za-z0-9+/=]+)'", text)
-    assert len(imgs) == len(list((quick / "figures").glob("*.png")))
+    assert len(imgs) == len(list((quick / "figures").glob("*.png"))) + 2   # + 2 examples
+    assert len(list((quick / "figures" / "examples").glob("example_*.png"))) == 2
     assert all(base64.b64decode(i)[:8] == b"\x89PNG\r\n\x1a\n" for i in imgs)
     assert "src='http" not in text and "<script" not in text      # self-contained
-    for needle in ("The paper's comparison", "brightness-5: network", "frost-5: rules",
+    for needle in ("The paper's comparison", "<th colspan='3'>brightness-5</th>",
+                   "<th colspan='3'>frost-5</th>", "rules+prior",
                    "Rule weights", "Configuration", "INTERSECTIONUNDER", "prior_weight"):
         assert needle in text, needle
     assert text.count("<table>") >= 6
@@ -325,7 +327,7 @@ def test_weights_are_learned_and_reported(quick):
     text = (quick / "learned.psl").read_text(encoding="utf-8")
     paper = (ROOT / "rules" / "street" / "paper.psl").read_text(encoding="utf-8")
     # the paper's rule file with only the weights changed
-    strip = re.compile(r"^[0-9.eE+-]+:", re.M)
+    strip = re.compile(r"^[0-9.eE+-]+:", re.MULTILINE)
     assert strip.sub("W:", text) == strip.sub("W:", paper)
 
 
@@ -368,7 +370,7 @@ def test_a2d2_config_runs_and_renders(quick, tmp_path):
     assert len(objs) > 0
     assert {o["image"] for o in objs} <= {p.stem for p in root.glob("camera/*.png")}
     text = (out / "report.html").read_text(encoding="utf-8")
-    n_png = len(list((out / "figures").glob("*.png")))
+    n_png = len([*(out / "figures").glob("*.png"), *(out / "figures").glob("examples/*.png")])
     assert "a2d2" in text and text.count("data:image/png;base64,") == n_png >= 24
     marker = json.loads((out / "experiment.json").read_text())
     cached = {s["stage"] for s in marker["stages"] if s["cached"]}

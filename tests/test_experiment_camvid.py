@@ -11,7 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "scenes"))
-from scene_helpers import real  # noqa: E402
+from scene_helpers import real
 
 
 @pytest.fixture(scope="module")

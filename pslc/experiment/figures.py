@@ -189,13 +189,14 @@ def make_all(folder: Path, records: list[dict], config, intervals: dict | None =
         out.append({"name": name, "png": png.name, "json": js.name, "title": title,
                     "kind": data["kind"]})
 
+    present = [c for c in PSL_CLASSES if any(r["true_class"] == c for r in records)]
     for cond in config.figures.histograms:
-        for cls in PSL_CLASSES:
+        for cls in present:
             d = histogram_data(records, cond, cls, config.figures.bins)
             save(f"hist_{cond}_{cls}", d, f"Scores of {CLASS_NAMES[cls]} objects, {cond}",
                  plot_histogram)
     grid = []
-    classes = (*PSL_CLASSES, "all")
+    classes = (*present, "all")                 # classes without objects are left out
     for corr in config.conditions.corruptions:
         for cls in classes:
             d = severity_data(records, corr, cls, config.conditions.severities, intervals)

@@ -14,7 +14,7 @@ KEY_CONDITIONS = ("clean", "brightness-5", "frost-5")
 
 CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;
-max-width:1150px;color:#222;line-height:1.45;padding:0 1em}
+max-width:1300px;color:#222;line-height:1.45;padding:0 1em}
 h1{font-size:1.6em}h2{margin-top:2em;border-bottom:1px solid #ddd;padding-bottom:.2em}
 table{border-collapse:collapse;margin:.8em 0;font-size:.88em}
 th,td{border:1px solid #ccc;padding:.25em .55em;text-align:right}
@@ -24,7 +24,8 @@ img{max-width:100%;border:1px solid #eee;margin:.4em 0}
 .figs{display:grid;grid-template-columns:repeat(auto-fill,minmax(340px,1fr));gap:.6em}
 pre{background:#f7f7f7;padding:.8em;overflow-x:auto;font-size:.8em}
 .small{font-size:.85em;color:#555}
-.tw{overflow-x:auto;max-width:100%}td,th{white-space:nowrap}td code{white-space:normal}
+.tw{overflow-x:auto;max-width:100%}td{white-space:nowrap}td code{white-space:normal}
+th{white-space:normal;vertical-align:bottom}
 .ci{color:#666;font-size:.85em}details{margin:.6em 0}summary{cursor:pointer}
 """
 
@@ -92,9 +93,10 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
             r = by.get((cond, cls))
             row += [_f(r[f"{m}_mean"]) if r else "–" for m in ("network", "rules", "combined")]
         rows.append(row)
-    header = ["class"] + [f"{c}: {m}" for c in KEY_CONDITIONS
-                          for m in ("network", "rules", "rules+prior")]
-    parts.append(_table(header, rows))
+    top = "<tr><th class='l'></th>" + "".join(f"<th colspan='3'>{html.escape(c)}</th>"
+                                              for c in KEY_CONDITIONS) + "</tr>"
+    header = ["class"] + [m for _ in KEY_CONDITIONS for m in ("network", "rules", "rules+prior")]
+    parts.append(_table(header, rows).replace("<table>", "<table>" + top, 1))
     crow = []
     for c in summary["claims"]:
         crow.append([html.escape(c["class"]), str(c["objects"]), _f(c["network_drop"]),
@@ -114,7 +116,8 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
     if summary.get("robustness"):
         from pslc.experiment import robust_report
 
-        parts.append(robust_report.html(summary["robustness"], config, figs,
+        parts.append(robust_report.html(summary["robustness"], config,
+                                        figs + list(info.get("examples") or []),
                                         lambda png, title: _img(fig_dir / png, title)))
     grid = [f for f in figs if f["name"] == "severity_grid"]
     if grid:

@@ -210,12 +210,12 @@ def _network_html(rob: dict, config) -> list[str]:
     sevs = list(config.conditions.severities)
     per = rob["conditions"]
     parts = ["<h2>The network under corruption (mPC, rPC)</h2>",
-             f"<p>mIoU over the {len(rob['classes'])} classes with test labels "
+             (f"<p>mIoU over the {len(rob['classes'])} classes with test labels "
              f"({_html.escape(', '.join(rob['classes']))}). mPC: the mean mIoU over every "
              "corruption and severity; rPC = mPC / clean (Michaelis et al. 2019; Kamann &amp; "
              f"Rother 2020). The paper's network: mIoU {PAPER['miou']:.2f} clean on A2D2, "
              "no corrupted mIoU stated. No interval on the mIoU (the confusion matrices "
-             "are summed over frames).</p>"]
+             "are summed over frames).</p>")]
     rows = [[_html.escape(c), *(_f(per.get(f"{c}-{s}", {}).get("miou")) for s in sevs),
              _f(rob["mpc_by_corruption"].get(c))] for c in config.conditions.corruptions]
     rows.append(["<b>clean</b>", _f(rob["clean"]), *([""] * len(sevs))])
@@ -236,9 +236,9 @@ def _network_html(rob: dict, config) -> list[str]:
 def _objects_html(objects: dict, config) -> list[str]:
     top = max(config.conditions.severities)
     conds = ["clean", *(f"{c}-{top}" for c in config.conditions.corruptions)]
-    parts = [f"<h2>Object scores with 95 % intervals</h2><p>Mean score of the true class "
-             f"with a bootstrap 95 % interval over objects ({objects['draws']} resamples, "
-             f"seed {objects['seed']}).</p>"]
+    parts = [(f"<h2>Object scores with 95 % intervals</h2><p>Mean score of the true class "
+              f"with a bootstrap 95 % interval over objects ({objects['draws']} resamples, "
+              f"seed {objects['seed']}).</p>")]
     rows = []
     for cls, res in objects["classes"].items():
         for m in METHODS:
@@ -265,13 +265,13 @@ def _objects_html(objects: dict, config) -> list[str]:
 def _claims_html(claims: list[dict], config) -> list[str]:
     top = max(config.conditions.severities)
     parts = ["<h2>The paper's claims, with intervals</h2>",
-             f"<p>Drop = clean mean minus the mean over the corruptions at severity {top}, "
-             "with its 95 % interval over objects. <i>Network drops</i> holds when the "
-             "network's interval lies above 0; <i>rules nearly unaffected</i> when the network's "
-             "drop minus the rules' (paired, same resampled objects) has its interval above 0; "
-             "<i>rules + prior "
-             "beat the network</i> when the paired difference averaged over every corrupted "
-             "condition has its interval above 0.</p>"]
+             (f"<p>Drop = clean mean minus the mean over the corruptions at severity {top}, "
+              "with its 95 % interval over objects. <i>Network drops</i> holds when the "
+              "network's interval lies above 0; <i>rules nearly unaffected</i> when the "
+              "network's drop minus the rules' (paired, same resampled objects) has its "
+              "interval above 0; <i>rules + prior beat the network</i> when the paired "
+              "difference averaged over every corrupted condition has its interval above "
+              "0.</p>")]
     rows = []
     for c in claims:
         nd, rd, cd = c["network_drop"], c["rules_drop"], c["combined_minus_network"]
@@ -297,6 +297,13 @@ def html(robustness: dict, config, figures: list[dict], img) -> str:
             parts.append(img(f["png"], f["title"]))
     parts += _claims_html(robustness["claims"], config)
     parts += _objects_html(robustness["objects"], config)
+    ex = [f for f in figures if f["kind"] == "example"]
+    if ex:
+        parts.append("<h2>Example frames</h2><p>The test frames with the most objects, clean "
+                     "and at the strongest severity: the image the network saw, its "
+                     "prediction, and the oracle objects filled with the class rules + prior "
+                     "give them.</p>")
+        parts += [img(f["png"], f["title"]) for f in ex]
     grids = [f for f in figures if f["kind"] == "histgrid"]
     if grids:
         parts.append("<h2>Score histograms, every corruption and severity</h2><p>Rows: "

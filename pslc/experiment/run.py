@@ -555,6 +555,9 @@ def _run(config: ExperimentConfig, out: str | Path, resume: bool, force: bool, q
             "prior_weights": _nan_list(w_prior),
             "prior_rules": [m_prior.rule_text(r) for r in m_prior.rules],
             "test_frames": len(ctx.test.ids()), "train_frames": len(ctx.train.ids())}
+    from pslc.experiment import examples
+
+    info["examples"] = examples.for_run(ctx, predict, records, out / "figures" / "examples")
     summary = outputs.write_all(out, config, records, confusions, info, cache, ctx.timings)
     ctx.timings["outputs"] = time.perf_counter() - t
     seconds = time.perf_counter() - t_start

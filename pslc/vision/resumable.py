@@ -35,7 +35,7 @@ from pslc.vision.checkpoint import save_checkpoint
 from pslc.vision.erfnet import ERFNet
 from pslc.vision.train import VOID, class_frequencies, class_weights
 
-__all__ = ["ResumableConfig", "StateMismatch", "train_resumable", "confusion_iou"]
+__all__ = ["ResumableConfig", "StateMismatch", "confusion_iou", "train_resumable"]
 
 
 class StateMismatch(ValueError):
@@ -179,7 +179,7 @@ def train_resumable(
         log(f"resumed at step {step} of {config.steps}")
     stop = {"flag": False}
 
-    def _stop(signum, frame):  # noqa: ARG001 - signal handler signature
+    def _stop(signum, frame):
         stop["flag"] = True
 
     old = {s: signal.signal(s, _stop) for s in (signal.SIGTERM, signal.SIGINT)}
