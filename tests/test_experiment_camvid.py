@@ -53,3 +53,18 @@ def test_robustness_measures_are_reported(camvid_quick):
     for needle in ("mPC", "rPC", "95 % interval", "The paper's claims, with intervals",
                    "every corruption and severity", "camvid-quick"):
         assert needle in text, needle
+
+
+@pytest.mark.parametrize("name", ["camvid", "camvid-quick", "camvid-shift-a2d2",
+                                  "camvid-shift-cityscapes"])
+def test_camvid_configs_are_valid(name):
+    from pslc.experiment.config import load_config
+    from pslc.experiment.psl import rule_path
+
+    cfg = load_config(ROOT / "configs" / f"experiment-{name}.yaml")
+    assert cfg.data.train.source == "camvid" and cfg.data.train.options["split"] == "train"
+    assert cfg.data.train.count is None and cfg.data.test.count is None
+    assert rule_path(cfg.rules.rules).is_file() and rule_path(cfg.rules.prior_rules).is_file()
+    assert "sky" in cfg.scenes.features.background
+    if name == "camvid":
+        assert cfg.data.test.options["split"] == "test" and cfg.network.source == "checkpoint"
