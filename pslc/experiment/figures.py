@@ -55,7 +55,7 @@ def histogram_data(records: list[dict], condition: str, cls: str, bins: int) -> 
 def severity_data(records: list[dict], corruption: str, cls: str,
                   severities: tuple[int, ...], intervals: dict | None = None) -> dict:
     """Mean true-class score per severity (0 = clean) for each method, and with
-    ``intervals`` (pslc.experiment.measure.object_intervals) their bootstrap 95 %
+    ``intervals`` (pslc.experiment.robustness.object_intervals) their bootstrap 95 %
     intervals as ``<method>_lo`` / ``<method>_hi``."""
     xs = [0, *severities]
     data = {"kind": "severity", "corruption": corruption, "class": cls, "severity": xs}

@@ -1,9 +1,9 @@
 """The robustness part of the report: measures, figures and HTML (issue 15).
 
 * :func:`summarise`: the network's mIoU per condition, mPC and rPC, per-class IoU
-  (:func:`pslc.experiment.measure.corruption_robustness`); the object scores with
+  (:func:`pslc.experiment.robustness.corruption_robustness`); the object scores with
   bootstrap 95 % intervals over objects, the paired test of rules + prior against the
-  network, and the claims with intervals (:mod:`pslc.experiment.measure`). Bootstrap:
+  network, and the claims with intervals (:mod:`pslc.experiment.robustness`). Bootstrap:
   :data:`DRAWS` resamples, seeded with ``conditions.seed``.
 * :func:`make_figures`: a histogram grid per class over corruptions x severities
   (``histgrid_<class>.png``) and the network's mIoU against severity
@@ -35,7 +35,7 @@ STYLE = {"network": ("#d62728", "-", "o"), "rules": ("#1f77b4", "--", "s"),
 
 def summarise(records: list[dict], confusions: dict, config) -> tuple[dict, dict]:
     """(JSON-able robustness summary, intervals with the bootstrap arrays)."""
-    from pslc.experiment.measure import (
+    from pslc.experiment.robustness import (
         claims_with_intervals,
         corruption_robustness,
         object_intervals,

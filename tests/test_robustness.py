@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pslc.experiment.measure import (
+from pslc.experiment.robustness import (
     claims_with_intervals,
     corruption_robustness,
     interval,
