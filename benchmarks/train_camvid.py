@@ -8,7 +8,10 @@ is trained on whole frames with pslc.vision.resumable (step budget, seeded, stat
 saved every 10 steps, val mIoU every epoch, ``best.pt`` = the best val step). The
 network has the 13 group13 outputs the experiment needs; CamVid's 11 classes map to 11
 of them (no ``ground``, no separate ``traffic_signal``), and the mIoU is over those 11.
-``--time-steps N`` only measures N steps and prints seconds per step.
+``--time-steps N`` only measures N steps and prints seconds per step; ``--curve`` prints
+the learning curve of the folder (validation mIoU and pedestrian IoU per epoch) and a
+log-linear extrapolation of the steps that would reach the targets (mIoU 0.50, pedestrian
+IoU 0.30): a rough guide, since the poly schedule bends the curve at its end.
 The data stays outside the repository (CamVid is research-only: commit nothing of it).
 """
 
@@ -34,6 +37,32 @@ def load_split(root: str, split: str, size: tuple[int, int]):
     return src.ids(), x, y
 
 
+def curve(folder: str) -> int:
+    import numpy as np
+
+    with open(f"{folder}/history.json", encoding="utf-8") as fh:
+        h = json.load(fh)
+    val, train = h["val"], h["train"]
+    print(f"{len(train)} steps of {h['identity']['config']['steps']}; best {h['best']}")
+    print(f"{'step':>5} {'epoch':>6} {'loss':>7} {'val mIoU':>8} {'ped IoU':>7} {'sign IoU':>8} "
+          f"{'car IoU':>7} {'seconds':>8}")
+    for v in val:
+        loss = np.mean([t["loss"] for t in train if v["step"] - 46 < t["step"] <= v["step"]])
+        print(f"{v['step']:5d} {v['epoch']:6.2f} {loss:7.3f} {v['miou']:8.3f} "
+              f"{v['iou']['pedestrian']:7.3f} {v['iou']['traffic_sign']:8.3f} "
+              f"{v['iou']['car']:7.3f} {v['seconds']:8.0f}")
+    late = val[len(val) // 2:]
+    if len(late) >= 2:
+        x = np.log([v["step"] for v in late])
+        for key, target in (("miou", 0.50), ("pedestrian", 0.30)):
+            y = np.array([v["miou"] if key == "miou" else v["iou"][key] for v in late])
+            a, b = np.polyfit(x, y, 1)
+            need = float(np.exp((target - b) / a)) if a > 0 else float("inf")
+            print(f"{key} {target}: log-linear fit over the last {len(late)} validations "
+                  f"reaches it at about {need:.0f} steps ({need / 46:.0f} epochs)")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("root")
@@ -48,7 +77,10 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--stop-after", type=int, default=None)
     ap.add_argument("--time-steps", type=int, default=None)
+    ap.add_argument("--curve", action="store_true")
     args = ap.parse_args(argv)
+    if args.curve:
+        return curve(args.out)
 
     import torch
 
