@@ -20,6 +20,8 @@ data:
 network:
   source: checkpoint
   checkpoint: ../runs/camvid-net/best.pt
+  quality:
+    object_classes: [ped, tr_sign]      # the network knows no separate traffic signal
   predict_size: [176, 280]
 rules:
   rules: camvid

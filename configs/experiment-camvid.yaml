@@ -37,6 +37,8 @@ data:
 network:
   source: checkpoint
   checkpoint: ../runs/camvid-net/best.pt
+  quality:
+    object_classes: [ped, tr_sign]      # CamVid has no separate traffic signal
 rules:
   rules: camvid
   prior_rules: camvid-prior

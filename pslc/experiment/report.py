@@ -27,6 +27,8 @@ pre{background:#f7f7f7;padding:.8em;overflow-x:auto;font-size:.8em}
 .tw{overflow-x:auto;max-width:100%}td{white-space:nowrap}td code{white-space:normal}
 th{white-space:normal;vertical-align:bottom}
 .ci{color:#666;font-size:.85em}details{margin:.6em 0}summary{cursor:pointer}
+.gate{border:3px solid #b42318;background:#fef3f2;color:#7a271a;padding:.8em 1.1em;margin:1em 0;
+border-radius:6px}.gate h2{margin-top:0;border:0;color:#b42318}
 """
 
 
@@ -73,6 +75,16 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
                  f"{sum(summary['objects_per_class'].values())} test objects "
                  f"({', '.join(f'{c}: {n}' for c, n in summary['objects_per_class'].items())})"
                  f"; {summary['timings_s'].get('total', 0):.0f} s to compute.</p>")
+
+    gate = summary.get("quality") or {}
+    if gate and not gate.get("passed", True):
+        items = "".join(f"<li>{html.escape(t)}</li>" for t in gate["failures"])
+        parts.append("<div class='gate' id='quality-gate'><h2>Warning: the network is below "
+                     "the quality gate</h2><ul>" + items + "</ul><p>The comparison below is "
+                     "of rules with a network that has not learned its classes well enough; "
+                     "it does not test the paper's claim. Train longer "
+                     "(<code>network.train.max_steps</code>) or lower "
+                     "<code>network.quality</code> deliberately.</p></div>")
 
     # --- the paper's comparison
     parts.append("<h2>The paper's comparison</h2>"
