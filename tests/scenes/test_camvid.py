@@ -26,6 +26,10 @@ def test_splits_of_the_shared_subset():
         assert (f.labels13[raw == k] == f.labels13[raw == k][0]).all() if (raw == k).any() else True
     assert (f.labels13[raw == 11] == 255).all()
     assert f.meta["split"] == both.split_of(fid)
+    every = CamVidSource(root, split=["val", "test"], stride=2)
+    assert every.ids() == both.ids()[::2]
+    with pytest.raises(DataError, match="stride"):
+        CamVidSource(root, stride=0)
 
 
 def test_flat_ground_camera():

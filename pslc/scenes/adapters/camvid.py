@@ -51,12 +51,15 @@ class CamVidSource:
         horizon: Horizon row as a fraction of the height for every frame (default: the
             estimate of the frame's sequence).
         camera_height: Camera height in metres for every frame (default: the estimate).
+        stride: Keep every ``stride``-th frame of the sorted ids (1: all), a subset spread
+            over every sequence of the split (a cheaper evaluation on a busy machine).
     """
 
     name = "camvid"
 
     def __init__(self, root: str | Path, split: str | list[str] | None = None,
-                 horizon: float | None = None, camera_height: float | None = None):
+                 horizon: float | None = None, camera_height: float | None = None,
+                 stride: int = 1):
         self.root = Path(root)
         if not self.root.exists():
             raise data_error("PSL606", "CamVid path does not exist", self.root)
@@ -66,6 +69,10 @@ class CamVidSource:
             raise data_error("PSL606", f"CamVid horizon must be in (0, 1) and camera_height "
                                        f"positive, got {horizon}, {camera_height}", self.root)
         self.horizon, self.camera_height = horizon, camera_height
+        if int(stride) != stride or stride < 1:
+            raise data_error("PSL606", f"CamVid stride must be a positive integer, got {stride}",
+                             self.root)
+        self.stride = int(stride)
         self._pairs: dict[str, tuple[Path, Path]] = {}
         self._split_of: dict[str, str] = {}
         for d in sorted(p for p in self.root.rglob("*") if p.is_dir()) + [self.root]:
@@ -83,7 +90,7 @@ class CamVidSource:
                                        "<split>annot/ folders)", self.root)
 
     def ids(self) -> list[str]:
-        return sorted(self._pairs)
+        return sorted(self._pairs)[::self.stride]
 
     def path_of(self, frame_id: str) -> str:
         return str(self._pairs[frame_id][0])
