@@ -71,6 +71,13 @@ def test_intervals_and_paired_test():
     assert row["network_drop"]["lo"] > 0.3                       # network drops
     assert row["rules_drop"]["lo"] <= 0 <= row["rules_drop"]["hi"]  # rules do not
     assert row["combined_minus_network"]["p"] < 0.01
+    assert row["network_minus_rules_drop"]["lo"] > 0.3               # rules move less
+    # rules that rise under corruption are not "unaffected" either
+    risen = claims_with_intervals(object_intervals(
+        [r if r["condition"] == "clean" else {**r, "rules_score": r["rules_score"] + 0.3}
+         for r in _records(net_drop=0.0)], conds, ("ped", "tr_sign"), 300, 1), conds, 2)
+    gap = next(c for c in risen if c["class"] == "all")["network_minus_rules_drop"]
+    assert gap["hi"] < 0
     assert "_boot" not in strip_boot(res)["classes"]["all"]
 
 

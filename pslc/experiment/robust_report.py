@@ -268,8 +268,8 @@ def _claims_html(claims: list[dict], config) -> list[str]:
              (f"<p>Drop = clean mean minus the mean over the corruptions at severity {top}, "
               "with its 95 % interval over objects. <i>Network drops</i> holds when the "
               "network's interval lies above 0; <i>rules nearly unaffected</i> when the "
-              "network's drop minus the rules' (paired, same resampled objects) has its "
-              "interval above 0; <i>rules + prior beat the network</i> when the paired "
+              "network's drop minus the size of the rules' change (paired, same resampled "
+              "objects) has its interval above 0; <i>rules + prior beat the network</i> when the paired "
               "difference averaged over every corrupted condition has its interval above "
               "0.</p>")]
     rows = []
@@ -284,7 +284,7 @@ def _claims_html(claims: list[dict], config) -> list[str]:
                      _verdict(steady, "holds", "not shown"), _ci(c["combined_drop"]),
                      _ci(cd), _p(cd["p"]), _verdict(beats, "holds", "not shown")])
     parts.append(_table(["class", "objects", "network drop", "network drops", "rules drop",
-                         "network − rules drop", "rules nearly unaffected", "rules+prior drop",
+                         "network drop − |rules drop|", "rules nearly unaffected", "rules+prior drop",
                          "rules+prior − network", "p", "rules+prior beat network"], rows))
     return parts
 

@@ -158,7 +158,8 @@ def claims_with_intervals(intervals: dict, conditions: list[str], top: int) -> l
 
     * network drop: clean mean minus the mean over the corruptions at severity ``top``;
     * rules drop: the same for the rules alone (the paper: nearly unaffected), and the
-      network's drop minus the rules' (paired);
+      network's drop minus the size of the rules' change (paired; above 0: the rules move
+      less than the network drops);
     * rules + prior minus network, averaged over every corrupted condition, with the
       sign-flip p-value of the per-object averages.
     """
@@ -179,10 +180,11 @@ def claims_with_intervals(intervals: dict, conditions: list[str], top: int) -> l
             lo, hi = interval(samples)
             row[f"{m}_drop"] = {"mean": drop, "lo": lo, "hi": hi}
             row[f"_{m}_samples"] = samples
-        gap = row["_network_samples"] - row["_rules_samples"]
+        # "nearly unaffected": the rules move less than the network drops, either way
+        gap = row["_network_samples"] - np.abs(row["_rules_samples"])
         lo, hi = interval(gap)
         est = (None if None in (row["network_drop"]["mean"], row["rules_drop"]["mean"])
-               else row["network_drop"]["mean"] - row["rules_drop"]["mean"])
+               else row["network_drop"]["mean"] - abs(row["rules_drop"]["mean"]))
         row["network_minus_rules_drop"] = {"mean": est, "lo": lo, "hi": hi}
         for m in ("network", "rules", "combined"):
             del row[f"_{m}_samples"]
