@@ -158,3 +158,28 @@ def test_model_is_usable():
     model, _ = check("1: Single(A) >> Nice(A)")
     assert isinstance(model, ir.Model) and model.predicate("single").closed is True
     assert model.rule_text(model.rules[0]) == "1: Single(A) >> Nice(A)"
+
+
+@pytest.mark.parametrize("text, where", [
+    ("B(X) + (X - Y) = 1 .", "Y"),
+    ("1: Single(X) + (X != Y) >= 1", "Y"),
+    ("Single(X) + Double(X, Y) + (Y % Z) <= 1 .", "Z"),
+])
+def test_arithmetic_variable_only_in_a_comparison(text, where):
+    model, diags = check(text)
+    assert [d.code for d in diags] == ["PSL103"] and not model.rules
+    d = diags[0]
+    assert text[d.span.start:d.span.end] == where  # points at the comparison's variable
+    assert "compare constants and bind nothing" in d.help and f"`{where}`" in d.message
+
+
+def test_arithmetic_comparison_of_bound_variables_is_fine():
+    assert codes("Single(X) + Double(X, Y) + (X != Y) = 1 .") == []
+    assert codes("Knows(X, +Y) <= 1 . {Y: (X != Y)}") == []
+
+
+def test_cardinality_before_its_summation_atom():
+    # the reference accepts `|Y|` written before the atom that sums over Y (conformance: const-card-zero)
+    assert codes("|Y| * Single(X) + Double(X, +Y) = 1 .") == []
+    assert codes("Single(X) / |Y| + Double(X, +Y) <= 2 .") == []
+    assert codes("|Z| * Single(X) + Double(X, +Y) = 1 .") == ["PSL109"]

@@ -79,8 +79,12 @@ def _excluded_by(f: str) -> str | None:
 
 def _format(name: str, text: str, width: int):
     from pslc.errors import ParseError
+    from pslc.lint.config_rules import format_config, is_config
     from pslc.syntax.unparse import format_text
 
+    if name != "<stdin>" and is_config(name):  # the inline rule strings, in place, line ends kept
+        with open(name, encoding="utf-8", errors="replace", newline="") as fh:
+            return format_config(name, fh.read())
     try:
         return format_text(text, name, width), None
     except ParseError as e:
@@ -97,7 +101,9 @@ def _format(name: str, text: str, width: int):
 def command(files, check, show_diff, width, no_exclude):
     """Format rule files in place (deterministic, idempotent, comments kept).
 
-    FILES are rule files, folders (their `*.psl` files) or `-` for standard input."""
+    FILES are rule files, folders (their `*.psl` files) or `-` for standard input. A PSL 2.4
+    runtime config (.json/.yaml) gets its inline rule strings formatted, one line each; the
+    rest of the file is kept byte for byte."""
     from pslc.api import read_rule_file
 
     status, changed, failed, skipped = EXIT_OK, 0, 0, 0
@@ -131,7 +137,9 @@ def command(files, check, show_diff, width, no_exclude):
         after, diags = _format("<stdin>" if f == "-" else f, before, width)
         if after is None:
             echo_diagnostics(diags)
-            click.echo(f"error: `{f}` has syntax errors; it was not formatted", err=True)
+            why = "could not be formatted" if diags and diags[0].code == "PSL401" else \
+                "has syntax errors; it was not formatted"
+            click.echo(f"error: `{f}` {why}", err=True)
             status, failed = EXIT_INPUT, failed + 1
             continue
         if f == "-" and not check and not show_diff:
