@@ -43,6 +43,10 @@ network:
   quality:
     min_miou: 0.06
     min_object_iou: null
+    object_classes:
+    - ped
+    - tr_sign
+    - tr_signal
   batch_size: 8
   predict_size: null
 rules:

@@ -45,6 +45,10 @@ network:
   quality:
     min_miou: 0.4
     min_object_iou: 0.1
+    object_classes:
+    - ped
+    - tr_sign
+    - tr_signal
   batch_size: 8
   predict_size: null
 rules:

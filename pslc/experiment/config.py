@@ -145,6 +145,10 @@ class QualityGate(_Strict):
         0.10, ge=0, le=1, description="Least clean IoU of each object class the rules reason "
                                       "about (pedestrian, traffic sign, traffic signal; null: "
                                       "not checked).")
+    object_classes: tuple[Literal["ped", "tr_sign", "tr_signal"], ...] = Field(
+        ("ped", "tr_sign", "tr_signal"),
+        description="The object classes `min_object_iou` checks (CamVid has no separate "
+                    "traffic signal: its configuration checks ped and tr_sign).")
 
 
 class NetworkConfig(_Strict):

@@ -14,7 +14,7 @@ KEY_CONDITIONS = ("clean", "brightness-5", "frost-5")
 
 CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Roboto,sans-serif;margin:2em auto;
-max-width:1150px;color:#222;line-height:1.45;padding:0 1em}
+max-width:1300px;color:#222;line-height:1.45;padding:0 1em}
 h1{font-size:1.6em}h2{margin-top:2em;border-bottom:1px solid #ddd;padding-bottom:.2em}
 table{border-collapse:collapse;margin:.8em 0;font-size:.88em}
 th,td{border:1px solid #ccc;padding:.25em .55em;text-align:right}
@@ -24,6 +24,9 @@ img{max-width:100%;border:1px solid #eee;margin:.4em 0}
 .figs{display:grid;grid-template-columns:repeat(auto-fill,minmax(340px,1fr));gap:.6em}
 pre{background:#f7f7f7;padding:.8em;overflow-x:auto;font-size:.8em}
 .small{font-size:.85em;color:#555}
+.tw{overflow-x:auto;max-width:100%}td{white-space:nowrap}td code{white-space:normal}
+th{white-space:normal;vertical-align:bottom}
+.ci{color:#666;font-size:.85em}details{margin:.6em 0}summary{cursor:pointer}
 .gate{border:3px solid #b42318;background:#fef3f2;color:#7a271a;padding:.8em 1.1em;margin:1em 0;
 border-radius:6px}.gate h2{margin-top:0;border:0;color:#b42318}
 """
@@ -44,7 +47,7 @@ def _table(header: list[str], rows: list[list], left: int = 1) -> str:
     for r in rows:
         body.append("<tr>" + "".join(f"<td class='{'l' if i < left else ''}'>{c}</td>"
                                      for i, c in enumerate(r)) + "</tr>")
-    return f"<table><tr>{h}</tr>{''.join(body)}</table>"
+    return f"<div class='tw'><table><tr>{h}</tr>{''.join(body)}</table></div>"
 
 
 def _img(path: Path, alt: str) -> str:
@@ -107,9 +110,10 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
             r = by.get((cond, cls))
             row += [_f(r[f"{m}_mean"]) if r else "–" for m in ("network", "rules", "combined")]
         rows.append(row)
-    header = ["class"] + [f"{c}: {m}" for c in KEY_CONDITIONS
-                          for m in ("network", "rules", "rules+prior")]
-    parts.append(_table(header, rows))
+    top = "<tr><th class='l'></th>" + "".join(f"<th colspan='3'>{html.escape(c)}</th>"
+                                              for c in KEY_CONDITIONS) + "</tr>"
+    header = ["class"] + [m for _ in KEY_CONDITIONS for m in ("network", "rules", "rules+prior")]
+    parts.append(_table(header, rows).replace("<table>", "<table>" + top, 1))
     crow = []
     for c in summary["claims"]:
         crow.append([html.escape(c["class"]), str(c["objects"]), _f(c["network_drop"]),
@@ -126,6 +130,12 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
                          "rules+prior > network", "in most conditions"], crow))
 
     figs = summary["figures"]
+    if summary.get("robustness"):
+        from pslc.experiment import robust_report
+
+        parts.append(robust_report.html(summary["robustness"], config,
+                                        figs + list(info.get("examples") or []),
+                                        lambda png, title: _img(fig_dir / png, title)))
     grid = [f for f in figs if f["name"] == "severity_grid"]
     if grid:
         parts.append("<h2>Mean score against severity (Fig. 5 and appendix)</h2>")
@@ -184,9 +194,14 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
     parts.append(_table(["#", "rule", "initial", "learned"], wrows, left=2))
     hist = w.get("history") or []
     if hist:
-        parts.append("<p class='small'>Learning: " + ", ".join(
-            f"step {h.get('step')}: train accuracy {_f(h.get('accuracy'))}"
-            for h in hist[:: max(1, len(hist) // 6)]) + "</p>")
+        shown = hist[:: max(1, len(hist) // 8)]
+        if shown[-1] is not hist[-1]:
+            shown.append(hist[-1])
+        parts.append("<p class='small'>Learning (every few steps): the objective and how "
+                     "far the weights moved.</p>")
+        parts.append(_table(["step", "loss", "weight movement"],
+                            [[str(h.get("step")), _f(h.get("loss"), 4),
+                              _f(h.get("movement"), 4)] for h in shown]))
 
     # --- run facts
     parts.append("<h2>Run</h2>")
