@@ -108,9 +108,9 @@ def draw(folder: Path, oracles, predict: Callable, corrupted: Callable, records:
     return out
 
 
-def for_run(ctx, predict: Callable, records: list[dict], folder: Path) -> list[dict]:
-    """:func:`draw` inside ``pslc experiment`` (its context, network and records)."""
-    from pslc.experiment.run import _corrupted
-
+def for_run(ctx, predict: Callable, corrupted: Callable, records: list[dict],
+            folder: Path) -> list[dict]:
+    """:func:`draw` inside ``pslc experiment`` (its context, network, the function that
+    corrupts frames for a condition, and the records)."""
     return draw(folder, ctx.oracle_test(), predict,
-                lambda cond, frames: _corrupted(ctx, cond, frames), records, ctx.config)
+                lambda cond, frames: corrupted(ctx, cond, frames), records, ctx.config)

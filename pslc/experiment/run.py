@@ -550,7 +550,8 @@ def _run(config: ExperimentConfig, out: str | Path, resume: bool, force: bool, q
             "test_frames": len(ctx.test.ids()), "train_frames": len(ctx.train.ids())}
     from pslc.experiment import examples
 
-    info["examples"] = examples.for_run(ctx, predict, records, out / "figures" / "examples")
+    info["examples"] = examples.for_run(ctx, predict, _corrupted, records,
+                                          out / "figures" / "examples")
     summary = outputs.write_all(out, config, records, confusions, info, cache, ctx.timings)
     ctx.timings["outputs"] = time.perf_counter() - t
     seconds = time.perf_counter() - t_start
