@@ -70,6 +70,17 @@ class Inputs:
     timings: dict
 
 
+def model_of_config(config_path: str, rules, schema: SchemaArg, duplicates: Policy) -> ir.Model:
+    """The model a runtime config names (``rules``: a rule file, or inline rule strings),
+    through the one front end with the config's declarations."""
+    if rules is None:
+        raise ConfigError(Diagnostic("PSL401", "config has no `rules`", path=config_path,
+                                     help="add `\"rules\": \"model.psl\"` (or a list of rule strings)"))
+    if isinstance(rules, (list, tuple)):
+        return config_rules_model(config_path, rules, schema, duplicates)
+    return load(str(rules), schema=schema, data=config_path, duplicates=duplicates)
+
+
 def load_inputs(model_arg: str, data_arg: str | None, schema: SchemaArg = None,
                 split: str = "infer", duplicates: Policy = "first") -> Inputs:
     """``MODEL.psl --data DATA`` or ``CONFIG.json|yaml`` (rules taken from the config).
@@ -90,13 +101,7 @@ def load_inputs(model_arg: str, data_arg: str | None, schema: SchemaArg = None,
                      "TSV files), or `pslc infer CONFIG.json` with `rules` in the config"))
         dataset = load_database(model_arg, partition=split)
         rules = dataset.rules if split == "infer" else (dataset.learn_rules or dataset.rules)
-        if rules is None:
-            raise ConfigError(Diagnostic("PSL401", "config has no `rules`", path=model_arg,
-                                         help="add `\"rules\": \"model.psl\"` (or a list of rule strings)"))
-        if isinstance(rules, (list, tuple)):
-            model = config_rules_model(model_arg, rules, schema, duplicates)
-        else:
-            model = load(str(rules), schema=schema, data=model_arg, duplicates=duplicates)
+        model = model_of_config(model_arg, rules, schema, duplicates)
         dataset = load_database(model_arg, model=model, partition=split)
         data_path = model_arg
     else:

@@ -53,7 +53,7 @@ def run_stream(model_arg, data, schema, duplicates, out, *, partition_by, batch_
                executor, quiet, evaluate) -> dict:
     """``pslc infer --stream``: the model is read here; the data only by the stream."""
     from pslc.front import load
-    from pslc.pipeline import CONFIG_SUFFIXES, config_rules_model
+    from pslc.pipeline import CONFIG_SUFFIXES, model_of_config
     from pslc.stream.run import StreamConfig, stream_infer
 
     if evaluate:
@@ -71,13 +71,7 @@ def run_stream(model_arg, data, schema, duplicates, out, *, partition_by, batch_
             rules = load_spec(model_arg).rules
         except SpecError as e:
             raise DataError(e.diagnostics) from None
-        if rules is None:
-            raise ConfigError(Diagnostic("PSL401", "config has no `rules`", path=model_arg,
-                                         help="add `\"rules\": \"model.psl\"` (or a list of rule strings)"))
-        if isinstance(rules, (list, tuple)):
-            model = config_rules_model(model_arg, rules, schema, duplicates)
-        else:
-            model = load(str(rules), schema=schema, data=model_arg, duplicates=duplicates)
+        model = model_of_config(model_arg, rules, schema, duplicates)
         data = model_arg
     else:
         # the one front end, with the data's declarations (as `pslc infer` without --stream)
