@@ -32,11 +32,9 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
-from pslc.ground.program import EQ
 from pslc.learn.config import LearnConfig
+from pslc.learn.implicit import KKT, Constraints, Potentials
 from pslc.learn.mle import _result
 from pslc.learn.perceptron import mirror_step, simplex
 from pslc.learn.problem import ACTIVE_TOL, LearningProblem
@@ -65,55 +63,14 @@ def supervised_loss(x: np.ndarray, y: np.ndarray, mask: np.ndarray, kind: str,
 def map_gradient(prog, weights: np.ndarray, x: np.ndarray, dloss_dx: np.ndarray, *,
                  tol: float = ACTIVE_TOL, ridge: float = 1e-9) -> np.ndarray:
     """``dℓ/dw`` per rule at the MAP state ``x`` of ``prog`` with rule ``weights``
-    (hard rules NaN), given ``∂ℓ/∂x``; 0 for hard rules."""
-    n = prog.n_atoms
-    n_rules = len(weights)
+    (hard rules NaN), given ``∂ℓ/∂x``; 0 for hard rules (:mod:`pslc.learn.implicit`)."""
     w = np.nan_to_num(np.asarray(weights, dtype=np.float64))
-    A = prog.pot_matrix.tocsr()
-    z = A @ x + prog.pot_constant
-    sq = prog.pot_power == 2
-    hinge = prog.pot_hinge
-    wr = w[prog.pot_rule]
-    curv = sq & (~hinge | (z > tol))
-    kink = ~sq & hinge & (np.abs(z) <= tol)
-    lin = ~sq & (~hinge | (z > tol))
-    # ∂∇f/∂w_r: columns per rule
-    coef = np.where(curv, 2.0 * np.where(hinge, np.maximum(z, 0.0), z), 0.0) + np.where(lin & ~kink, 1.0, 0.0)
-    G = (A.multiply(coef[:, None])).T.tocsr()  # n x m
-    R = sp.csr_matrix((np.ones(prog.n_potentials), (np.arange(prog.n_potentials), prog.pot_rule)),
-                      shape=(prog.n_potentials, n_rules))
-    G = (G @ R).tocsr()  # n x n_rules
-    rows = np.flatnonzero(curv & (wr > 0))
-    Ac = A[rows]
-    H = (Ac.T @ sp.diags(2.0 * wr[rows]) @ Ac).tocsr()
-    # the active set
-    fixed = (x <= tol) | (x >= 1.0 - tol)
-    C = prog.con_matrix.tocsr()
-    if prog.n_constraints:
-        r = C @ x - prog.con_rhs
-        act = (prog.con_sense == EQ) | (np.abs(r) <= tol)
-        Ca = C[np.flatnonzero(act)]
-    else:
-        Ca = sp.csr_matrix((0, n))
-    Ck = A[np.flatnonzero(kink)]
-    Call = sp.vstack([Ca, Ck], format="csr") if Ck.shape[0] else Ca
-    free = np.flatnonzero(~fixed)
-    if not len(free):
-        return np.zeros(n_rules)
-    Hff = H[free][:, free]
-    Cf = Call[:, free].tocsr()
-    keep = np.flatnonzero(np.diff(Cf.indptr) > 0)
-    Cf = Cf[keep]
-    scale = max(float(Hff.diagonal().max()) if Hff.shape[0] else 0.0, 1.0)
-    k = Cf.shape[0]
-    K = sp.bmat([[Hff + sp.identity(len(free)) * (ridge * scale), Cf.T],
-                 [Cf, -sp.identity(k) * (ridge * scale)]], format="csc") if k else \
-        (Hff + sp.identity(len(free)) * (ridge * scale)).tocsc()
-    rhs = np.concatenate([dloss_dx[free], np.zeros(k)])
-    u = spla.spsolve(K, rhs)
-    u = np.atleast_1d(u)[:len(free)]
-    g = -(G[free].T @ u)
-    g = np.asarray(g).ravel()
+    pots = Potentials(prog.pot_matrix.tocsr(), prog.pot_constant, prog.pot_power, prog.pot_hinge,
+                      w[prog.pot_rule])
+    cons = Constraints(prog.con_matrix.tocsr(), prog.con_rhs, prog.con_sense)
+    kkt = KKT(pots, cons, x, tol=tol, ridge=ridge)
+    row = kkt.grad_row_weights(kkt.adjoint(dloss_dx))[:, 0]
+    g = np.bincount(prog.pot_rule, weights=row, minlength=len(w))
     g[np.isnan(np.asarray(weights, dtype=np.float64))] = 0.0
     return g
 
