@@ -1,5 +1,5 @@
-"""PSL7xx: weight learning and evaluation (PSL701-PSL729; PSL750 onwards are kept free
-for experiments)."""
+"""PSL7xx: weight learning and evaluation (PSL701-PSL729), the torch MAP layer
+(PSL730-PSL739; PSL750 onwards are kept free for experiments)."""
 
 from __future__ import annotations
 
@@ -111,6 +111,27 @@ CODES = (
          why="Predictions are the arguments and then the value, tab-separated, one file per "
              "predicate (`pslc infer` writes them so).",
          example="ISTYPE.tsv: o00\tped\timg0000", instead="ISTYPE.tsv: o00\tped\timg0000\t0.83"),
+    # pslc.torch (the differentiable MAP layer)
+    Code("PSL730", "bad-layer-input", E, "a MAP layer's input that is not a closed predicate with observations",
+         what="Reports `MAPLayer(compiled, NAME)` where NAME is not a predicate of the rules, has "
+              "target atoms (it is open), has no observed atoms in the data, or lists one atom twice.",
+         why="The layer's input values replace the observed values of one closed predicate; its "
+             "observed atoms fix which values there are and their order.",
+         example="MAPLayer(compiled, \"ISTYPE\")", instead="MAPLayer(compiled, \"PRIOR\")"),
+    Code("PSL731", "layer-input-unlisted", E, "the layer's input predicate has atoms the data does not list",
+         what="Reports a rule that uses atoms of the input predicate which the data leaves out "
+              "(closed-world 0 in a negated literal, a head or a sum), found by comparing the "
+              "layer's program at the data's values with the data's grounding.",
+         why="The layer grounds the input's listed atoms once; an unlisted atom would stay 0 for "
+             "every input, silently unlike the grounding of data that lists it.",
+         example="1.0: ~P(X) >> T(X) ^2   with P listed for some X only",
+         instead="list every atom of P the rules reach, with value 0 where it is false"),
+    Code("PSL732", "bad-layer-call", E, "a MAP layer called with values of the wrong shape or range",
+         what="Reports input values or weights of the wrong shape, NaN or infinite values, "
+              "negative weights or a negative proximal coefficient.",
+         why="The layer's program has one input per observed atom and one weight per weighted "
+             "rule; a negative weight makes the MAP problem non-convex.",
+         example="layer(torch.zeros(3))", instead="layer(torch.zeros(layer.n_inputs))"),
 )
 
 # pslc experiment (re-exported by pslc.experiment.codes)

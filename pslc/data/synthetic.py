@@ -117,3 +117,28 @@ def generate_paper_data(out: Path, n_images: int, n_objects: int, seed: int = 0,
                         config: SyntheticConfig | None = None) -> Path:
     """Generate and write a paper-schema data directory; returns ``out``."""
     return write(generate(n_images, n_objects, seed, config), out)
+
+
+PREDICATES = {"intersectionunder_obs": "INTERSECTIONUNDER", "intersectionbehind_obs": "INTERSECTIONBEHIND",
+              "hascolor_obs": "HASCOLOR", "distance_obs": "DISTANCE"}
+
+
+def paper_database(n_images: int, n_objects: int, seed: int = 0, *, prior: float | None = None,
+                   truth: bool = False, config: SyntheticConfig | None = None):
+    """The rows of :func:`generate` as an :class:`~pslc.data.database.ObjectDatabase`
+    (ISTYPE targets). With ``prior=q`` it also observes ``PRIOR(o, c, img)``, a simulated
+    network score: ``(1 - q)·truth + q·u`` with ``u`` uniform on [0, 1] (seeded), rounded to 4 digits."""
+    from pslc.data.database import ObjectDatabase
+
+    rows = generate(n_images, n_objects, seed, config)
+    db = ObjectDatabase()
+    for stem, pred in PREDICATES.items():
+        db.add_observations(pred, [r[:3] for r in rows[stem]], [r[3] for r in rows[stem]], arity=3)
+    db.add_targets("ISTYPE", rows["istype_targets"], arity=3)
+    y = np.array([r[3] for r in rows["istype_truth"]])
+    if truth:
+        db.add_truth("ISTYPE", rows["istype_targets"], y, arity=3)
+    if prior is not None:
+        u = np.random.default_rng([seed, 1]).random(len(y))
+        db.add_observations("PRIOR", rows["istype_targets"], np.round((1 - prior) * y + prior * u, 4), arity=3)
+    return db

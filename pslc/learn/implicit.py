@@ -63,7 +63,7 @@ class Constraints:
     sense: np.ndarray
 
     @classmethod
-    def empty(cls, n: int) -> "Constraints":
+    def empty(cls, n: int) -> Constraints:
         return cls(sp.csr_matrix((0, n)), np.zeros(0), np.zeros(0, dtype=np.int8))
 
 
@@ -80,14 +80,20 @@ class KKT:
     """The active set of a MAP state ``x`` and its factorised KKT matrix."""
 
     def __init__(self, pots: Potentials, cons: Constraints, x: np.ndarray, *,
-                 tol: float = ACTIVE_TOL, ridge: float = 1e-9):
+                 tol: float = ACTIVE_TOL, ridge: float = 1e-9, linear_state: np.ndarray | None = None):
+        """``linear_state``: per potential row, the piece a linear hinge is on (-1 off, 0 on
+        its kink, 1 on), e.g. from the solver's multipliers; default: read off ``a·x + c``."""
         self.pots, self.cons, self.tol, self.ridge = pots, cons, tol, ridge
-        self.n = n = len(x)
+        self.n = len(x)
         self.x = np.asarray(x, dtype=np.float64).copy()
         z = pots.A @ self.x + pots.c
         sq = pots.power == 2
         self.curv = sq & (~pots.hinge | (z > tol)) & (pots.w > 0)
-        self.kink = ~sq & pots.hinge & (np.abs(z) <= tol) & (pots.w > 0)
+        lin_hinge = ~sq & pots.hinge & (pots.w > 0)
+        from_z = np.where(np.abs(z) <= tol, 0, np.sign(z)).astype(np.int8)
+        linear_state = from_z if linear_state is None else np.where(linear_state == 2, from_z, linear_state)
+        self.kink = lin_hinge & (linear_state == 0)
+        self.lin = ~sq & (~pots.hinge | (lin_hinge & (linear_state > 0)))  # linear pieces that are on
         self.fixed = (self.x <= tol) | (self.x >= 1.0 - tol)
         self.free = np.flatnonzero(~self.fixed)
         if len(cons.b):
@@ -112,6 +118,7 @@ class KKT:
         K = sp.bmat([[top, Cf.T], [Cf, -sp.identity(k) * d]], format="csc") if k else top.tocsc()
         self.K0 = (sp.bmat([[Hff, Cf.T], [Cf, None]], format="csr") if k else Hff.tocsr()) if len(f) else None
         self.n_free, self.n_rows = len(f), k
+        self.polish_failure = "not tried"
         self.factor = spla.splu(K) if len(f) else None
 
     # -- solves ----------------------------------------------------------------------
@@ -151,9 +158,7 @@ class KKT:
     def grad_row_weights(self, u: Adjoint) -> np.ndarray:
         """``dℓ/dw_i`` per potential row: ``-p φ^{p-1} a_i·u_x`` (0 on kinks and inactive rows)."""
         z = self.pots.A @ self.x + self.pots.c
-        sq = self.pots.power == 2
-        lin = ~sq & (~self.pots.hinge | (z > self.tol)) & ~self.kink
-        coef = np.where(self.curv, 2.0 * np.where(self.pots.hinge, np.maximum(z, 0.0), z), 0.0) + lin
+        coef = np.where(self.curv, 2.0 * np.where(self.pots.hinge, np.maximum(z, 0.0), z), 0.0) + self.lin
         return -coef[:, None] * (self.pots.A @ u.x)
 
     # -- polishing -----------------------------------------------------------------------
@@ -161,12 +166,10 @@ class KKT:
         """``∇f`` of the active pieces (kinks contribute through their multipliers)."""
         p = self.pots
         z = p.A @ x + p.c
-        sq = p.power == 2
-        lin = ~sq & (~p.hinge | (z > self.tol)) & ~self.kink
-        coef = np.where(self.curv, 2.0 * p.w * z, 0.0) + np.where(lin, p.w, 0.0)
+        coef = np.where(self.curv, 2.0 * p.w * z, 0.0) + np.where(self.lin, p.w, 0.0)
         return p.A.T @ coef
 
-    def polish(self, feas_tol: float = 1e-9, refine: int = 3) -> bool:
+    def polish(self, feas_tol: float = 1e-9, refine: int = 3, reference: float | None = None) -> bool:
         """One Newton step to the active face's minimiser; keeps it (and returns True)
         when it is feasible, leaves the inactive rows inactive and does not raise the objective."""
         if self.factor is None:
@@ -183,21 +186,69 @@ class KKT:
             step += self._solve(rhs - self.K0 @ step)
         xn = x.copy()
         xn[self.free] += step[:self.n_free]
-        if not np.all(np.isfinite(xn)) or xn.min() < -feas_tol or xn.max() > 1.0 + feas_tol:
+        self.candidate = xn
+        f_ref = self.pots.objective(self.x) if reference is None else reference
+        self.polish_failure = _polish_check(self, xn, feas_tol, f_ref)
+        if self.polish_failure:
             return False
         xn = np.clip(xn, 0.0, 1.0)
-        p, c = self.pots, self.cons
-        z = p.A @ xn + p.c
-        inactive = p.hinge & ~self.curv & ~self.kink & (p.w > 0)
-        if np.any(z[inactive] > feas_tol * (1.0 + np.abs(p.c[inactive]))):
-            return False
-        if len(c.b):
-            res = c.C @ xn - c.b
-            viol = np.where(c.sense == EQ, np.abs(res), np.maximum(res, 0.0))
-            if np.any(viol > feas_tol * (1.0 + np.abs(c.b))):
-                return False
-        f_old, f_new = p.objective(self.x), p.objective(xn)
-        if f_new > f_old + 1e-9 * max(abs(f_old), 1.0):
-            return False
         self.x = xn
         return True
+
+
+def _polish_check(kkt: KKT, xn: np.ndarray, feas_tol: float, f_ref: float) -> str:
+    """Why the polished point ``xn`` is not accepted ("" when it is)."""
+    if not np.all(np.isfinite(xn)) or xn.min() < -feas_tol or xn.max() > 1.0 + feas_tol:
+        return "bounds"
+    xn = np.clip(xn, 0.0, 1.0)
+    p, c = kkt.pots, kkt.cons
+    z0, z = p.A @ kkt.x + p.c, p.A @ xn + p.c
+    slack = feas_tol * (1.0 + np.abs(p.c))
+    on = p.hinge & (p.w > 0) & ~kkt.kink
+    sq = p.power == 2
+    above = on & (kkt.curv | kkt.lin)  # active pieces: must stay active
+    edge = on & sq & ~above & (np.abs(z0) <= kkt.tol)  # squared hinges at 0 (C¹ there): may not rise past tol
+    below = on & ~above & ~edge  # inactive: must stay inactive
+    if np.any(z[below] > slack[below]) or np.any(z[edge] > kkt.tol) or np.any(z[above] < -slack[above]):
+        return "inactive-hinge"
+    if len(c.b):
+        res = c.C @ xn - c.b
+        viol = np.where(c.sense == EQ, np.abs(res), np.maximum(res, 0.0))
+        if np.any(viol > feas_tol * (1.0 + np.abs(c.b))):
+            return "constraint"
+    f_new = p.objective(xn)
+    if f_new > f_ref + 1e-9 * max(abs(f_ref), 1.0):
+        return "objective"
+    return ""
+
+
+def polished(pots: Potentials, cons: Constraints, x: np.ndarray, *, tol: float = ACTIVE_TOL,
+             ridge: float = 1e-9, rounds: int = 6, linear_state: np.ndarray | None = None) -> KKT:
+    """The KKT system at a solver's point ``x``, polished: Newton steps on the active set,
+    where a step that crosses an inactive hinge or a bound starts the next round from the
+    (clipped) step's point, whose active set includes them. Returns the first accepted
+    system, or the unpolished one at ``x`` (``polish_failure`` says why)."""
+    first = KKT(pots, cons, x, tol=tol, ridge=ridge, linear_state=linear_state)
+    f_ref = pots.objective(first.x)
+    kkt, why = first, "not tried"
+    for _ in range(rounds):
+        if kkt.polish(reference=f_ref):
+            return kkt
+        why = kkt.polish_failure
+        if why not in ("inactive-hinge", "bounds") or not np.all(np.isfinite(kkt.candidate)):
+            break
+        kkt = KKT(pots, cons, np.clip(kkt.candidate, 0.0, 1.0), tol=tol, ridge=ridge)
+    first.polish_failure = why
+    return first
+
+
+def linear_state_from_duals(pots: Potentials, hinge_rows: np.ndarray, duals: np.ndarray,
+                            rel: float = 1e-6) -> np.ndarray:
+    """The piece each linear hinge is on from the multipliers ``μ`` of ``t ≥ a·x + c``
+    (``duals``, for the potential rows ``hinge_rows``): ``μ = w`` on, ``0`` off, between on
+    the kink. Rows without a multiplier (no slack) are read off ``a·x + c`` later (state 2)."""
+    state = np.full(len(pots.c), 2, dtype=np.int8)
+    w = pots.w[hinge_rows]
+    frac = np.where(w > 0, duals / np.where(w > 0, w, 1.0), 0.0)
+    state[hinge_rows] = np.where(frac >= 1.0 - rel, 1, np.where(frac <= rel, -1, 0))
+    return state

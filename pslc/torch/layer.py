@@ -9,7 +9,14 @@ from pslc.backend.clarabel_backend import SolverConfig
 from pslc.backend.conic import classify
 from pslc.diagnostics import Diagnostic
 from pslc.errors import DataError
-from pslc.learn.implicit import ACTIVE_TOL, KKT, Constraints, Potentials
+from pslc.learn.implicit import (
+    ACTIVE_TOL,
+    KKT,
+    Constraints,
+    Potentials,
+    linear_state_from_duals,
+    polished,
+)
 from pslc.torch.program import ParametricProgram
 
 
@@ -87,12 +94,18 @@ class MAPLayer(torch.nn.Module):
         w = self.rule_weights.copy()
         w[self.weighted_rules] = weights
         stacked = self.program.stacked(values, w, self.prox)
-        sol = Compiled(stacked, classify(stacked), stacked.weights, self.solver).solve()
+        inv = classify(stacked)
+        sol = Compiled(stacked, inv, stacked.weights, self.solver).solve()
         wr = np.nan_to_num(stacked.weights)[stacked.pot_rule]
-        kkt = KKT(Potentials(stacked.pot_matrix, stacked.pot_constant, stacked.pot_power, stacked.pot_hinge, wr),
-                  Constraints(stacked.con_matrix, stacked.con_rhs, stacked.con_sense), sol.values, tol=self.tol)
-        polished = kkt.polish() if self.polish else False
-        self.last_stats = {"iterations": sol.iterations, "polished": polished, "free": kkt.n_free,
+        pots = Potentials(stacked.pot_matrix, stacked.pot_constant, stacked.pot_power, stacked.pot_hinge, wr)
+        cons = Constraints(stacked.con_matrix, stacked.con_rhs, stacked.con_sense)
+        state = linear_state_from_duals(pots, inv.hinge_potentials, sol.hinge_duals)
+        if self.polish:
+            kkt = polished(pots, cons, sol.values, tol=self.tol, linear_state=state)
+        else:
+            kkt = KKT(pots, cons, sol.values, tol=self.tol, linear_state=state)
+        polished_ok = not kkt.polish_failure
+        self.last_stats = {"iterations": sol.iterations, "polished": polished_ok, "polish": kkt.polish_failure or "ok", "free": kkt.n_free,
                            "active_rows": kkt.n_rows, "solve_s": sol.solve_time}
         return kkt
 

@@ -80,7 +80,7 @@ class ParametricProgram:
         return len(self.inputs)
 
     @classmethod
-    def build(cls, compiled, name: str, *, check: bool = True) -> "ParametricProgram":
+    def build(cls, compiled, name: str, *, check: bool = True) -> ParametricProgram:
         prog: GroundProgram = compiled.program
         db, model = prog.database, prog.model
         key = name.upper()
