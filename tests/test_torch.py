@@ -285,3 +285,13 @@ def test_bad_calls(paper3):
         with pytest.raises(DataError) as err:
             call()
         assert err.value.diagnostics[0].code == "PSL732"
+
+
+# -- docs ---------------------------------------------------------------------------------
+def test_docs_torch_example_runs(monkeypatch):
+    import doctest
+
+    monkeypatch.chdir(ROOT)
+    result = doctest.testfile(str(ROOT / "docs" / "torch.md"), module_relative=False,
+                              optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted >= 10 and result.failed == 0
