@@ -12,9 +12,9 @@ Three measurements, each printed as one line:
    (``pslc.data.synthetic``, PRIOR a noisy copy of the truth), ρ = 1e-3, loss ``Σ g·x``
    with a fixed random ``g``; median of ``--reps`` after one warm-up.
 2. ``cvxpylayers``: the same program, parameter and loss through cvxpylayers (diffcp with
-   Clarabel at tolerance 1e-10, derivative mode ``--cvx-mode``: ``lsmr`` (default here, to
-   1e-10; diffcp's own default ``lsqr`` is faster and off by 1e-2 on this program)), one
-   warm-up included in the build; the forward values' and gradients' largest differences from
+   Clarabel at tolerance 1e-10, derivative mode ``--cvx-mode``, default diffcp's own ``lsqr``,
+   which is inexact on this program (1e-2); ``lsmr``/``dense`` are exact and far slower), no
+   warm-up call; the forward values' and gradients' largest differences from
    pslc's are printed with the speed ratio.
 3. ``train``: the layer's forward + backward over ``--train-frames`` frames (the experiment's
    batch size, 8) against one ERFNet training step on CPU at the experiment's settings
@@ -87,12 +87,11 @@ def bench_layer(args) -> None:
     def run(v):
         return cvx(v, solver_args=opts)[0]
 
-    _fw_bw(run, v0, g)
-    build_c = time.perf_counter() - t0
+    build_c = time.perf_counter() - t0  # canonicalisation; no warm-up call (each call is minutes at 16x30)
     times = [_fw_bw(run, v0, g) for _ in range(args.reps)]
     secs_c = statistics.median(t[0] for t in times)
     xc, gc = times[-1][1], times[-1][2]
-    print(f"cvxpylayers: build + first call {build_c:.1f} s; forward+backward {secs_c * 1000:.0f} ms; "
+    print(f"cvxpylayers ({args.cvx_mode}): build {build_c:.1f} s; forward+backward {secs_c * 1000:.0f} ms; "
           f"pslc is {secs_c / secs:.1f}x faster; max |x diff| {float((x - xc).abs().max()):.1e}, "
           f"max |grad diff| {float((grad - gc).abs().max()):.1e} (max |grad| {float(grad.abs().max()):.2f})")
 
@@ -131,8 +130,9 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--skip-cvxpylayers", action="store_true")
-    ap.add_argument("--cvx-mode", default="lsmr", choices=["lsqr", "lsmr", "dense"],
-                    help="diffcp's derivative mode (lsqr: its default, fast and inexact here)")
+    ap.add_argument("--cvx-mode", default="lsqr", choices=["lsqr", "lsmr", "dense"],
+                    help="diffcp's derivative mode (lsqr: its default; lsmr and dense are exact "
+                         "and much slower, dense only for small programs)")
     ap.add_argument("--skip-train", action="store_true")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)

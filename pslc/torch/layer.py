@@ -72,7 +72,7 @@ class MAPLayer(torch.nn.Module):
         return self.program.n_targets
 
     def forward(self, values: torch.Tensor, weights: torch.Tensor | None = None) -> torch.Tensor:
-        if values.shape[-1:] != (self.n_inputs,) or values.dim() not in (1, 2):
+        if values.shape[-1:] != (self.n_inputs,) or values.dim() not in (1, 2) or values.numel() == 0:
             raise _bad(f"expected values of shape [{self.n_inputs}] or [B, {self.n_inputs}], "
                        f"got {list(values.shape)}", "one value per entry of layer.inputs")
         if weights is None:
