@@ -71,6 +71,10 @@ def bench_layer(args) -> None:
     v0 = layer.default_input
     secs, x, grad = _median(layer, v0, g, args.reps)
     st = layer.last_stats
+    d = torch.as_tensor(np.random.default_rng(1).normal(size=layer.n_inputs))
+    with torch.no_grad():  # central difference of the loss along d (the forward is polished to ~1e-12)
+        fd = float(((layer(v0 + 1e-6 * d) - layer(v0 - 1e-6 * d)) * g).sum()) / 2e-6
+    print(f"layer: directional derivative {float(grad @ d):.8f}, central difference {fd:.8f}")
     print(f"layer: {args.frames} frames x {args.objects} objects, {layer.n_inputs} inputs, "
           f"{layer.n_targets} targets, {len(layer.program.pots.c)} potentials; build {build:.2f} s; "
           f"forward+backward {secs * 1000:.0f} ms (solve {st['solve_s'] * 1000:.0f} ms, "
@@ -93,7 +97,8 @@ def bench_layer(args) -> None:
     xc, gc = times[-1][1], times[-1][2]
     print(f"cvxpylayers ({args.cvx_mode}): build {build_c:.1f} s; forward+backward {secs_c * 1000:.0f} ms; "
           f"pslc is {secs_c / secs:.1f}x faster; max |x diff| {float((x - xc).abs().max()):.1e}, "
-          f"max |grad diff| {float((grad - gc).abs().max()):.1e} (max |grad| {float(grad.abs().max()):.2f})")
+          f"max |grad diff| {float((grad - gc).abs().max()):.1e} (max |grad| {float(grad.abs().max()):.2f}); "
+          f"its directional derivative {float(gc @ d):.8f}")
 
 
 def bench_train(args) -> None:
