@@ -30,7 +30,9 @@ class LocalCluster:
         self.port = _free_port()
         self.address = f"127.0.0.1:{self.port}"
         self.temp = tempfile.mkdtemp(prefix="ray-", dir="/tmp")  # short: Ray's socket paths are limited
-        self.env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
+        # a loopback test cluster: no token (Ray 2.61 made token authentication the default
+        # of `ray start`; the extra is pinned below it, this keeps the tests working past it)
+        self.env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", RAY_AUTH_MODE="disabled")
         self.ray_cmd = str(Path(sys.executable).with_name("ray"))
 
     def _start(self, args: list[str]) -> None:
