@@ -38,7 +38,7 @@ network:
     crops: true
     crops_per_frame: 2
     width: 0.5
-    max_steps: 700
+    max_steps: 1200
     poly_by: step
     class_weight_c: 1.02
     seed: 0

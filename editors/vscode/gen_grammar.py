@@ -48,7 +48,7 @@ SCOPES = [
 # spanning lines: begin/end rules (the lark patterns are checked to be these)
 STRING_RE = r"""(?:(?s:'(\\[\\'"tnr]|[^\\'])*')|(?s:"(\\[\\'"tnr]|[^\"])*"))"""
 BLOCK_RE = "\\/\\*(.|\n)*?\\*\\/"
-LINE_RE = "(\\/\\/|#)[^\n]*"
+LINE_RE = "(\\/\\/|#)[^\r\n]*"
 
 
 def terminals() -> dict[str, str]:

@@ -100,10 +100,11 @@ class NetworkTrainConfig(_Strict):
                          description="ERFNet channel multiplier (1.0 = the paper's network; "
                                      "0.5 learns much more within a CPU budget).")
     max_steps: int | None = Field(
-        700, ge=1, description="Budget of training in optimiser steps (null: all the planned "
-                               "epochs). Steps, not seconds: the network is the same on a busy "
-                               "machine as on a quiet one (700 steps take about 5.5 minutes on "
-                               "a quiet 2-core machine).")
+        1200, ge=1, description="Budget of training in optimiser steps (null: all the planned "
+                                "epochs). Steps, not seconds: the network is the same on a busy "
+                                "machine as on a quiet one (1,200 steps take about 9.5 minutes "
+                                "on a quiet 2-core machine; 700 left the traffic signal at IoU "
+                                "0.02, below the quality gate).")
     poly_by: Literal["epoch", "step"] = Field(
         "step", description="Poly learning-rate decay over the epochs, or over the steps of "
                             "the budget (reaching ~0 at its end).")
@@ -113,7 +114,7 @@ class NetworkTrainConfig(_Strict):
         if isinstance(values, dict) and "max_seconds" in values:
             raise ValueError("`max_seconds` was removed: training is budgeted in optimiser steps "
                              "(`max_steps`), so that the network does not depend on how busy the "
-                             "machine is; 700 steps take about 5.5 minutes on a quiet 2-core machine")
+                             "machine is; 1,200 steps take about 9.5 minutes on a quiet 2-core machine")
         return values
 
     class_weight_c: float = Field(
