@@ -164,7 +164,12 @@ class OutputFolder:
     def __init__(self, out: str | Path, what: str = "output folder"):
         self.out = Path(out)
         self.what = what
-        if self.out.exists() and not self.out.is_dir():
+        # one stat, not exists() then is_dir(): another run may swap the folder in between
+        try:
+            is_dir = stat.S_ISDIR(os.stat(self.out).st_mode)
+        except FileNotFoundError:
+            is_dir = True   # absent (or between the two renames of another run's swap)
+        if not is_dir:
             raise _fail(f"{what} `{out}` exists and is not a folder", out, "give a folder path with -o")
         check_folder(self.out.absolute().parent, what)
         self.staging: Path | None = None
