@@ -95,3 +95,20 @@ class Solution:
             off = int(prog.atoms.offsets[k])
             for i, row in enumerate(prog.atoms.args[k]):
                 yield name, tuple(consts[j] for j in row), float(self.values[off + i])
+
+
+def prediction_texts(sol: Solution) -> dict[str, str]:
+    """``{predicate: TSV text}`` of the target atoms' values (arguments, then the value with
+    six decimals), one per target predicate that has atoms: what ``pslc infer`` writes."""
+    prog = sol.program
+    consts = prog.database.constants
+    out: dict[str, str] = {}
+    for k, name in enumerate(prog.atoms.names):
+        args = prog.atoms.args[k]
+        if not len(args):
+            continue
+        off = int(prog.atoms.offsets[k])
+        vals = sol.values[off:off + len(args)]
+        lines = ["\t".join([*(consts[j] for j in row), f"{v:.6f}"]) for row, v in zip(args.tolist(), vals)]
+        out[name] = "\n".join(lines) + "\n"
+    return out

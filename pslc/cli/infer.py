@@ -107,18 +107,12 @@ def summary(inputs, compiled, sol, timings: dict) -> dict:
 
 def write_predictions(out: Path, sol) -> list[str]:
     """One ``<PRED>.tsv`` per target predicate: arguments, then the value."""
-    prog = sol.program
-    consts = prog.database.constants
+    from pslc.backend.solution import prediction_texts
+
     written = []
-    for k, name in enumerate(prog.atoms.names):
-        args = prog.atoms.args[k]
-        if not len(args):
-            continue
-        off = int(prog.atoms.offsets[k])
-        vals = sol.values[off:off + len(args)]
-        lines = ["\t".join([*(consts[j] for j in row), f"{v:.6f}"]) for row, v in zip(args.tolist(), vals)]
+    for name, text in prediction_texts(sol).items():
         path = out / f"{name}.tsv"
-        write_atomic(path, "\n".join(lines) + "\n")
+        write_atomic(path, text)
         written.append(path.name)
     return written
 

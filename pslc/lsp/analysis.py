@@ -7,12 +7,11 @@ lint, the configuration and schema look-up); the feature modules read the
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pslc._gc import gc_paused
 from pslc.diagnostics import Diagnostic
 from pslc.source import SourceFile, Span
 from pslc.syntax import ast
@@ -189,23 +188,10 @@ def parse_text(name: str, text: str) -> tuple[ast.Program, list[Diagnostic]]:
     return parse_source(SourceFile(name, text))
 
 
-@contextlib.contextmanager
-def _collector_paused():
-    """The cyclic garbage collector off while the front end builds its (acyclic) trees: a
-    collection then would rescan them and every analysis the server keeps, for nothing."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
-
-
 def analyse_rules(name: str, path: str | None, text: str, schema_source=None,
                   lint: bool = True) -> RulesAnalysis:
     """Parse, resolve and lint a rule document (see :func:`_analyse`)."""
-    with _collector_paused():
+    with gc_paused():  # the front end builds acyclic trees; a collection would rescan them
         return _analyse(name, path, text, schema_source, lint)
 
 

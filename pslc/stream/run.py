@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pslc.backend.solution import prediction_texts
 from pslc.data.config import DataSpec, SpecError, load_spec
 from pslc.data.tsv import MAX_ERRORS, Table
 from pslc.diagnostics import Diagnostic
@@ -141,16 +142,9 @@ def run_batch(job: _Job, batch: tuple[int, list[int]]) -> dict:
     number = batch[0]
     out = job.batches / f"b{number:05d}"
     out.mkdir(parents=True, exist_ok=True)
-    consts = prog.database.constants
     files = []
-    for k, name in enumerate(prog.atoms.names):
-        args = prog.atoms.args[k]
-        if not len(args):
-            continue
-        off = int(prog.atoms.offsets[k])
-        vals = sol.values[off:off + len(args)]
-        lines = ["\t".join([*(consts[j] for j in row), f"{v:.6f}"]) for row, v in zip(args.tolist(), vals)]
-        _write_atomic(out / f"{name}.tsv", "\n".join(lines) + "\n")
+    for name, text in prediction_texts(sol).items():
+        _write_atomic(out / f"{name}.tsv", text)
         files.append(name)
     doc = {
         "batch": number, "buckets": batch[1], "status": sol.status.value, "raw_status": sol.stats.get("raw_status"),
