@@ -227,52 +227,41 @@ class RuleBuilder:
 
     def conjunction(self, node) -> tuple[ast.Literal, ...]:
         out: list[ast.Literal] = []
-        self._conj(node, out)
+        self._flatten(node, "and_", "or_", out)
         return tuple(out)
-
-    def _conj(self, node, out: list) -> None:
-        stack = [node]  # iterative, left to right: a body may have any number of literals
-        while stack:
-            node = stack.pop()
-            kind = node_kind(node)
-            if kind == "and_":
-                stack.append(node[5])
-                stack.append(node[3])
-                continue
-            if kind == "paren" and is_compound(node[3]):
-                stack.append(node[3])
-                continue
-            if kind == "or_":
-                raise Failure("PSL003", "`|` in a rule body", self.span(node),
-                              label="the body must be a conjunction",
-                              help="split the rule into one rule per alternative, or move the "
-                                   "alternatives to the head as negated literals")
-            if kind in ("implies", "implied_by"):
-                raise Failure("PSL016", "nested implication", self.span(node),
-                              help="a rule has one `>>` (or `<<`)")
-            out.append(self.literal(node))
 
     def disjunction(self, node) -> tuple[ast.Literal, ...]:
         out: list[ast.Literal] = []
-        self._disj(node, out)
+        self._flatten(node, "or_", "and_", out)
         return tuple(out)
 
-    def _disj(self, node, out: list) -> None:
-        stack = [node]  # iterative, left to right
+    def _wrong_connective(self, node, kind: str) -> Failure:
+        if kind == "or_":
+            return Failure("PSL003", "`|` in a rule body", self.span(node),
+                           label="the body must be a conjunction",
+                           help="split the rule into one rule per alternative, or move the "
+                                "alternatives to the head as negated literals")
+        return Failure("PSL003", "`&` in a rule head", self.span(node),
+                       label="the head must be a disjunction",
+                       help="use one rule per head atom: `A >> B & C` means `A >> B` and `A >> C`")
+
+    def _flatten(self, node, joiner: str, wrong: str, out: list) -> None:
+        """The literals of a chain of ``joiner`` (``and_`` for a body, ``or_`` for a head),
+        left to right and iteratively (any number of literals); ``wrong`` is the other
+        connective, an error here."""
+        stack = [node]
         while stack:
             node = stack.pop()
             kind = node_kind(node)
-            if kind == "or_":
+            if kind == joiner:
                 stack.append(node[5])
                 stack.append(node[3])
                 continue
             if kind == "paren" and is_compound(node[3]):
                 stack.append(node[3])
                 continue
-            if kind == "and_":
-                raise Failure("PSL003", "`&` in a rule head", self.span(node),
-                              label="the head must be a disjunction",
-                              help="use one rule per head atom: `A >> B & C` means `A >> B` and `A >> C`")
+            if kind == wrong:
+                raise self._wrong_connective(node, kind)
             if kind in ("implies", "implied_by"):
                 raise Failure("PSL016", "nested implication", self.span(node),
                               help="a rule has one `>>` (or `<<`)")
