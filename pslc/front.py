@@ -170,7 +170,8 @@ class FrontEnd:
 
 
 def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str | None = None,
-              data=None, duplicates: Policy = "first", find: bool = True) -> FrontEnd:
+              data=None, duplicates: Policy = "first", find: bool = True,
+              parse=None) -> FrontEnd:
     """Parse and resolve ``source`` with the declarations of ``schema`` and ``data``.
 
     Args:
@@ -181,12 +182,16 @@ def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str |
             (runtime config, ``.data`` file) take part.
         duplicates: the duplicate-rule policy applied to the model.
         find: look for a schema beside ``rules_path`` when none is given.
+        parse: the parser, ``SourceFile -> (Program, diagnostics)``; by default
+            :func:`pslc.syntax.parse.parse_source`. The language server passes its
+            incremental parser (which must give what ``parse_source`` gives).
     """
     from pslc.model.resolve import resolve
-    from pslc.syntax.parse import parse_source
 
+    if parse is None:
+        from pslc.syntax.parse import parse_source as parse
     with gc_paused():  # parse and resolve build large acyclic structures
-        program, diags = parse_source(source)
+        program, diags = parse(source)
         decls, schema_diags = resolve_schema(schema, rules_path if find else None)
         from_data, data_diags = data_declarations(data)
         decls = merge_declarations(decls, from_data)

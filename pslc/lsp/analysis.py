@@ -40,11 +40,17 @@ class RulesAnalysis:
     schema_path: str | None
     diagnostics: list[Diagnostic]
     predicates: dict[str, list[Span]] = field(default_factory=dict)  # UPPER -> name spans
+    #: the incremental parser whose virtual text this analysis is of (diagnostics only)
+    incremental: object | None = None
     _rule_starts: list[int] = field(default_factory=list, repr=False)
 
     @property
     def source(self) -> SourceFile:
         return self.program.source
+
+    def position_index(self, doc_index):
+        """What turns this analysis's offsets into the document's positions."""
+        return doc_index if self.incremental is None else self.incremental.index(doc_index)
 
     def rule_at(self, offset: int) -> ast.Rule | None:
         """The rule whose text holds ``offset`` (its end included)."""
@@ -189,14 +195,15 @@ def parse_text(name: str, text: str) -> tuple[ast.Program, list[Diagnostic]]:
 
 
 def analyse_rules(name: str, path: str | None, text: str, schema_source=None,
-                  lint: bool = True) -> RulesAnalysis:
+                  lint: bool = True, incremental=None) -> RulesAnalysis:
     """Parse, resolve and lint a rule document (see :func:`_analyse`)."""
     with gc_paused():  # the front end builds acyclic trees; a collection would rescan them
-        return _analyse(name, path, text, schema_source, lint)
+        return _analyse(name, path, text, schema_source, lint, incremental)
 
 
-def _analyse(name: str, path: str | None, text: str, schema_source, lint: bool) -> RulesAnalysis:
-    """Parse, resolve and lint a rule document.
+def _analyse(name: str, path: str | None, text: str, schema_source, lint: bool,
+             incremental) -> RulesAnalysis:
+    """Parse, resolve and lint a rule document with :func:`pslc.front.front_end`.
 
     Args:
         name: how diagnostics name the document (its path when it has one).
@@ -205,10 +212,13 @@ def _analyse(name: str, path: str | None, text: str, schema_source, lint: bool) 
         schema_source: ``(schema_path, SchemaText or None)``: the schema to use (an
             editor's unsaved text wins over the disk), or ``None`` for none.
         lint: run the linter (the server does; references and rename only parse).
+        incremental: an :class:`~pslc.lsp.incremental.IncrementalParser` for the
+            document, or ``None``. With one, the analysis is of its virtual text
+            (offsets are virtual: :attr:`RulesAnalysis.incremental` maps them); the
+            diagnostics are those of a from-scratch analysis.
     """
-    from pslc.model.resolve import resolve
+    from pslc.front import front_end
 
-    program, diags = parse_text(name, text)
     schema, schema_path, schema_diags = None, None, []
     if schema_source is not None:
         schema_path, schema_text = schema_source
@@ -218,10 +228,18 @@ def _analyse(name: str, path: str | None, text: str, schema_source, lint: bool) 
                 schema_diags.append(Diagnostic(
                     "PSL401", f"the schema `{schema_path}` has errors; predicates are inferred",
                     path=name, line=1, column=1, help="fix the schema file"))
-    model, resolve_diags = resolve(program, schema)
-    if schema_source is None:
-        schema_diags.append(_inferred_note(name))
-    all_diags = diags + schema_diags + resolve_diags
+    if incremental is not None:
+        source, _, _ = incremental.update(text)
+        fe = front_end(source, schema=schema, find=False, parse=incremental.parse)
+        program = incremental.program
+    else:
+        fe = front_end(SourceFile(name, text), schema=schema, find=False)
+        program = fe.model.program
+    # the front end's note on inferred declarations, as the editor words it (or the
+    # schema's errors, when there is a schema that does not load)
+    notes = schema_diags if schema_source is not None else [_inferred_note(name)]
+    all_diags = _with_notes(fe.diagnostics, notes)
+    model = fe.model
     if lint:
         from pslc.lint import lint_model
 
@@ -229,6 +247,18 @@ def _analyse(name: str, path: str | None, text: str, schema_source, lint: bool) 
         cfg = _config(path, cfg_diags)
         all_diags = lint_model(model, all_diags, cfg, schema=schema) + cfg_diags
     out = RulesAnalysis(name, path, text, program, model, schema, schema_path, all_diags)
+    if incremental is not None:
+        out.incremental = incremental
+        return out
     out.predicates = _index(program)
     out._rule_starts = [r.span.start for r in program.rules]
+    return out
+
+
+def _with_notes(diags: list[Diagnostic], notes: list[Diagnostic]) -> list[Diagnostic]:
+    """The front end's diagnostics with its PSL120 note replaced by ``notes`` (in its place:
+    after the syntax diagnostics, before resolution's)."""
+    out: list[Diagnostic] = []
+    for d in diags:
+        out.extend(notes if d.code == "PSL120" else (d,))
     return out

@@ -7,6 +7,7 @@ from lsprotocol import types as lsp
 
 from pslc.lsp import complete, edits, hover, navigate, outline
 from pslc.lsp.convert import to_range
+from pslc.lsp.options import Options
 from pslc.lsp.state import Document
 from pslc.lsp.text import LineIndex
 from pslc.source import Span
@@ -57,9 +58,8 @@ def _documents(ctx: _Ctx) -> None:
     @server.feature(lsp.INITIALIZE)
     @safe(server, "initialize", lock=False)
     def initialize(params: lsp.InitializeParams):
-        from pslc.lsp.server import Options
-
         server.options = Options(params.initialization_options)
+        state.incremental_min = server.options.incremental_min
 
     @server.feature(lsp.INITIALIZED)
     @safe(server, "initialized", lock=False)

@@ -15,7 +15,6 @@ from __future__ import annotations
 import asyncio
 import functools
 import logging
-import math
 import re
 import threading
 import traceback
@@ -27,7 +26,8 @@ from pygls.lsp.server import LanguageServer
 
 from pslc.lsp import features
 from pslc.lsp.analysis import RulesAnalysis
-from pslc.lsp.convert import codes_url, diagnostic_file, line_range, same_file, to_lsp, to_range
+from pslc.lsp.options import Options
+from pslc.lsp.convert import diagnostic_file, line_range, same_file, to_lsp, to_range
 from pslc.lsp.state import Document, State, path_to_uri
 
 log = logging.getLogger("pslc.lsp")
@@ -39,24 +39,6 @@ class RequestFailed(JsonRpcException):
     """The protocol's ``RequestFailed`` (-32803): a request that was understood and refused."""
 
     CODE = -32803
-
-
-class Options:
-    """``initializationOptions``: ``debounceMs``, ``lineWidth``, ``maxDiagnostics``, ``codesUrl``."""
-
-    def __init__(self, raw: object = None):
-        raw = raw if isinstance(raw, dict) else {}
-        self.debounce = _number(raw.get("debounceMs"), 10, 0, 5000) / 1000.0
-        self.width = int(_number(raw.get("lineWidth"), 100, 40, 1000))
-        self.max_diagnostics = int(_number(raw.get("maxDiagnostics"), 1000, 1, 1_000_000))
-        url = raw.get("codesUrl")
-        self.codes_url = codes_url(url if isinstance(url, str) and url else None)
-
-
-def _number(value, default, lo, hi):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
-        return default
-    return max(lo, min(hi, value))
 
 
 class PslServer(LanguageServer):
@@ -115,7 +97,7 @@ class PslServer(LanguageServer):
                 if doc.kind == "schema":
                     result = self._schema_diagnostics(doc)
                 else:
-                    result = self._rules_diagnostics(doc, self.state.analyse(doc))
+                    result = self._rules_diagnostics(doc, self.state.diagnose(doc))
         finally:
             self.analysis_seconds[doc.uri] = time.perf_counter() - t0
         return result
@@ -157,10 +139,12 @@ class PslServer(LanguageServer):
                 message=f"{dropped:,} more diagnostics are not shown (of {len(an.diagnostics):,}; errors "
                         f"first): `pslc lint {doc.name}` lists them all, or raise the server's "
                         "`maxDiagnostics` option"))
+        spans = an.position_index(doc.index)  # the analysis's offsets -> the document's positions
         for d in diags:
             file = diagnostic_file(d)
             if file is None or file == doc.name or same_file(file, doc.path):
-                out[doc.uri].append(to_lsp(d, doc.index, base, uri_of, self.state.index_for_path))
+                index = spans if d.source is not None and d.span is not None else doc.index
+                out[doc.uri].append(to_lsp(d, index, base, uri_of, self.state.index_for_path))
                 continue
             out.setdefault(path_to_uri(file), []).append(self._foreign(d, file, base))
         return out
@@ -231,7 +215,8 @@ def _capped(diags: list, limit: int) -> tuple[list, int]:
     """At most ``limit`` diagnostics, the most severe first (then in file order)."""
     if len(diags) <= limit:
         return diags, 0
-    ranked = sorted(range(len(diags)), key=lambda i: (-diags[i].severity.rank, i))[:limit]
+    rank = {sev: sev.rank for sev in {d.severity for d in diags}}
+    ranked = sorted(range(len(diags)), key=lambda i: (-rank[diags[i].severity], i))[:limit]
     return [diags[i] for i in sorted(ranked)], len(diags) - limit
 
 

@@ -67,6 +67,9 @@ class State:
         self.analyses: dict[str, RulesAnalysis] = {}
         self.schemas: dict[str, SchemaText] = {}       # by URI, open schema documents
         self._disk: dict[str, tuple[float, object]] = {}  # path -> (mtime, SchemaText|RulesAnalysis)
+        self.incremental: dict[str, object] = {}       # by URI: IncrementalParser of large documents
+        #: rule documents at least this long are parsed incrementally for their diagnostics
+        self.incremental_min = 50_000
 
     # -- documents ---------------------------------------------------------------
     def open(self, uri: str, text: str, version: int | None, language_id: str = "") -> Document:
@@ -86,6 +89,7 @@ class State:
         self.docs.pop(uri, None)
         self.analyses.pop(uri, None)
         self.schemas.pop(uri, None)
+        self.incremental.pop(uri, None)
 
     def doc_by_path(self, path: str) -> Document | None:
         path = os.path.normpath(path)
@@ -130,9 +134,25 @@ class State:
 
     # -- rules -------------------------------------------------------------------
     def analyse(self, doc: Document) -> RulesAnalysis:
+        """A from-scratch analysis of an open rule document (kept for the requests)."""
         result = analyse_rules(doc.name, doc.path, doc.text, self.schema_source(doc.path))
         self.analyses[doc.uri] = result
         return result
+
+    def diagnose(self, doc: Document) -> RulesAnalysis:
+        """The analysis the diagnostics come from: of a large document, incremental (of
+        its virtual text, see :mod:`pslc.lsp.incremental`; the requests analyse it from
+        scratch when they need to), else :meth:`analyse`."""
+        if len(doc.text) < self.incremental_min:
+            self.incremental.pop(doc.uri, None)
+            return self.analyse(doc)
+        from pslc.lsp.incremental import IncrementalParser
+
+        inc = self.incremental.get(doc.uri)
+        if inc is None or inc.name != doc.name:
+            inc = self.incremental[doc.uri] = IncrementalParser(doc.name)
+        return analyse_rules(doc.name, doc.path, doc.text, self.schema_source(doc.path),
+                             incremental=inc)
 
     def analysis(self, uri: str) -> RulesAnalysis | None:
         """The latest analysis of an open rule document (made now if there is none)."""
