@@ -58,11 +58,12 @@ def _files(rules: int) -> tuple[Path, dict[str, Path]]:
 
 
 def _edit(text: str, i: int) -> str:
-    """Change the first weight's last digit (a different text each time)."""
-    colon = text.index(":")
-    start = text.rfind("\n", 0, colon) + 1
-    weight = text[start:colon]
-    return text[:colon - 1] + str(i % 10) + text[colon:] if weight[-1:].isdigit() else text
+    """Edit number ``i``: spaces typed after the colon of a rule at a different place
+    each time (``i + 1`` of them, so every edit gives a new text of a new length and
+    the same diagnostics, with later rules moved)."""
+    at = text.find(":", int(len(text) * ((0.37 * (i + 1)) % 1.0)))
+    at = text.index(":") if at < 0 else at
+    return text[:at + 1] + " " * (i + 1) + text[at + 1:]
 
 
 def in_process(path: Path, edits: int) -> dict:
@@ -83,8 +84,10 @@ def in_process(path: Path, edits: int) -> dict:
         times.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
         n_diags = len(result[uri])
+    found = state.analyse(doc).diagnostics  # (from scratch: the count of all diagnostics)
     return {"median": statistics.median(times), "max": max(times), "diagnostics": n_diags,
-            "cpu_median": statistics.median(cpu), "all": len(server.state.analyses[uri].diagnostics)}
+            "cpu_median": statistics.median(cpu), "all": len(found),
+            "incremental": uri in state.incremental}
 
 
 async def _end_to_end(path: Path, edits: int, debounce: int | None) -> dict:
@@ -188,7 +191,8 @@ def main(argv: list[str] | None = None) -> int:
         ip, sd, s0 = r["in_process"], r["stdio_default"], r["stdio_no_debounce"]
         print(f"{label}  ({r['edits']} edits, {ip['diagnostics']} diagnostics published; "
               f"target <= {target:g} s)")
-        print(f"  analysis in the server            {ip['median']:.4f} / {ip['max']:.4f}"
+        how = "incremental" if ip["incremental"] else "from scratch"
+        print(f"  analysis in the server ({how:12s}) {ip['median']:.4f} / {ip['max']:.4f}"
               f"   (cpu {ip['cpu_median']:.4f}; {ip['all']} diagnostics found)")
         server_cpu = f"   (server cpu {sd['cpu_median']:.4f})" if sd["cpu_median"] is not None else ""
         print(f"  over stdio, debounce 10 ms        {sd['median']:.4f} / {sd['max']:.4f}{server_cpu}")

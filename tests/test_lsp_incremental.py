@@ -1,0 +1,110 @@
+"""Incremental diagnostics (issue 18): for any edit sequence, what the server
+publishes from its incremental parse equals a from-scratch analysis of the text.
+
+In process (the server's own conversion to protocol diagnostics), over random
+edits of a generated rule file and of the shipped rule files, and end to end:
+a real client sending incremental changes (``TextDocumentSyncKind.Incremental``).
+"""
+
+from __future__ import annotations
+
+import random
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("pygls", reason="the `lsp` extra (pygls) is not installed")
+
+from pslc.lsp.incremental import IncrementalParser
+from pslc.lsp.server import PslServer
+from pslc.lsp.text import LineIndex
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+SNIPPETS = ["1", ":", " ", "\n", "'", '"', "/*", "*/", "//", "#", "-", ".", "^2", "A(X)", ">>", "&",
+            "5: ", "\n2: B(Y) >> C(Y) .\n", "{", "}", "X", "(", ")", ",", "%", "=", "+", "|", "\r", "é"]
+
+
+def _key(out: dict) -> list:
+    return sorted((uri, d.range.start.line, d.range.start.character, d.range.end.line,
+                   d.range.end.character, d.code, d.message,
+                   tuple((r.location.uri, r.location.range.start.line, r.location.range.start.character,
+                          r.location.range.end.line, r.location.range.end.character, r.message)
+                         for r in d.related_information or ()))
+                  for uri, ds in out.items() for d in ds)
+
+
+def _server() -> PslServer:
+    server = PslServer()
+    server.options.max_diagnostics = 10**6
+    server.state.incremental_min = 0
+    return server
+
+
+def _edit(rng: random.Random, text: str) -> str:
+    a = rng.randrange(len(text) + 1)
+    b = min(len(text), a + rng.choice([0, 0, 1, 2, 5, 30]))
+    ins = "" if rng.random() < 0.3 else "".join(rng.choice(SNIPPETS) for _ in range(rng.choice([1, 1, 2, 3])))
+    return text[:a] + ins + text[b:]
+
+
+def _run(text: str, seed: int, steps: int, uri: str = "untitled:edits.psl"):
+    server, rng = _server(), random.Random(seed)
+    state = server.state
+    for step in range(steps):
+        text = _edit(rng, text)
+        doc = state.open(uri, text, step, "psl-rules")
+        got = _key(server._rules_diagnostics(doc, state.diagnose(doc)))
+        want = _key(server._rules_diagnostics(doc, state.analyse(doc)))
+        assert got == want, f"seed {seed}, step {step}: incremental != from scratch"
+    return state.incremental[uri]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_random_edits_of_a_generated_file_give_the_from_scratch_diagnostics(seed):
+    from gen_rules import generate
+
+    parser = _run(generate(80, seed=seed), seed, 60)
+    assert parser.full_parses < 30  # most edits were patches, not layouts from scratch
+
+
+@pytest.mark.parametrize("path", sorted(str(p.relative_to(ROOT)) for p in (ROOT / "rules").rglob("*.psl")))
+def test_random_edits_of_the_shipped_rules(path):
+    _run((ROOT / path).read_text(encoding="utf-8"), 7, 15)
+
+
+def test_an_edit_parses_only_the_rules_it_touches():
+    from gen_rules import generate
+
+    text = generate(2000)
+    parser = IncrementalParser("big.psl")
+    parser.update(text)
+    at = text.index("\n", len(text) // 2) + 1
+    parser.update(text[:at] + "1: A(X) >> B(X) ^2\n" + text[at:])
+    assert parser.full_parses == 1 and parser.parsed_chars < 2000 < len(text)
+
+
+def test_a_minus_before_a_weight_line_is_not_a_cut():
+    # `-` then `0.5: ...` on the next line is one weight, `-0.5` (even after a comment)
+    server = _server()
+    base = "1: A(X) >> B(X) ^2\n2: B(X) >> C(X) ^2\n0.5: C(X) >> D(X) ^2\n"
+    doc = server.state.open("untitled:m.psl", base, 1, "psl-rules")
+    server.state.diagnose(doc)
+    for text in (base.replace("^2\n0.5", "^2 -\n0.5"), base.replace("^2\n0.5", "^2 - // x\n0.5")):
+        doc = server.state.open("untitled:m.psl", text, 2, "psl-rules")
+        got = _key(server._rules_diagnostics(doc, server.state.diagnose(doc)))
+        assert got == _key(server._rules_diagnostics(doc, server.state.analyse(doc)))
+        assert any(d[5] == "PSL206" for d in got)  # the negative weight is reported
+
+
+def test_virtual_offsets_map_to_document_positions():
+    parser = IncrementalParser("x.psl")
+    text = "1: A(X) >> B(X) ^2\n2: B(Y) >> C(Y) ^2\n"
+    source, program, _ = parser.update(text)
+    index = parser.index(LineIndex(text))
+    second = program.rules[1]
+    assert source.text != text  # the slack
+    assert index.position(second.span.start) == (1, 0)
+    assert text[index.offset(second.span.start):index.offset(second.span.end)] == "2: B(Y) >> C(Y) ^2"
