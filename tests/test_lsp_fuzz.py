@@ -32,6 +32,7 @@ def harness(tmp_path_factory):
     folder = tmp_path_factory.mktemp("fuzz")
     shutil.copy(ROOT / "rules" / "street" / "paper.schema.toml", folder / "paper.schema.toml")
     server = build_server()
+    server.state.incremental_min = 0  # diagnostics through the incremental parser; requests from scratch
     server.protocol._workspace = Workspace(folder.as_uri())  # what `initialize` sets up
     errors, published = [], []
     server._log_error = errors.append

@@ -108,3 +108,61 @@ def test_virtual_offsets_map_to_document_positions():
     assert source.text != text  # the slack
     assert index.position(second.span.start) == (1, 0)
     assert text[index.offset(second.span.start):index.offset(second.span.end)] == "2: B(Y) >> C(Y) ^2"
+
+
+# ------------------------------------------------------------- end to end ----
+pytest_lsp = pytest.importorskip("pytest_lsp", reason="pytest-lsp is not installed")
+
+from lsprotocol import types as lsp  # noqa: E402
+from pytest_lsp import ClientServerConfig, LanguageClient, client_capabilities  # noqa: E402
+
+
+@pytest_lsp.fixture(scope="module", config=ClientServerConfig(
+    server_command=[sys.executable, "-m", "pslc", "lsp"]))
+async def client(lsp_client: LanguageClient):
+    await lsp_client.initialize_session(lsp.InitializeParams(
+        capabilities=client_capabilities("visual-studio-code"),
+        initialization_options={"debounceMs": 0, "incrementalMinChars": 0, "maxDiagnostics": 100000}))
+    yield
+    await lsp_client.shutdown_session()
+
+
+def _position(text: str, at: int) -> lsp.Position:
+    return lsp.Position(text.count("\n", 0, at), at - (text.rfind("\n", 0, at) + 1))
+
+
+@pytest.mark.asyncio(loop_scope="module")
+async def test_incremental_sync_over_stdio_gives_the_from_scratch_diagnostics(client, tmp_path):
+    import asyncio
+
+    from gen_rules import generate
+
+    path = tmp_path / "edits.psl"
+    text = generate(150).replace("\r", "")
+    path.write_text(text, encoding="utf-8")
+    uri = path.as_uri()
+    client.text_document_did_open(lsp.DidOpenTextDocumentParams(
+        lsp.TextDocumentItem(uri=uri, language_id="psl-rules", version=1, text=text)))
+    rng = random.Random(3)
+    version = 1
+    for _ in range(15):
+        a = rng.randrange(len(text) + 1)
+        b = min(len(text), a + rng.choice([0, 1, 4]))
+        ins = rng.choice(["", " ", "\n", "x", ">> ", "5: A(X) >> B(X) ^2\n", "'"])
+        version += 1
+        client.text_document_did_change(lsp.DidChangeTextDocumentParams(
+            lsp.VersionedTextDocumentIdentifier(uri=uri, version=version),
+            [lsp.TextDocumentContentChangePartial(range=lsp.Range(_position(text, a), _position(text, b)),
+                                                  text=ins)]))
+        text = text[:a] + ins + text[b:]
+    server = PslServer()
+    server.options.max_diagnostics = 100000
+    doc = server.state.open(uri, text, version, "psl-rules")
+    want = sorted(k[1:] for k in _key(server._rules_diagnostics(doc, server.state.analyse(doc))))
+    got = None
+    for _ in range(3000):  # the last version's diagnostics arrive last
+        await asyncio.sleep(0.02)
+        got = sorted(k[1:] for k in _key({uri: client.diagnostics.get(uri, [])}))
+        if got == want:
+            break
+    assert got == want
