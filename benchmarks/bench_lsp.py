@@ -58,12 +58,16 @@ def _files(rules: int) -> tuple[Path, dict[str, Path]]:
 
 
 def _edit(text: str, i: int) -> str:
-    """Edit number ``i``: spaces typed after the colon of a rule at a different place
-    each time (``i + 1`` of them, so every edit gives a new text of a new length and
-    the same diagnostics, with later rules moved)."""
+    """Edit number ``i`` of the previous text: a space typed after the colon of a rule at
+    a different place each time (so every edit is one local change that gives a new text
+    of a new length and the same diagnostics, with every later rule moved)."""
+    at = _edit_at(text, i)
+    return text[:at] + " " + text[at:]
+
+
+def _edit_at(text: str, i: int) -> int:
     at = text.find(":", int(len(text) * ((0.37 * (i + 1)) % 1.0)))
-    at = text.index(":") if at < 0 else at
-    return text[:at + 1] + " " * (i + 1) + text[at + 1:]
+    return (text.index(":") if at < 0 else at) + 1
 
 
 def in_process(path: Path, edits: int) -> dict:
@@ -78,7 +82,8 @@ def in_process(path: Path, edits: int) -> dict:
     times, cpu = [], []
     n_diags = 0
     for i in range(edits):
-        doc = state.open(uri, _edit(text, i), i + 2, "psl-rules")
+        text = _edit(text, i)
+        doc = state.open(uri, text, i + 2, "psl-rules")
         c0, t0 = time.process_time(), time.perf_counter()
         result = server._compute(doc)
         times.append(time.perf_counter() - t0)
@@ -129,10 +134,14 @@ async def _end_to_end(path: Path, edits: int, debounce: int | None) -> dict:
         version = i + 2
         await asyncio.sleep(0.05)  # a pause between keystrokes: each edit is measured alone
         c0 = _cpu_of(pid)
+        new, at = _edit(text, i), _edit_at(text, i)
+        line = text.count("\n", 0, at)
+        pos = lsp.Position(line, at - (text.rfind("\n", 0, at) + 1))  # (the texts are ASCII)
+        text = new
         sent = time.perf_counter()
-        client.text_document_did_change(lsp.DidChangeTextDocumentParams(
+        client.text_document_did_change(lsp.DidChangeTextDocumentParams(  # incremental sync
             lsp.VersionedTextDocumentIdentifier(uri=uri, version=version),
-            [lsp.TextDocumentContentChangeWholeDocument(text=_edit(text, i))]))
+            [lsp.TextDocumentContentChangePartial(range=lsp.Range(pos, pos), text=" ")]))
         times.append(await wait(version) - sent)
         c1 = _cpu_of(pid)
         if c0 is not None and c1 is not None:

@@ -7,6 +7,7 @@ interns them; variable names are case-sensitive.
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass
 
@@ -37,9 +38,10 @@ def target_at(state: State, doc: Document, offset: int) -> Target | None:
         st = state.schema_text(doc.path) if doc.path else None
         if st is None:
             return None
-        for upper, (_, span) in st.sections.items():
-            if span.start <= offset <= span.end:
-                return Target("predicate", upper, span)
+        for upper, spans in st.sites.items():
+            for span in spans:
+                if span.start <= offset <= span.end:
+                    return Target("predicate", upper, span)
         return None
     an = state.analysis(doc.uri)
     if an is None:
@@ -68,11 +70,19 @@ def predicate_sites(state: State, doc: Document, name: str, declaration: bool = 
     out: list[tuple[str, list[Span]]] = []
     if declaration and schema_path:
         st = state.schema_text(schema_path)
-        span = st.section_span(name) if st is not None else None
-        if span is not None:
-            out.append((schema_path, [span]))
+        spans = st.name_spans(name) if st is not None else []
+        if spans:
+            out.append((schema_path, spans))
     own = doc.path if doc.kind == "rules" else None
     files = state.rule_files_sharing(schema_path, own)
+    configs = [c for f in files for c in state.configs_for(f)]
+    if declaration:
+        seen = set()
+        for c in configs:
+            if c.path not in seen and c.sites.get(name):
+                seen.add(c.path)
+                out.append((c.path, list(c.sites[name])))
+    files = sorted(set(files) | {r for c in configs for r in c.rules if os.path.isfile(r)})
     if doc.kind == "rules" and doc.path is None:  # an unsaved buffer: only itself
         an = state.analysis(doc.uri)
         spans = an.predicates.get(name, []) if an is not None else []
@@ -105,6 +115,10 @@ def definition(state: State, doc: Document, offset: int) -> list[tuple[str, Span
         span = st.section_span(t.name) if st is not None else None
         if span is not None:
             return [(schema_path, span)]
+    if doc.kind == "rules":  # declared by a runtime config that names this file
+        found = [(c.path, c.sites[t.name][0]) for c in state.configs_for(doc.path) if c.sites.get(t.name)]
+        if found:
+            return found
     # inferred from use: the first use in this file stands for the declaration
     an = state.analysis(doc.uri) if doc.kind == "rules" else None
     spans = an.predicates.get(t.name) if an is not None else None
@@ -141,7 +155,11 @@ def _existing_predicates(state: State, doc: Document) -> set[str]:
     if doc.kind == "rules" and doc.path is None:
         an = state.analysis(doc.uri)
         return names | set(an.predicates if an is not None else ())
-    for path in state.rule_files_sharing(schema_path, own):
+    files = state.rule_files_sharing(schema_path, own)
+    configs = [c for f in files for c in state.configs_for(f)]
+    for c in configs:
+        names |= set(c.sites)
+    for path in sorted(set(files) | {r for c in configs for r in c.rules if os.path.isfile(r)}):
         an = state.rules_at(path)
         if an is not None:
             names |= set(an.predicates)

@@ -38,6 +38,13 @@ def is_schema_name(name: str) -> bool:
 
 
 @dataclass
+class _Config:
+    """A cached read of a config file (``value`` is ``None`` when it declares nothing)."""
+
+    value: object
+
+
+@dataclass
 class Document:
     uri: str
     text: str           # normalised
@@ -131,6 +138,25 @@ class State:
         if schema_path is None:
             return None
         return schema_path, self.schema_text(schema_path)
+
+    # -- runtime configs -----------------------------------------------------------
+    def configs_for(self, rules_path: str | None) -> list:
+        """The runtime configs (:class:`~pslc.lsp.configs.ConfigDecls`) that name the rule
+        file at ``rules_path`` (open documents as the editor has them)."""
+        if not rules_path:
+            return []
+        from pslc.lsp.configs import candidates, read_config
+
+        target = os.path.normpath(os.path.abspath(rules_path))
+        out = []
+        for path in candidates(rules_path):
+            doc = self.doc_by_path(path)
+            found = read_config(path, doc.text) if doc is not None else self._from_disk(
+                path, lambda text, path=path: _Config(read_config(path, normalise(text))))
+            found = found.value if isinstance(found, _Config) else found
+            if found is not None and target in found.rules:
+                out.append(found)
+        return out
 
     # -- rules -------------------------------------------------------------------
     def analyse(self, doc: Document) -> RulesAnalysis:
