@@ -17,16 +17,12 @@ SYNTAX_MODULE_LINES = 500   # a module of pslc/syntax/
 FUNCTION_LINES = 120
 
 # Known excesses, each to be removed when its function is split (a test below fails when an
-# entry is no longer needed, so the list only shrinks). These are the data readers and the
-# experiment report, which other branches are changing at the time of writing: split them
-# once those are merged.
-KNOWN_LONG_MODULES = {"pslc.data.config"}  # grown on the reliability branch: split it next
+# entry is no longer needed, so the list only shrinks).
+KNOWN_LONG_MODULES: set[str] = set()
 KNOWN_LONG_FUNCTIONS = {
-    "pslc.data.config.read_runtime_config",
-    "pslc.data.config.read_data_file",
     "pslc.data.rows.table_from_rows",
     "pslc.data.tsv.parse_table",
-    "pslc.experiment.report.write_report",
+    "pslc.experiment.report.write_report",  # being split on the camvid branch
 }
 
 
@@ -56,17 +52,13 @@ def _imports(path: Path):
                 yield f"{node.module}.{a.name}"
 
 
-# The one known upward import, also ignored in pyproject.toml's contract (see the note there).
-KNOWN_UPWARD = {("pslc.model.schema", "pslc.data.config"), ("pslc.model.schema", "pslc.data.structured")}
-
-
 def package_graph() -> dict[str, set[str]]:
     """Package -> the packages of pslc it imports (every import statement, lazy ones too)."""
     mods = _modules()
     graph: dict[str, set[str]] = defaultdict(set)
     for m, p in mods.items():
         for name in _imports(p):
-            if name in mods and _package(name) != _package(m) and (m, name) not in KNOWN_UPWARD:
+            if name in mods and _package(name) != _package(m):
                 graph[_package(m)].add(_package(name))
     return graph
 
@@ -171,6 +163,27 @@ def test_function_sizes():
     new = {f: n for f, n in long.items() if f not in KNOWN_LONG_FUNCTIONS}
     assert new == {}, f"functions over {FUNCTION_LINES} lines: split them"
     assert set(KNOWN_LONG_FUNCTIONS) <= set(long), "a known long function got short: remove it from the list"
+
+
+# What the contract may ignore: plugin registration (the lint checks register themselves with
+# the registry, which imports them to run the registrations) and, until the language server's
+# Options get a module of their own, its features reading them back. Shrink-only.
+ALLOWED_IGNORES = {"pslc.lint.registry -> pslc.lint.checks", "pslc.lsp.features -> pslc.lsp.server"}
+
+
+def _contracts() -> list[dict]:
+    import tomllib
+
+    return tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["importlinter"]["contracts"]
+
+
+def test_contract_ignores_only_plugin_registration():
+    ignored = {c["name"]: set(c.get("ignore_imports", ())) for c in _contracts()}
+    layers = [n for n in ignored if n.startswith("The layers")]
+    assert layers and ignored[layers[0]] == set(), "the layers contract ignores no import"
+    every = set().union(*ignored.values())
+    assert every <= ALLOWED_IGNORES, f"new exceptions in the import contract: {sorted(every - ALLOWED_IGNORES)}"
+    assert "pslc.lint.registry -> pslc.lint.checks" in every
 
 
 def test_import_contract():

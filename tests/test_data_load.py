@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from pslc.codes import lookup, registry
-from pslc.data.config import loads_lenient_json, to_strict_json
 from pslc.data.database import ObjectDatabase
 from pslc.data.load import DataSet, check_targets_cover, load_database, missing_target_diagnostic
 from pslc.diagnostics import Severity, render_full
@@ -20,6 +19,7 @@ from pslc.errors import DataError
 from pslc.model.resolve import resolve
 from pslc.model.schema import PredicateDecl, Schema
 from pslc.syntax.parse import parse
+from pslc.textio import loads_lenient_json, to_strict_json
 
 FIXTURE = Path(__file__).parent / "fixtures" / "data" / "knows"
 

@@ -21,8 +21,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pslc.data.config import SpecError, read_structured
-from pslc.data.structured import MAX_DEPTH, StructuredError, load_yaml, loads_json
 from pslc.data.tsv import _WordReader, parse_table
+from pslc.textio import MAX_DEPTH, StructuredError, load_yaml, loads_json
 
 SETTINGS = settings(max_examples=400, deadline=None, database=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -213,6 +213,26 @@ def test_absurd_arity_is_a_diagnostic(tmp_path, key):
     spec = read_runtime_config(path)
     assert [d.code for d in spec.diagnostics] == ["PSL415"]
     assert spec.diagnostics[0].line == 1
+
+
+@pytest.mark.parametrize("digits", ["\u0662", "\uff12", "1_0", "\u0968"])  # Arabic-Indic, full-width, _, Devanagari
+def test_arity_takes_ascii_digits_only(tmp_path, digits):
+    """int() reads these as 2 or 10; the lexer reads numbers as ASCII digits, so the readers do."""
+    from pslc.data.config import read_data_file, read_runtime_config
+    from pslc.data.sources import from_python
+
+    key = f"Knows/{digits}"
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"predicates": {key: {}}}))
+    data = tmp_path / "m.data"
+    data.write_text(f"predicates:\n  {key}: open\n", encoding="utf-8")
+    for spec in (read_runtime_config(path), read_data_file(data), from_python({key: {}})):
+        assert [d.code for d in spec.diagnostics] == ["PSL401"]
+        assert f"`{digits}` is not an arity" in spec.diagnostics[0].message
+        assert spec.predicates == {}
+    path.write_text(json.dumps({"predicates": {"Knows/2": {}, "Likes/+3": {}}}))
+    spec = read_runtime_config(path)
+    assert spec.diagnostics == [] and [p.arity for p in spec.predicates.values()] == [2, 3]
 
 
 # -- data files that are not files (issue 13 item 8) -------------------------------------------

@@ -1,6 +1,6 @@
 """``load_database``: any supported data source to checked object databases.
 
-Sources (see :mod:`pslc.data.config`): a PSL 2.4 runtime config (JSON or YAML), a
+Sources (see :mod:`pslc.data.config`, which picks the reader): a PSL 2.4 runtime config (JSON or YAML), a
 PSL 2.3 ``.data`` file, a folder of ``<pred>_obs|_targets|_truth.tsv`` files, or
 Python objects. The result is a :class:`DataSet`: the database for inference (and
 for learning when the source splits its data), the rules a config names, and the
@@ -27,9 +27,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pslc.data.config import PARTS, SPLITS, DataSpec, Item, PredicateSpec, SpecError, load_spec
+from pslc.data.config import load_spec
 from pslc.data.database import AtomRows, ObjectDatabase
 from pslc.data.rows import table_from_rows
+from pslc.data.spec import PARTS, SPLITS, DataSpec, Item, PredicateSpec, SpecError
 from pslc.data.tsv import MAX_ERRORS, Table, intern_table, read_table
 from pslc.diagnostics import Diagnostic, Severity
 from pslc.errors import DataError

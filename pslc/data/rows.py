@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from pslc.data.config import scalar_str
+from pslc.data.spec import scalar_str
 from pslc.data.tsv import MAX_ERRORS, ErrorList, Table, _is_unit_number, _parse_values
 from pslc.diagnostics import Diagnostic
 

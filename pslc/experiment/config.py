@@ -403,7 +403,7 @@ def load_config(path: str | Path | None = None, quick: bool = False) -> Experime
         raise _error(f"cannot read configuration: {e.strerror or e}", str(p)) from None
     import yaml
 
-    from pslc.data.structured import StructuredError, load_yaml
+    from pslc.textio import StructuredError, load_yaml
 
     try:
         data = load_yaml(text)  # strict: duplicate keys, deep nesting are errors too

@@ -116,8 +116,7 @@ def load_schema_file(path: Path) -> Schema:
 def _load_json_or_yaml(path: Path, text: str):
     import yaml
 
-    from pslc.data.config import LenientJSONError, loads_lenient_json
-    from pslc.data.structured import StructuredError, load_yaml
+    from pslc.textio import LenientJSONError, StructuredError, load_yaml, loads_lenient_json
 
     try:
         if path.suffix.lower() == ".json":  # the reference's lenient JSON: comments, trailing commas

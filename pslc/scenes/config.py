@@ -187,7 +187,7 @@ def load_config(path: str | Path | None, model: type[BaseModel] = SceneConfig) -
     except OSError as e:
         raise ConfigError(Diagnostic("PSL607", f"cannot read configuration: {e.strerror}",
                                      path=str(p))) from None
-    from pslc.data.structured import load_yaml, loads_json
+    from pslc.textio import load_yaml, loads_json
 
     try:  # strict: duplicate keys, deep nesting and unreadable numbers are errors too
         if p.suffix.lower() == ".json":

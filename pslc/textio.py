@@ -1,6 +1,8 @@
-"""Strict readers for JSON and YAML documents (configs, schemas, experiment settings).
+"""Readers for JSON and YAML documents (configs, schemas, experiment settings), below
+every layer that reads one (``pslc.model``'s schemas, ``pslc.data``'s configs, the scenes
+and experiment settings); it imports nothing of pslc.
 
-Both reject what the standard readers accept silently or crash on:
+Strict JSON and YAML reject what the standard readers accept silently or crash on:
 
 * a key given twice in one mapping (``json`` and ``yaml.safe_load`` keep the last one,
   dropping the first's data): an error naming both lines;
@@ -11,6 +13,10 @@ Both reject what the standard readers accept silently or crash on:
 
 Every failure is a :class:`StructuredError` with a message, a line and a column
 (1-based); callers turn it into a diagnostic with their own code.
+
+The reference's lenient JSON (comments, trailing commas, single quotes, leading zeros
+and ``+``) is rewritten as strict JSON first (:func:`loads_lenient_json`, failures a
+:class:`LenientJSONError`).
 """
 
 from __future__ import annotations
@@ -169,3 +175,77 @@ def load_yaml(text: str) -> Any:
         raise
     except ValueError as e:
         raise _big_number(text, e) from None
+
+
+# -- lenient JSON ---------------------------------------------------------------------------
+class LenientJSONError(ValueError):
+    def __init__(self, msg: str, line: int, column: int):
+        super().__init__(f"{msg} (line {line}, column {column})")
+        self.msg, self.line, self.column = msg, line, column
+
+
+_LENIENT_TOKEN = re.compile(
+    r'"(?:[^"\\\n]|\\.)*"'  # a JSON string
+    r"|'(?:[^'\\\n]|\\.)*'"  # a single-quoted string
+    r"|//[^\n]*|\#[^\n]*"  # line comments (Java, YAML)
+    r"|/\*.*?(?:\*/|\Z)"  # block comment
+    r"|[^\"'/#]+"  # anything else
+    r"|.", re.DOTALL)
+_STRICT_STRING = r'"(?:[^"\\]|\\.)*"'
+_TRAILING_COMMA = re.compile(_STRICT_STRING + r"|,(\s*[}\]])")
+_NUMBER_FIX = re.compile(_STRICT_STRING + r"|(?<![\w.])\+(?=[\d.])|(?<![\w.])(-?)0+(?=\d)")
+
+
+def _single_to_double(tok: str) -> str:
+    body = tok[1:-1]
+    out = []
+    i = 0
+    while i < len(body):
+        c = body[i]
+        if c == "\\" and i + 1 < len(body):
+            nxt = body[i + 1]
+            out.append("'" if nxt == "'" else c + nxt)
+            i += 2
+            continue
+        out.append('\\"' if c == '"' else c)
+        i += 1
+    return '"' + "".join(out) + '"'
+
+
+def to_strict_json(text: str) -> str:
+    """Rewrite the reference's lenient JSON (Jackson with comments, single quotes,
+    trailing commas, leading zeros and ``+`` allowed) as strict JSON, keeping every
+    line where it was so that error lines still match the file."""
+    out = []
+    for m in _LENIENT_TOKEN.finditer(text):
+        tok = m.group(0)
+        c = tok[0]
+        if c == '"' and len(tok) > 1 and tok.endswith('"'):
+            out.append(tok)
+        elif c == "'" and len(tok) > 1 and tok.endswith("'"):
+            out.append(_single_to_double(tok))
+        elif tok.startswith(("//", "#", "/*")):
+            out.append("\n" * tok.count("\n") if tok.startswith("/*") else "")
+        else:
+            out.append(tok)
+    s = "".join(out)
+    s = _TRAILING_COMMA.sub(lambda m: m.group(0) if m.group(1) is None else " " + m.group(1), s)
+
+    def fix(m: re.Match) -> str:
+        g = m.group(0)
+        if g.startswith('"'):
+            return g
+        if g == "+":
+            return ""
+        return m.group(1) or ""
+
+    return _NUMBER_FIX.sub(fix, s)
+
+
+def loads_lenient_json(text: str) -> Any:
+    """Lenient JSON -> Python; duplicate keys, nesting deeper than 64 and unreadable
+    numbers are errors too (as in :func:`loads_json`)."""
+    try:
+        return loads_json(to_strict_json(text))
+    except StructuredError as e:
+        raise LenientJSONError(e.msg, e.line, e.column) from None
