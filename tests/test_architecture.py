@@ -20,8 +20,6 @@ FUNCTION_LINES = 120
 # entry is no longer needed, so the list only shrinks).
 KNOWN_LONG_MODULES: set[str] = set()
 KNOWN_LONG_FUNCTIONS = {
-    "pslc.data.rows.table_from_rows",
-    "pslc.data.tsv.parse_table",
     "pslc.experiment.report.write_report",  # being split on the camvid branch
 }
 

@@ -315,64 +315,14 @@ def parse_table(data: bytes, path: str, arity: int | None, partition: str, *, pr
     tabs = np.flatnonzero(arr == 9)
     first_tab = np.searchsorted(tabs, starts)
     ncols = np.searchsorted(tabs, ends) - first_tab + 1
-
-    first_text = _decode(data, int(starts[0]), int(ends[0]))
     if arity is None:
-        fields = data[int(starts[0]):int(ends[0])].split(b"\t")
-        arity = guess_arity(fields, partition)
-        if "\t" not in first_text and " " in first_text:
-            errs.error("PSL407", "columns must be separated by tabs: the first line has spaces and "
-                       "no tab, so the arity cannot be taken from it", line=int(numbers[0]), column=1,
-                       help="separate the columns with tabs, or declare the arity (`Name/2` in a "
-                            "config, or pass the model)")
-        else:
-            errs.add(Diagnostic("PSL418", f"arity of {predicate or 'the predicate'} taken from the first row: "
-                                f"{arity} argument{'s' if arity != 1 else ''}"
-                                f"{' and a value' if int(ncols[0]) > arity else ''}",
-                                path=path, line=int(numbers[0]),
-                                help="declare it (`Name/N` in a config) or pass the model to be sure"))
-    allowed = (arity, arity + 1)
-    c0 = int(ncols[0])
-    first_ref: int | None = int(numbers[0])
-    if c0 in allowed:
-        expected = c0
-    else:
-        in_set = ncols[(ncols == arity) | (ncols == arity + 1)]
-        if len(in_set):
-            expected = int(np.bincount(in_set).argmax())
-        else:
-            expected = arity + 1 if c0 > arity else arity
-        first_ref = None
+        arity = _arity_of_first_line(data, int(starts[0]), int(ends[0]), int(numbers[0]), int(ncols[0]),
+                                     partition, predicate, path, errs)
+    expected, first_ref = _expected_columns(ncols, arity, int(numbers[0]))
     has_value = expected == arity + 1
-
     good = ncols == expected
     if not good.all():
-        for i in np.flatnonzero(~good):
-            if errs.full():
-                errs.skip(int((ncols[i:] != expected).sum()))
-                break
-            k = int(ncols[i])
-            text = _decode(data, int(starts[i]), int(ends[i]))
-            line = int(numbers[i])
-            cls = _classify_bad_line(text, k, (expected,) if first_ref is not None else allowed)
-            if cls is not None:
-                errs.error(cls[0], cls[1], line=line, column=1, help=cls[2])
-                continue
-            if k > expected:
-                col = _col_of(text, expected)
-                msg = f"{k} columns, expected {_describe_expected(arity, expected, predicate, first_ref if i else None)}"
-            else:
-                col = len(text) + 1
-                msg = f"{k} column{'s' if k != 1 else ''}, expected {_describe_expected(arity, expected, predicate, first_ref if i else None)}"
-            if i == 0 and first_ref is None:
-                help = (f"a row of {predicate or 'this predicate'} has {arity} arguments, then "
-                        f"optionally a value in [0, 1], separated by tabs")
-            elif has_value:
-                help = "every row of this file needs the same columns as its first line: the arguments, then the value"
-            else:
-                help = ("the first line has no value column, so no line may have one; to give values, "
-                        "add one to every line (the first line decides)")
-            errs.error("PSL406", msg, line=line, column=col, help=help)
+        _report_bad_lines(data, starts, ends, numbers, ncols, good, arity, expected, first_ref, predicate, errs)
 
     # field boundaries of the good lines: each has exactly expected - 1 tabs
     gi = np.flatnonzero(good)
@@ -409,36 +359,106 @@ def parse_table(data: bytes, path: str, arity: int | None, partition: str, *, pr
             report(empty, lambda r, text, j=j: errs.error(
                 "PSL417", f"argument {j + 1} is empty", line=int(lines[r]), column=_col_of(text, j),
                 help="two tabs in a row leave an empty constant; fill it in or delete the row"))
-
     values = None
     if has_value:
-        s, e = bounds(arity)
-        raw = words.column(s, e)
-        values, bad_rows = _parse_values(raw)
-        first_line = int(numbers[0])
-
-        def non_numeric(r: int, text: str) -> None:
-            header = int(lines[r]) == first_line
-            errs.error("PSL408", f"value `{raw[r].decode('utf-8', 'replace')}` is not a number",
-                       line=int(lines[r]), column=_col_of(text, arity),
-                       help=("data files have no header line; remove it" if header else
-                             f"the last column is the truth value (the first line has {expected} "
-                             f"columns): a number in [0, 1]"))
-
-        if len(bad_rows):
-            report(bad_rows, non_numeric)
-        out = ~((values >= 0.0) & (values <= 1.0))
-        out[bad_rows] = False
-        if out.any():
-            report(np.flatnonzero(out), lambda r, text: errs.error(
-                "PSL409", f"value {raw[r].decode('utf-8', 'replace')} is outside [0, 1]",
-                line=int(lines[r]), column=_col_of(text, arity),
-                help="truth values are in [0, 1]; scale the data (e.g. divide by the maximum)"))
+        values = _value_column(words.column(*bounds(arity)), lines, int(numbers[0]), arity, expected, errs, report)
     if not row_ok.all():
         columns = [c[row_ok] for c in columns]
         values = values[row_ok] if values is not None else None
         lines = lines[row_ok]
     return Table(path, arity, columns, values, lines.astype(np.int32, copy=False), errs.finish())
+
+
+def _arity_of_first_line(data: bytes, s: int, e: int, number: int, c0: int, partition: str, predicate: str,
+                         path: str, errs: ErrorList) -> int:
+    """The arity the first line gives (:func:`guess_arity`), with a PSL418 note, or PSL407
+    when it is separated by spaces."""
+    first_text = _decode(data, s, e)
+    arity = guess_arity(data[s:e].split(b"\t"), partition)
+    if "\t" not in first_text and " " in first_text:
+        errs.error("PSL407", "columns must be separated by tabs: the first line has spaces and "
+                   "no tab, so the arity cannot be taken from it", line=number, column=1,
+                   help="separate the columns with tabs, or declare the arity (`Name/2` in a "
+                        "config, or pass the model)")
+    else:
+        errs.add(Diagnostic("PSL418", f"arity of {predicate or 'the predicate'} taken from the first row: "
+                            f"{arity} argument{'s' if arity != 1 else ''}"
+                            f"{' and a value' if c0 > arity else ''}",
+                            path=path, line=number,
+                            help="declare it (`Name/N` in a config) or pass the model to be sure"))
+    return arity
+
+
+def _expected_columns(ncols: np.ndarray, arity: int, first_line: int) -> tuple[int, int | None]:
+    """The column count every line must have: the first line's when it is the arity or one
+    more (then also its line number, for messages), else the commoner of those two."""
+    c0 = int(ncols[0])
+    if c0 in (arity, arity + 1):
+        return c0, first_line
+    in_set = ncols[(ncols == arity) | (ncols == arity + 1)]
+    if len(in_set):
+        return int(np.bincount(in_set).argmax()), None
+    return (arity + 1 if c0 > arity else arity), None
+
+
+def _report_bad_lines(data: bytes, starts: np.ndarray, ends: np.ndarray, numbers: np.ndarray,
+                      ncols: np.ndarray, good: np.ndarray, arity: int, expected: int, first_ref: int | None,
+                      predicate: str, errs: ErrorList) -> None:
+    """PSL407 (not tab-separated) or PSL406 (wrong column count) for each line that is not ``good``."""
+    has_value = expected == arity + 1
+    allowed = (expected,) if first_ref is not None else (arity, arity + 1)
+    for i in np.flatnonzero(~good):
+        if errs.full():
+            errs.skip(int((ncols[i:] != expected).sum()))
+            break
+        k = int(ncols[i])
+        text = _decode(data, int(starts[i]), int(ends[i]))
+        line = int(numbers[i])
+        cls = _classify_bad_line(text, k, allowed)
+        if cls is not None:
+            errs.error(cls[0], cls[1], line=line, column=1, help=cls[2])
+            continue
+        if k > expected:
+            col = _col_of(text, expected)
+            msg = f"{k} columns, expected {_describe_expected(arity, expected, predicate, first_ref if i else None)}"
+        else:
+            col = len(text) + 1
+            msg = f"{k} column{'s' if k != 1 else ''}, expected {_describe_expected(arity, expected, predicate, first_ref if i else None)}"
+        if i == 0 and first_ref is None:
+            help = (f"a row of {predicate or 'this predicate'} has {arity} arguments, then "
+                    f"optionally a value in [0, 1], separated by tabs")
+        elif has_value:
+            help = "every row of this file needs the same columns as its first line: the arguments, then the value"
+        else:
+            help = ("the first line has no value column, so no line may have one; to give values, "
+                    "add one to every line (the first line decides)")
+        errs.error("PSL406", msg, line=line, column=col, help=help)
+
+
+def _value_column(raw: np.ndarray, lines: np.ndarray, first_line: int, arity: int, expected: int,
+                  errs: ErrorList, report) -> np.ndarray:
+    """The values of the last column, with PSL408 (not a number) and PSL409 (outside
+    [0, 1]) through ``report`` (which also drops those rows)."""
+    values, bad_rows = _parse_values(raw)
+
+    def non_numeric(r: int, text: str) -> None:
+        header = int(lines[r]) == first_line
+        errs.error("PSL408", f"value `{raw[r].decode('utf-8', 'replace')}` is not a number",
+                   line=int(lines[r]), column=_col_of(text, arity),
+                   help=("data files have no header line; remove it" if header else
+                         f"the last column is the truth value (the first line has {expected} "
+                         f"columns): a number in [0, 1]"))
+
+    if len(bad_rows):
+        report(bad_rows, non_numeric)
+    out = ~((values >= 0.0) & (values <= 1.0))
+    out[bad_rows] = False
+    if out.any():
+        report(np.flatnonzero(out), lambda r, text: errs.error(
+            "PSL409", f"value {raw[r].decode('utf-8', 'replace')} is outside [0, 1]",
+            line=int(lines[r]), column=_col_of(text, arity),
+            help="truth values are in [0, 1]; scale the data (e.g. divide by the maximum)"))
+    return values
 
 
 _MASKS = np.array([(1 << (8 * i)) - 1 for i in range(8)] + [0xFFFFFFFFFFFFFFFF], dtype=np.uint64)
