@@ -73,13 +73,13 @@ def main() -> None:
     for name, (data, partition) in _inputs(args.rows).items():
         table = parse_table(data, "bench.tsv", 2, partition)
         cpu, wall = _best(lambda d=data, p=partition: parse_table(d, "bench.tsv", 2, p), args.repeat)
-        figures[f"parse_table {name}"] = {"cpu_s": cpu, "wall_s": wall, "rows": int(len(table.lines)),
+        figures[f"parse_table {name}"] = {"cpu_s": cpu, "wall_s": wall, "rows": len(table.lines),
                                           "diagnostics": len(table.diagnostics), "digest": _digest(table)}
     rows = [tuple(line.split("\t")[:2]) + (float(line.split("\t")[2]),)
             for line in _inputs(args.rows // 10)["observations"][0].decode().splitlines()]
     table = table_from_rows(rows, 2, "observations", label="<bench>")
     cpu, wall = _best(lambda: table_from_rows(rows, 2, "observations", label="<bench>"), args.repeat)
-    figures["table_from_rows"] = {"cpu_s": cpu, "wall_s": wall, "rows": int(len(table.lines)),
+    figures["table_from_rows"] = {"cpu_s": cpu, "wall_s": wall, "rows": len(table.lines),
                                   "diagnostics": len(table.diagnostics), "digest": _digest(table)}
     if args.json:
         print(json.dumps({"pslc": pslc.__file__, "rows": args.rows, "figures": figures}))
