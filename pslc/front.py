@@ -170,7 +170,7 @@ class FrontEnd:
 
 
 def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str | None = None,
-              data=None, duplicates: Policy = "first", find: bool = True) -> FrontEnd:
+              data=None, duplicates: Policy = "first", find: bool = True, parse=None) -> FrontEnd:
     """Parse and resolve ``source`` with the declarations of ``schema`` and ``data``.
 
     Args:
@@ -181,12 +181,17 @@ def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str |
             (runtime config, ``.data`` file) take part.
         duplicates: the duplicate-rule policy applied to the model.
         find: look for a schema beside ``rules_path`` when none is given.
+        parse: ``source -> (ast.Program, diagnostics)``, :func:`pslc.syntax.parse.parse_source`
+            by default; the rules inside a runtime config are parsed string by string in
+            place (:mod:`pslc.lint.config_rules`).
     """
     from pslc.model.resolve import resolve
-    from pslc.syntax.parse import parse_source
+
+    if parse is None:
+        from pslc.syntax.parse import parse_source as parse
 
     with gc_paused():  # parse and resolve build large acyclic structures
-        program, diags = parse_source(source)
+        program, diags = parse(source)
         decls, schema_diags = resolve_schema(schema, rules_path if find else None)
         from_data, data_diags = data_declarations(data)
         decls = merge_declarations(decls, from_data)

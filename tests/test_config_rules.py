@@ -201,3 +201,27 @@ def test_infer_on_a_config_points_into_it(tmp_path, capsys):
     good = text.replace('"0 * B(X) = 1 ."', '"1: ~B(X)"')
     (tmp_path / "run.json").write_text(good)
     assert main(["infer", str(tmp_path / "run.json"), "-o", str(tmp_path / "out"), "-q"]) == 0
+
+
+def test_config_rules_go_through_the_one_front_end(tmp_path, monkeypatch):
+    """lint and the commands that run a config's inline rules call pslc.front.front_end
+    (issue 14), with the config's declarations and the rules parsed in place."""
+    import pslc.front
+    from pslc.lint.config_rules import config_model
+
+    calls = []
+    real = pslc.front.front_end
+
+    def spy(source, **kw):
+        fe = real(source, **kw)
+        calls.append((source.name, kw.get("parse") is not None, fe.declarations is not None))
+        return fe
+
+    monkeypatch.setattr(pslc.front, "front_end", spy)
+    path = tmp_path / "citeseer.json"
+    path.write_text(CITESEER)
+    codes = [d.code for d in lint_config(str(path))]
+    model, diags = config_model(str(path))
+    assert calls == [(str(path), True, True)] * 2
+    assert sorted(codes) == sorted(d.code for d in diags) == ["PSL101", "PSL103", "PSL113"]
+    assert model is not None and len(model.rules) == 2  # the rules without an error

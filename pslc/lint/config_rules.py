@@ -193,10 +193,6 @@ def lint_config(path: str, schema=None, config=None) -> list[Diagnostic]:
     declarations of ``schema`` or else of the config itself. (A config whose ``rules`` names a
     file: lint that file, :func:`rules_file`.)"""
     from pslc.lint import lint_model
-    from pslc.model.resolve import resolve
-    from pslc.model.schema import load_schema_file
-    from pslc.syntax.ast import Program
-    from pslc.syntax.parse import parse_source
 
     source, _, diags = _read(path)
     if diags:
@@ -209,20 +205,10 @@ def lint_config(path: str, schema=None, config=None) -> list[Diagnostic]:
                            if found.path is None else "`rules` names a rule file: lint that file",
                            path=path, line=line,
                            help='"rules": "model.psl"  or  "rules": ["1.0: A(X) >> B(X) ^2"]')]
-    from pslc.errors import ConfigError
-
-    try:
-        decls = schema if not isinstance(schema, (str, Path)) else load_schema_file(Path(schema))
-        if decls is None:
-            decls = load_schema_file(Path(path))
-    except ConfigError as e:
-        return list(e.diagnostics)
-    blank = _BLANK.sub(" ", source.text)
-    whole = SourceFile(path, shadow(source.text, found.strings, blank))
-    rules, comments, diags = _parse_strings(path, source.text, found.strings, whole, blank)
-    model, more = resolve(Program(tuple(rules), tuple(comments), whole), decls)
-    more += _split_filters(model, found.strings, whole)
-    out = lint_model(model, diags + more, config, schema=decls)
+    fe, diags = _front_end(path, schema, source, found.strings, program_in_shadow=True)
+    if fe is None:
+        return diags
+    out = lint_model(fe.model, diags, config, schema=fe.declarations)
     return [_in_file(d, source) for d in out]
 
 
@@ -230,27 +216,39 @@ def config_model(path: str, schema=None):
     """The model of a config's inline rule strings, for the commands that run it: positions in
     the config file, declarations from ``schema`` or else the config (``(model, diagnostics)``;
     ``model`` is ``None`` when ``rules`` is not a list of strings)."""
-    from pslc.errors import ConfigError
-    from pslc.model.resolve import resolve
-    from pslc.model.schema import load_schema_file
-    from pslc.syntax.ast import Program
-
     source, _, diags = _read(path)
     if diags:
         return None, diags
     found = config_rules(source.text, path)
     if found.strings is None:
         return None, []
-    try:
-        decls = load_schema_file(Path(schema if schema is not None else path))
-    except ConfigError as e:
-        return None, list(e.diagnostics)
+    fe, diags = _front_end(path, schema, source, found.strings, program_in_shadow=False)
+    if fe is None:
+        return None, diags
+    return fe.model, [_in_file(d, source) for d in diags]
+
+
+def _front_end(path: str, schema, source: SourceFile, strings, *, program_in_shadow: bool):
+    """The rule strings through the one front end (:func:`pslc.front.front_end`), parsed in
+    place (:func:`_parse_strings`), with the declarations of ``schema`` or else of the config:
+    ``(front end, diagnostics)``, or ``(None, diagnostics)`` when the declarations cannot be
+    read. ``program_in_shadow``: the program's source is the shadow text (lint) rather than
+    the config's (the commands that run it)."""
+    from pslc.front import front_end, resolve_schema
+    from pslc.syntax.ast import Program
+
+    decls, diags = resolve_schema(schema if schema is not None else path, None)
+    if diags:
+        return None, diags
     blank = _BLANK.sub(" ", source.text)
-    whole = SourceFile(path, shadow(source.text, found.strings, blank))
-    rules, comments, diags = _parse_strings(path, source.text, found.strings, whole, blank)
-    model, more = resolve(Program(tuple(rules), tuple(comments), source), decls)
-    more += _split_filters(model, found.strings, source)
-    return model, [_in_file(d, source) for d in diags + more]
+    whole = SourceFile(path, shadow(source.text, strings, blank))
+
+    def parse(src: SourceFile):
+        rules, comments, diags = _parse_strings(path, source.text, strings, src, blank)
+        return Program(tuple(rules), tuple(comments), src if program_in_shadow else source), diags
+
+    fe = front_end(whole, schema=decls, find=False, parse=parse)
+    return fe, fe.diagnostics + _split_filters(fe.model, strings, whole if program_in_shadow else source)
 
 
 def _parse_strings(path: str, text: str, strings, whole: SourceFile, blank: str):
