@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import pytest
 
 import pslc
@@ -131,6 +134,77 @@ def test_without_the_driver_lark_parses_every_chunk_the_same(monkeypatch):
     P.clear_cache()
     assert parse(text) == fast
     assert shapes.driver() is not None
+
+
+# ------------------------------------------------------------------ grammar cache ----
+def _fresh_lark():
+    import lark
+
+    from pslc.syntax.grammar import GRAMMAR_NAME, OPTIONS, grammar_text
+
+    return lark.Lark(grammar_text(), source_path=GRAMMAR_NAME, **OPTIONS)
+
+
+def _same_parser(a, b):
+    ta, tb = a.parser.parser.parser.parse_table, b.parser.parser.parser.parse_table
+    assert [t.name for t in a.terminals] == [t.name for t in b.terminals]
+    assert ta.start_states == tb.start_states and ta.end_states == tb.end_states
+    assert {s: {k: (type(act).__name__, str(arg)) for k, (act, arg) in row.items()} for s, row in ta.states.items()} \
+        == {s: {k: (type(act).__name__, str(arg)) for k, (act, arg) in row.items()} for s, row in tb.states.items()}
+    text = "1: A(X) & B(X, 'c') >> C(X) | D(X) ^2\n2 * A(X) + B(X, Y) <= 1 . {Y: C(Y)}"
+    assert a.parse(text) == b.parse(text)
+
+
+def test_grammar_cache_is_json_and_loads_the_same_parser(tmp_path, monkeypatch):
+    """The on-disk grammar cache is data (JSON with a hash), never a pickle (issue 14)."""
+    import json
+    import pickle
+
+    from pslc.syntax import grammar
+
+    def no_pickle(*a, **k):
+        raise AssertionError("the grammar cache must not be unpickled")
+
+    monkeypatch.setattr(pickle, "load", no_pickle)
+    monkeypatch.setattr(pickle, "loads", no_pickle)
+    monkeypatch.setenv("PSLC_CACHE_DIR", str(tmp_path))
+    path = grammar.cache_file()
+    assert path.endswith(".json") and path.startswith(str(tmp_path))
+    fresh = _fresh_lark()
+    assert grammar._load_cached(path) is None  # no file yet
+    grammar._save_cached(path, fresh)
+    head, _, payload = Path(path).read_bytes().partition(b"\n")
+    assert json.loads(head)["format"] == 1 and json.loads(payload)  # plain JSON
+    _same_parser(grammar._load_cached(path), fresh)
+    assert [p.name for p in tmp_path.iterdir()] == [Path(path).name]  # no temporary file left
+
+
+@pytest.mark.parametrize("damage", ["truncate", "tamper", "garbage", "empty"])
+def test_a_damaged_grammar_cache_is_ignored(tmp_path, monkeypatch, damage):
+    from pslc.syntax import grammar
+
+    monkeypatch.setenv("PSLC_CACHE_DIR", str(tmp_path))
+    path = Path(grammar.cache_file())
+    grammar._save_cached(str(path), _fresh_lark())
+    data = path.read_bytes()
+    path.write_bytes({"truncate": data[:len(data) // 2], "tamper": data.replace(b'"start"', b'"stArt"', 1),
+                      "garbage": b"\x80\x04\x95 not json", "empty": b""}[damage])
+    assert grammar._load_cached(str(path)) is None  # the caller builds the parser instead
+
+
+def test_the_cache_is_used_by_a_new_process(tmp_path):
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PSLC_CACHE_DIR=str(tmp_path))
+    code = ("from pslc.syntax.parse import parse_source; from pslc.source import SourceFile; "
+            "print(len(parse_source(SourceFile('x', '1: A(X) & & B(X) >> C(X)'))[0].rules))")
+    for _ in range(2):
+        run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120,
+                             check=False)
+        assert run.returncode == 0 and run.stdout.strip() == "1", run.stderr
+    [f] = tmp_path.iterdir()
+    assert f.suffix == ".json" and f.read_bytes().startswith(b'{"format": 1')
 
 
 def test_diagnostics_on_one_long_line_show_a_window_of_it(tmp_path, capsys):
