@@ -80,9 +80,9 @@ def test_every_lint_code_has_a_fixture():
     lint_codes = [c.code for c in codes.registry().values() if c.code.startswith("PSL2")]
     have = {_fixture_code(p) for p in FIXTURE_FILES}
     assert sorted(set(lint_codes) - have) == []
-    assert {c.code for c in all_checks()} == {f"PSL2{i:02d}" for i in range(1, 13)}
-    for c in CHECKS:
-        assert codes.lookup(c).severity is Severity.WARNING
+    assert {c.code for c in all_checks()} == {f"PSL2{i:02d}" for i in range(1, 14)}
+    for c in CHECKS:  # PSL213 (a spaced operator) is a note on a rule that means what it says
+        assert codes.lookup(c).severity is (Severity.INFO if c == "PSL213" else Severity.WARNING)
 
 
 # ------------------------------------------------------------------- paper ----
@@ -253,3 +253,46 @@ def test_config_errors(tmp_path, body, needle):
     assert d.code == "PSL290" and needle in d.message and d.file == str(path)
     if "=" in body and "TOML" not in needle:
         assert d.line == 2
+
+
+# ------------------------------------------------------------ spaced operators ----
+@pytest.mark.parametrize("text, usual", [
+    ("1: A(X) & & C(X) >> B(X)", "&&"),
+    ("1: A(X) & C(X) >> B(X) |  | D(X)", "||"),
+    ("1: A(X) & C(Y) & (X ! = Y) >> B(X)", "!="),
+    ("1: A(X) & C(Y) & (X ~ = Y) >> B(X)", "~="),
+    ("1: A(X) & C(Y) & (X =\t= Y) >> B(X)", "=="),
+    ("A(+X) = 1 . {X: B(X) & & C(X)}", "&&"),
+])
+def test_spaced_operator_note_and_its_fix(text, usual):
+    from pslc.syntax.unparse import format_text
+
+    notes = [d for d in lint_text(text) if d.code == "PSL213"]
+    assert len(notes) == 1 and notes[0].severity is Severity.INFO
+    d = notes[0]
+    written = text[d.span.start:d.span.end]
+    assert written[0] + written[-1] == usual and f"write `{usual}`" in d.help
+    fixed = text[:d.span.start] + usual + text[d.span.end:]  # the suggested fix
+    assert not [d for d in lint_text(fixed) if d.code == "PSL213"]
+    assert format_text(fixed) == format_text(text)  # means the same; fmt writes the usual spelling
+    assert not [d for d in lint_text(format_text(text)) if d.code == "PSL213"]
+    assert not [d for d in lint_text(text + "  # noqa: PSL213") if d.code == "PSL213"]
+
+
+def test_a_rule_with_an_error_gets_the_error_not_the_note():
+    codes_ = [d.code for d in lint_text("1: A(X) & & & C(X) >> B(X)\n1: A(X) & & C(X) >> D(X)")]
+    assert "PSL001" in codes_ and codes_.count("PSL213") == 1  # the note is on the valid rule only
+
+
+def test_spaced_operator_with_a_comment_inside_is_not_rewritten_by_the_help():
+    [d] = [d for d in lint_text("1: A(X) & /* why */ & C(X) >> B(X)") if d.code == "PSL213"]
+    assert "move the comment out" in d.help and "`& … &`" in d.message
+
+
+def test_spaced_operator_in_a_config_points_into_it(tmp_path):
+    from pslc.lint.config_rules import lint_config
+
+    text = '{"rules": ["1: A(X) & & C(X) >> B(X)"],\n "predicates": {"A/1": {}, "B/1": {}, "C/1": {}}}'
+    (tmp_path / "c.json").write_text(text)
+    [d] = [d for d in lint_config(str(tmp_path / "c.json")) if d.code == "PSL213"]
+    assert d.location()[:2] == (1, text.index("& &") + 1)

@@ -17,8 +17,8 @@ from pslc.cli._options import (
     schema_option,
 )
 from pslc.cli._params import Finite, Size
-from pslc.outputs import output_folder
 from pslc.cli._scale import executor_from, executor_options, run_stream, stream_options
+from pslc.outputs import output_folder
 
 
 def solver_options(f):

@@ -1,13 +1,13 @@
 """PSL2xx: lints. The reference accepts all of these rules; each is likely a mistake.
 
-PSL201-PSL212 are checks on a resolved model (``pslc/lint/checks/``);
+PSL201-PSL213 are checks on a resolved model (``pslc/lint/checks/``);
 PSL280-PSL291 report problems with the linter's own input: unreadable files and
 configuration.
 """
 
 from pslc.codes import Code, Severity
 
-E, W = Severity.ERROR, Severity.WARNING
+E, W, I = Severity.ERROR, Severity.WARNING, Severity.INFO
 
 CODES = (
     Code("PSL201", "singleton-variable", W, "a variable that appears only once in a rule",
@@ -98,6 +98,15 @@ CODES = (
          why="The objective would overflow double precision; the reference reads weights as float32 "
              "and turns `1e40` into Infinity without a word.",
          example="1e400: A(X) >> B(X)", instead="1e30: A(X) >> B(X)   // or the hard rule A(X) >> B(X) ."),
+    Code("PSL213", "spaced-operator", I, "a two-character operator written with a space inside (`& &`)",
+         what="Notes `& &`, `| |`, `= =`, `! =` and `~ =`: operators written as two tokens with "
+              "spaces or a comment between them. The reference's lexer reads them as `&&`, `||`, "
+              "`==`, `!=` and `~=`, and so does pslc.",
+         why="The rule means what it would with the usual spelling, but `! =` reads like a negation "
+             "and `= =` like two comparisons. `pslc fmt` writes the usual spelling (so does the "
+             "suggested fix when only spaces stand inside).",
+         example="1: A(X) & & B(X, Y) & (X ! = Y) >> C(Y)",
+         instead="1: A(X) && B(X, Y) && (X != Y) >> C(Y)"),
     Code("PSL280", "unreadable-file", E, "a rule file that cannot be read",
          what="The path does not exist, is a directory, or cannot be opened.",
          example="pslc lint rules/", instead="pslc lint rules/*.psl"),

@@ -244,8 +244,8 @@ def _front_end(path: str, schema, source: SourceFile, strings, *, program_in_sha
     whole = SourceFile(path, shadow(source.text, strings, blank))
 
     def parse(src: SourceFile):
-        rules, comments, diags = _parse_strings(path, source.text, strings, src, blank)
-        return Program(tuple(rules), tuple(comments), src if program_in_shadow else source), diags
+        rules, comments, diags, spaced = _parse_strings(path, source.text, strings, src, blank)
+        return Program(tuple(rules), tuple(comments), src if program_in_shadow else source, tuple(spaced)), diags
 
     fe = front_end(whole, schema=decls, find=False, parse=parse)
     return fe, fe.diagnostics + _split_filters(fe.model, strings, whole if program_in_shadow else source)
@@ -279,7 +279,7 @@ def _parse_strings(path: str, text: str, strings, whole: SourceFile, blank: str)
         k = owner(d.span) if d.span is not None else None
         if k is not None:
             redo.add(k)
-    rules, out = [], []
+    rules, out, spaced = [], [], set(program.spaced)
     for k, r in enumerate(strings):
         if k not in redo:
             rules.extend(per[k])
@@ -287,10 +287,11 @@ def _parse_strings(path: str, text: str, strings, whole: SourceFile, blank: str)
         alone, d = parse_source(SourceFile(path, shadow(text, [r], blank)))
         rules.extend(alone.rules)
         out.extend(d)
+        spaced.update(alone.spaced)
         if len(alone.rules) > 1 and not d:
             out.append(_one_rule_each(whole, r, f"holds {len(alone.rules)} rules"))
     rules.sort(key=lambda rule: rule.span.start)
-    return rules, list(program.comments), out
+    return rules, list(program.comments), out, sorted(spaced, key=lambda s: s.start)
 
 
 def _one_rule_each(whole: SourceFile, r: RuleString, what: str) -> Diagnostic:

@@ -126,8 +126,8 @@ def run_batch(job: _Job, batch: tuple[int, list[int]]) -> dict:
     """Load, ground, solve and write one batch (its number and buckets); its summary (or
     its error diagnostics)."""
     from pslc.data.load import load_from_spec
-    from pslc.pipeline import release_memory
     from pslc.pipeline import compile as compile_program
+    from pslc.pipeline import release_memory
 
     t0 = time.perf_counter()
     try:

@@ -217,3 +217,6 @@ class Program:
     rules: tuple[Rule, ...]
     comments: tuple[Comment, ...]
     source: SourceFile
+    #: operators written as two tokens with a space or comment between (`& &`, `! =`),
+    #: which the reference accepts; the linter suggests the usual spelling (PSL213)
+    spaced: tuple[Span, ...] = ()

@@ -273,13 +273,16 @@ class Tokens:
         return [Token(T[i], V[i], start_pos=S[i], end_pos=E[i]) for i in range(lo, hi)]
 
 
-def lex(source: SourceFile, diags: list[Diagnostic], comments: list[ast.Comment]) -> Tokens:
+def lex(source: SourceFile, diags: list[Diagnostic], comments: list[ast.Comment],
+        spaced: list[Span] | None = None) -> Tokens:
+    """The tokens of ``source``; lexical errors go to ``diags``, comments to ``comments``,
+    and the spans of the operators written as two tokens (`& &`) to ``spaced``."""
     spec = lex_spec()
     text = source.text
     toks = lex_fast(spec, text, comments) if spec.splitter is not None else None
     if toks is None:
         toks = lex_slow(spec, source, diags, comments)
-    return join_spaced(spec, toks)
+    return join_spaced(spec, toks, spaced)
 
 
 # Two-character operators the reference's lexer reads as two tokens, so that a space
@@ -288,8 +291,9 @@ _SPACED = {("&", "&"): ("AND", "&&"), ("|", "|"): ("OR", "||"), ("=", "="): ("TE
            ("!", "="): ("TERM_OPERATOR", "!="), ("~", "="): ("TERM_OPERATOR", "~=")}
 
 
-def join_spaced(spec: LexSpec, toks: Tokens) -> Tokens:
-    """``toks`` with each spaced two-token operator joined into the one-token spelling."""
+def join_spaced(spec: LexSpec, toks: Tokens, spaced: list[Span] | None = None) -> Tokens:
+    """``toks`` with each spaced two-token operator joined into the one-token spelling (the
+    span of each, from its first character to its last, appended to ``spaced``)."""
     c = spec.code
     pairs = re.escape(c["AND"] * 2) + "|" + re.escape(c["OR"] * 2) + "|" + \
         re.escape(c["RELATION"] * 2) + "|" + re.escape(c["NOT"] + c["RELATION"])
@@ -304,6 +308,8 @@ def join_spaced(spec: LexSpec, toks: Tokens) -> Tokens:
     while i < n:
         if i in joined and i + 1 < n:
             name, value = _SPACED[(V[i], V[i + 1])]
+            if spaced is not None:
+                spaced.append(Span(S[i], E[i + 1]))
             values.append(value)
             starts.append(S[i])
             ends.append(E[i + 1])

@@ -75,7 +75,8 @@ def clear_cache() -> None:
 def _parse_source(source: SourceFile, shapes: ShapeCache) -> tuple[ast.Program, list[Diagnostic]]:
     diags: list[Diagnostic] = []
     comments: list[ast.Comment] = []
-    toks = lex(source, diags, comments)
+    spaced: list[Span] = []
+    toks = lex(source, diags, comments, spaced)
     lex_errors = [d.span.start for d in diags]
     builder = Builder(source, toks)
     rules: list[ast.Rule] = []
@@ -125,7 +126,7 @@ def _parse_source(source: SourceFile, shapes: ShapeCache) -> tuple[ast.Program, 
                                 help="a rule file needs at least one rule, such as "
                                      "`1.0: A(X) >> B(X) ^2`"))
     comments.sort(key=lambda c: c.span.start)
-    return ast.Program(tuple(rules), tuple(comments), source), diags
+    return ast.Program(tuple(rules), tuple(comments), source, tuple(spaced)), diags
 
 
 def parse_shape(key: str, shapes: ShapeCache):

@@ -10,6 +10,7 @@ from pslc.lint.checks import (  # noqa: F401
     non_positive_weight,
     possibly_same_object,
     singleton_variable,
+    spaced_operator,
     target_not_pushed_up,
     unused_predicate,
 )
