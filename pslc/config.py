@@ -122,7 +122,7 @@ def _error(path: Path, text: str, message: str, key: str | None = None) -> Confi
             line = text.count("\n", 0, m.start()) + 1
     return ConfigError(Diagnostic("PSL290", message, path=_display(path), line=line,
                                   column=1 if line else None,
-                                  help="see `pslc rule invalid-settings` and docs/guide.md, \"Configuration\""))
+                                  help="see `pslc rule invalid-settings`, and `pslc docs guide` (\"Configuration\")"))
 
 
 def _section(path: Path, raw: dict) -> dict | None:

@@ -68,3 +68,40 @@ def find_shipped(name: str) -> ShippedRules | None:
         return exact[0]
     by_stem = [r for r in every if r.name.rsplit("/", 1)[-1] == name]
     return by_stem[0] if len(by_stem) == 1 else None
+
+
+# -- the documentation ---------------------------------------------------------------------
+def docs_root() -> Path:
+    """The folder holding the documentation: the installed package's copy (``pslc/_docs``,
+    the wheel ships ``docs/``), else the repo's ``docs/``."""
+    from importlib import resources
+
+    try:
+        packaged = resources.files("pslc").joinpath("_docs")
+        if packaged.is_dir():
+            return Path(str(packaged))
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return Path(__file__).resolve().parents[1] / "docs"
+
+
+@dataclass(frozen=True)
+class ShippedDoc:
+    name: str   # "experiment" (docs/experiment.md)
+    path: Path
+    title: str  # the first heading
+
+
+def shipped_docs() -> list[ShippedDoc]:
+    """Every page of the documentation, sorted by name."""
+    out = []
+    for p in sorted(docs_root().glob("*.md")):
+        first = p.read_text(encoding="utf-8").split("\n", 1)[0]
+        out.append(ShippedDoc(p.stem, p, first.lstrip("#").strip()))
+    return out
+
+
+def find_doc(name: str) -> ShippedDoc | None:
+    """The page called ``name`` (``experiment``, ``experiment.md`` or ``docs/experiment.md``)."""
+    stem = name.removeprefix("docs/").removesuffix(".md")
+    return next((d for d in shipped_docs() if d.name == stem), None)

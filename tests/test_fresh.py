@@ -109,3 +109,47 @@ def test_shipped_rules_are_found_without_the_source_tree(tmp_path):
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "r" / "paper.psl").read_bytes() == (ROOT / "rules/street/paper.psl").read_bytes()
     assert (tmp_path / "r" / "paper.schema.toml").is_file()
+
+
+def test_docs_are_listed_and_printed(tmp_path):
+    """`pslc docs` lists the pages the wheel ships, `pslc docs NAME` prints one (issue 14:
+    messages point at `pslc docs NAME`, which a wheel user has, not at docs/*.md paths)."""
+    r = _bare("from pslc.cli import main; sys.exit(main(['docs']))", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    listed = {line.split()[0] for line in r.stdout.splitlines() if line.strip()}
+    assert listed == {p.stem for p in (ROOT / "docs").glob("*.md")}
+    r = _bare("from pslc.cli import main; sys.exit(main(['docs', 'experiment']))", cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout == (ROOT / "docs/experiment.md").read_text(encoding="utf-8")
+    r = _bare("from pslc.cli import main; sys.exit(main(['docs', 'nope']))", cwd=tmp_path)
+    assert r.returncode == 1 and "`pslc docs` lists them" in r.stderr
+
+
+def test_messages_name_docs_a_wheel_user_has():
+    """No help text or message points at a docs/*.md path (absent from an installed wheel);
+    every `pslc docs NAME` they name exists."""
+    import ast
+    import re
+
+    pages = {p.stem for p in (ROOT / "docs").glob("*.md")}
+    bad, named = [], set()
+    for path in sorted((ROOT / "pslc").rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        docstrings = {id(n.body[0].value) for n in ast.walk(tree)
+                      if isinstance(n, (ast.Module, ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef))
+                      and n.body and isinstance(n.body[0], ast.Expr) and isinstance(n.body[0].value, ast.Constant)}
+        commands = {id(n.body[0].value) for n in ast.walk(tree)
+                    if isinstance(n, ast.FunctionDef) and any("command" in ast.unparse(d) for d in n.decorator_list)
+                    and n.body and isinstance(n.body[0], ast.Expr)}
+        # the headers of configs/*.yaml: files of the checkout, which has docs/ beside them
+        in_checkout = {id(c) for n in ast.walk(tree) if isinstance(n, ast.Assign)
+                       and any(isinstance(x, ast.Name) and x.id == "_PRESET_HEADERS" for x in n.targets)
+                       for c in ast.walk(n.value)}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                if id(node) in in_checkout or (id(node) in docstrings and id(node) not in commands):
+                    continue  # a docstring for developers (a command's docstring is its --help)
+                named.update(re.findall(r"`pslc docs ([a-z]\w*)`", node.value))
+                if re.search(r"docs/\w+\.md", node.value) and "/lsp/" not in path.as_posix():
+                    bad.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert bad == []
+    assert named and named <= pages

@@ -19,6 +19,7 @@ COMMANDS: dict[str, str] = {
     "fmt": "pslc.cli.fmt:command",
     "rule": "pslc.cli.rule:command",
     "rules": "pslc.cli.rules:command",
+    "docs": "pslc.cli.docs:command",
     "infer": "pslc.cli.infer:command",
     "compile": "pslc.cli.compile:command",
     "learn": "pslc.cli.learn:command",

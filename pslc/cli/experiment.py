@@ -31,7 +31,7 @@ def command(config, quick, output, resume, force, print_config, allow_weak_netwo
     and under brightness, fog, frost and snow at severities 1-5: network predictions,
     features, MAP inference with the rules alone and with the network's prior ->
     CSV/JSON of every number, figures and report.html in the output folder.
-    CONFIG is a YAML file with any subset of the keys (see docs/experiment.md).
+    CONFIG is a YAML file with any subset of the keys (`pslc docs experiment` lists them).
 
     Exits with code 3 when the network is below the quality gate (`network.quality`),
     unless --allow-weak-network is given; the outputs are written either way.

@@ -30,7 +30,7 @@ CORRUPTIONS = ("brightness", "fog", "frost", "snow")
 @click.option("--overlay", "overlay", type=click.Path(path_type=Path), default=None,
               help="write one PNG per frame with the objects outlined and labelled")
 @click.option("--config", "config", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="scene configuration (YAML or JSON; see docs/scenes.md)")
+              help="scene configuration (YAML or JSON; see `pslc docs scenes`)")
 @click.option("--classmap", type=click.Path(exists=True, dir_okay=False), default=None,
               help="class map JSON of the generic data set (default: PATH/classmap.json)")
 @click.option("--limit", type=click.IntRange(1), default=None, help="only the first N frames")

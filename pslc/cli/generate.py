@@ -15,7 +15,7 @@ import click
 @click.option("--size", type=(int, int), default=None, metavar="H W",
               help="image height and width (default 256 512)")
 @click.option("--config", "config", type=click.Path(exists=True, dir_okay=False), default=None,
-              help="generator configuration (YAML or JSON; see docs/scenes.md)")
+              help="generator configuration (YAML or JSON; see `pslc docs scenes`)")
 @click.option("--force", is_flag=True, help="write into a non-empty folder")
 @click.option("-q", "--quiet", is_flag=True, help="no progress bar")
 def command(count, seed, output, size, config, force, quiet):

@@ -145,7 +145,7 @@ EXPERIMENT_CODES = (
     Code("PSL750", "invalid-experiment-config", E,
          "an experiment configuration file is unreadable, not YAML, or has a bad key or value",
          what="`pslc experiment CONFIG.yaml` validates the file against the experiment's "
-              "configuration (docs/experiment.md); the message names the first offending "
+              "configuration (`pslc docs experiment`); the message names the first offending "
               "key, the notes the others.",
          example="error[PSL750]: invalid experiment configuration: network.train.widht: "
                  "unknown key\n  --> configs/mine.yaml",

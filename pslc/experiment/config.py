@@ -325,7 +325,7 @@ def _error(message: str, path: str | None, notes: tuple[str, ...] = (), help: st
     from pslc.errors import ConfigError
 
     return ConfigError(Diagnostic(CONFIG_CODE, message, path=path, notes=notes,
-                                  help=help or "see docs/experiment.md for every key"))
+                                  help=help or "`pslc docs experiment` lists every key"))
 
 
 def _loc(err: dict) -> str:

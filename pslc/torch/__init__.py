@@ -11,7 +11,7 @@ try:
 except ImportError as exc:  # pragma: no cover - exercised in a subprocess by the tests
     raise ImportError(
         "pslc.torch needs PyTorch, which is not installed: install the CPU build first, "
-        "`pip install torch==2.13.0`, then `pip install -e \".[vision]\"` (see docs/torch.md)") from exc
+        "`pip install torch==2.13.0`, then `pip install -e \".[vision]\"` (see `pslc docs torch`)") from exc
 
 from pslc.torch.layer import MAPLayer
 from pslc.torch.program import ParametricProgram
