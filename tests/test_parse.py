@@ -320,6 +320,35 @@ def _shifted(node, by: int):
     return node
 
 
+# the skeleton checks the driver test makes (helpers of this test only)
+def _count_atoms(node) -> int:
+    n = 0
+    stack = [node]
+    while stack:
+        node = stack.pop()
+        if type(node) is int:
+            continue
+        if node[0] == shapes.ATOM_KIND:
+            n += 1
+        else:
+            stack.extend(node[3:])
+    return n
+
+
+def _atoms_folded(node, shape: str, a: int) -> bool:
+    stack = list(node) if node and type(node[0]) is tuple else [node]  # a tuple of rules, or one
+    while stack:
+        node = stack.pop()
+        if type(node) is int:
+            continue
+        if node[0] == shapes.ATOM_KIND:
+            if not (node[1] == node[2] and shape[a + node[1]] == "A"):
+                return False
+        else:
+            stack.extend(node[3:])
+    return True
+
+
 def _shape_skeleton(tree, shape: str, a: int, b: int, ks, ke, toks):
     """The skeleton of a lark tree for shape positions ``a:b`` (relative to ``a``), or
     ``None`` when it does not fit the shape: what the driver must give."""
@@ -330,8 +359,8 @@ def _shape_skeleton(tree, shape: str, a: int, b: int, ks, ke, toks):
         skel = tuple(shapes.skeleton(r, at_start, at_end) for r in tree.children)
     except shapes.Inconsistent:
         return None
-    if sum(shapes._count_atoms(r) for r in skel) != shape.count("A", a, b) or \
-            not shapes._atoms_folded(skel, shape, a):
+    if sum(_count_atoms(r) for r in skel) != shape.count("A", a, b) or \
+            not _atoms_folded(skel, shape, a):
         return None
     return skel
 

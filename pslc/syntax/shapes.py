@@ -123,34 +123,6 @@ def skeleton(tree, at_start: dict, at_end: dict):
 _END = object()
 
 
-def _count_atoms(node) -> int:
-    n = 0
-    stack = [node]
-    while stack:
-        node = stack.pop()
-        if type(node) is int:
-            continue
-        if node[0] == ATOM_KIND:
-            n += 1
-        else:
-            stack.extend(node[3:])
-    return n
-
-
-def _atoms_folded(node, shape: str, a: int) -> bool:
-    stack = list(node) if node and type(node[0]) is tuple else [node]  # a tuple of rules, or one
-    while stack:
-        node = stack.pop()
-        if type(node) is int:
-            continue
-        if node[0] == ATOM_KIND:
-            if not (node[1] == node[2] and shape[a + node[1]] == "A"):
-                return False
-        else:
-            stack.extend(node[3:])
-    return True
-
-
 class Driver:
     """LALR(1) over lark's own parse table, building skeletons directly.
 
