@@ -4,7 +4,7 @@ feasibility of the hard constraints, per-rule figures and the MAP state."""
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 from pslc.audit.stats import (
     RuleStats,
@@ -24,19 +24,33 @@ from pslc.model import ir
 from pslc.pipeline import CONFIG_SUFFIXES
 
 
+@dataclass(kw_only=True)
+class DataFigures:
+    """What the data checks measure: feasibility of the hard constraints, the MAP state and
+    the size of the ground program (``None`` where a check did not run). Both
+    :class:`DataAudit` (what :func:`audit_data` returns) and :class:`AuditReport` carry
+    them, declared once here."""
+
+    feasibility: Feasibility | None = None
+    map_status: str | None = None
+    objective: float | None = None
+    atoms: int | None = None
+    ground_rules: int | None = None
+
+    def take_figures(self, other: DataFigures) -> None:
+        """Copy ``other``'s figures into this one."""
+        for f in fields(DataFigures):
+            setattr(self, f.name, getattr(other, f.name))
+
+
 @dataclass
-class AuditReport:
+class AuditReport(DataFigures):
     """Everything ``pslc audit`` found. ``rules`` is empty when the model did not load."""
 
     model_path: str
     data_path: str | None
     diagnostics: list[Diagnostic] = field(default_factory=list)
     rules: list[RuleStats] = field(default_factory=list)
-    feasibility: Feasibility | None = None
-    map_status: str | None = None
-    objective: float | None = None
-    atoms: int | None = None
-    ground_rules: int | None = None
     timings: dict = field(default_factory=dict)
     model: ir.Model | None = None
 
@@ -73,16 +87,12 @@ def audit_model(model: ir.Model) -> list[Diagnostic]:
 
 
 @dataclass
-class DataAudit:
-    """What the data checks found: diagnostics, per-rule figures, feasibility, the MAP state."""
+class DataAudit(DataFigures):
+    """What the data checks found: diagnostics, per-rule figures, and the figures of
+    :class:`DataFigures` (feasibility, the MAP state)."""
 
     rules: list[RuleStats]
     diagnostics: list[Diagnostic] = field(default_factory=list)
-    feasibility: Feasibility | None = None
-    map_status: str | None = None
-    objective: float | None = None
-    atoms: int | None = None
-    ground_rules: int | None = None
     timings: dict = field(default_factory=dict)
 
 
@@ -200,8 +210,7 @@ def audit(model_path: str, data: str | None = None, schema: str | None = None, *
             report.rules = found.rules
             report.diagnostics += found.diagnostics
             report.timings.update(found.timings)
-            for name in ("feasibility", "map_status", "objective", "atoms", "ground_rules"):
-                setattr(report, name, getattr(found, name))
+            report.take_figures(found)
     report.diagnostics = _dedupe(report.diagnostics)
     report.timings["total_s"] = time.perf_counter() - t0
     return report
