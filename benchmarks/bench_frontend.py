@@ -7,7 +7,10 @@ Targets: parse + resolve + lint <= 1.0 s; ``pslc --version`` <= 0.3 s. Each phas
 timed in a fresh state (the parser's shape cache is cleared first, so the
 figure includes parsing each rule shape once with lark) and the best of
 ``--repeat`` runs is printed; the lark parser itself is built before timing
-(it is built once per process). ``pslc --version`` is the median of 5 runs.
+(it is built once per process). ``pslc --version`` and parsing one rule in a new
+process (the grammar's on-disk cache warm) are medians of 5 runs, wall and CPU.
+``PSLC_BENCH_ROOT=OTHER_CHECKOUT`` times another checkout's pslc on the same input
+(``benchmarks/compare.py`` runs two interleaved).
 """
 
 from __future__ import annotations
@@ -23,7 +26,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+# the pslc to time: this checkout, or another one (``PSLC_BENCH_ROOT``, as
+# benchmarks/compare.py sets it), on the same generated input
+PSLC_ROOT = Path(os.environ.get("PSLC_BENCH_ROOT") or ROOT).resolve()
+sys.path.insert(0, str(PSLC_ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from gen_rules import generate, schema_dict  # noqa: E402
@@ -93,16 +99,36 @@ def bench_once(text: str, schema) -> dict:
     return out
 
 
-def version_time(runs: int = 5) -> float:
-    times = []
+def _fresh_process(code: list[str], runs: int = 5) -> tuple[float, float]:
+    """Median wall and CPU (user + system, the child's own) of ``code`` in a new process."""
+    import resource
+
     env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    env["PYTHONPATH"] = str(PSLC_ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    walls, cpus = [], []
     for _ in range(runs):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "pslc", "--version"], check=True,
-                       stdout=subprocess.DEVNULL, env=env, cwd=str(ROOT))
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        subprocess.run([sys.executable, *code], check=True, stdout=subprocess.DEVNULL, env=env, cwd=str(PSLC_ROOT))
+        walls.append(time.perf_counter() - t0)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return statistics.median(walls), statistics.median(cpus)
+
+
+def version_time(runs: int = 5) -> tuple[float, float]:
+    """``pslc --version`` in a new process: (wall, cpu)."""
+    return _fresh_process(["-m", "pslc", "--version"], runs)
+
+
+FIRST_PARSE = ("from pslc.source import SourceFile; from pslc.syntax.parse import parse_source; "
+               "parse_source(SourceFile('x.psl', '1: A(X) & B(X, Y) >> C(Y) ^2'))")
+
+
+def first_parse_time(runs: int = 5) -> tuple[float, float]:
+    """Parsing one rule in a new process (the grammar's on-disk cache warm): (wall, cpu)."""
+    _fresh_process(["-c", FIRST_PARSE], 1)  # warms the cache
+    return _fresh_process(["-c", FIRST_PARSE], runs)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -120,7 +146,8 @@ def main(argv: list[str] | None = None) -> int:
     runs = [bench_once(text, schema) for _ in range(args.repeat)]
     best = {k: min(r[k] for r in runs) for k in runs[0] if isinstance(runs[0][k], float)}
     best.update({k: runs[0][k] for k in ("rules", "model_rules", "errors")})
-    best["version"] = version_time()
+    best["version"], best["version_cpu"] = version_time()
+    best["first_parse"], best["first_parse_cpu"] = first_parse_time()
     best["bytes"] = len(text)
     if args.json:
         print(json.dumps(best, indent=2))
@@ -137,7 +164,10 @@ def main(argv: list[str] | None = None) -> int:
     else:
         print("lint       n/a     (pslc.api.lint_text not importable)")
     print(f"total    {best['total']:7.3f}  {best['total_cpu']:7.3f} s   (target <= 1.0 s)")
-    print(f"pslc --version {best['version']:5.3f} s   (median of 5, target <= 0.3 s)")
+    print(f"pslc --version {best['version']:5.3f} s wall, {best['version_cpu']:5.3f} s cpu   "
+          "(median of 5 new processes, target <= 0.3 s)")
+    print(f"first parse    {best['first_parse']:5.3f} s wall, {best['first_parse_cpu']:5.3f} s cpu   "
+          "(one rule in a new process, grammar cache warm; median of 5)")
     return 0
 
 
