@@ -38,12 +38,10 @@ class ConfigDecls:
 
 def _load(path: str, text: str):
     try:
+        from pslc.textio import load_yaml, loads_lenient_json
+
         if path.lower().endswith(".json"):
-            from pslc.data.config import loads_lenient_json
-
             return loads_lenient_json(text)
-        from pslc.data.structured import load_yaml
-
         return load_yaml(text)
     except Exception:  # noqa: BLE001 - a config that does not load declares nothing here
         return None
