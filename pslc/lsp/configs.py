@@ -37,14 +37,16 @@ class ConfigDecls:
 
 
 def _load(path: str, text: str):
-    try:
-        from pslc.textio import load_yaml, loads_lenient_json
+    import yaml
 
+    from pslc.textio import LenientJSONError, StructuredError, load_yaml, loads_lenient_json
+
+    try:
         if path.lower().endswith(".json"):
             return loads_lenient_json(text)
         return load_yaml(text)
-    except Exception:  # noqa: BLE001 - a config that does not load declares nothing here
-        return None
+    except (LenientJSONError, StructuredError, yaml.YAMLError, ValueError, RecursionError):
+        return None  # a file that does not load declares nothing here (its checks report it)
 
 
 def read_config(path: str, text: str) -> ConfigDecls | None:

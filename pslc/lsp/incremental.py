@@ -53,6 +53,7 @@ class _Seg:
     rules: tuple
     comments: tuple
     diags: list          # parse diagnostics (virtual offsets)
+    spaced: tuple = ()   # operators written as two tokens (``Program.spaced``)
 
 
 def _unterminated(d: Diagnostic) -> bool:
@@ -167,6 +168,8 @@ class IncrementalParser:
             segs[_at(vstarts, r.span.start)].rules += (r,)
         for c in program.comments:
             segs[_at(vstarts, c.span.start)].comments += (c,)
+        for sp in program.spaced:
+            segs[_at(vstarts, sp.start)].spaced += (sp,)
         for d in diags:
             if d.code != "PSL009":
                 segs[_at(vstarts, d.span.start if d.span is not None else 0)].diags.append(d)
@@ -204,7 +207,7 @@ class IncrementalParser:
             return False
         self.parsed_chars = len(region)
         new = _Seg(region, slot - len(region), program.rules, program.comments,
-                   [d for d in diags if d.code != "PSL009"])
+                   [d for d in diags if d.code != "PSL009"], program.spaced)
         self.segs = segs[:j] + [new] + segs[k + 1:]
         self._assemble(text)
         return True
@@ -230,11 +233,12 @@ class IncrementalParser:
         source = SourceFile(self.name, self._virtual(segs))
         rules = tuple(r for g in segs for r in g.rules)
         comments = tuple(c for g in segs for c in g.comments)
+        spaced = tuple(sp for g in segs for sp in g.spaced)
         diags = [_rebind(d, source) for g in segs for d in g.diags]
         if not rules and not diags:  # no rules: the parser's own note (PSL009)
             diags = [_rebind(d, source) for d in parse_source(SourceFile(self.name, text))[1]]
         self.source = source
-        self.program = ast.Program(rules, comments, source)
+        self.program = ast.Program(rules, comments, source, spaced)
         self.diagnostics = diags
 
 
