@@ -34,14 +34,15 @@ vim.cmd("qa!")
 
 
 def _nvim_version(nvim: str) -> tuple[int, int]:
-    out = subprocess.run([nvim, "--version"], capture_output=True, text=True, timeout=30).stdout
+    out = subprocess.run([nvim, "--version"], capture_output=True, text=True, timeout=30,
+                         check=False).stdout
     m = re.search(r"NVIM v(\d+)\.(\d+)", out)
     return (int(m.group(1)), int(m.group(2))) if m else (0, 0)
 
 
 def _lua_blocks() -> list[str]:
     section = DOC.read_text(encoding="utf-8").split("## Neovim", 1)[1].split("\n## ", 1)[0]
-    return re.findall(r"```lua\n(.*?)```", section, re.S)
+    return re.findall(r"```lua\n(.*?)```", section, re.DOTALL)
 
 
 def test_the_docs_have_both_neovim_snippets():
@@ -70,7 +71,7 @@ def test_neovim_snippet_gets_diagnostics_from_pslc_lsp(tmp_path):
         pytest.skip("no `pslc` command on PATH")
     done = subprocess.run([nvim, "--headless", "-u", str(tmp_path / "init.lua"), "-c",
                            f"luafile {tmp_path / 'check.lua'}"], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120, check=False)
     out = done.stdout + done.stderr
     assert "filetype=psl ok=true" in out, out
-    assert re.search(r"^1:4 undeclared predicate `Foo`", out, re.M), out
+    assert re.search(r"^1:4 undeclared predicate `Foo`", out, re.MULTILINE), out

@@ -87,7 +87,7 @@ def _apply(text: str, edits) -> str:
     starts = [0]
     for ln in lines[:-1]:
         starts.append(starts[-1] + len(ln) + 1)
-    off = lambda p: starts[p.line] + p.character  # noqa: E731
+    off = lambda p: starts[p.line] + p.character
     for e in sorted(edits, key=lambda e: off(e.range.start), reverse=True):
         text = text[:off(e.range.start)] + e.new_text + text[off(e.range.end):]
     return text

@@ -113,8 +113,8 @@ def test_virtual_offsets_map_to_document_positions():
 # ------------------------------------------------------------- end to end ----
 pytest_lsp = pytest.importorskip("pytest_lsp", reason="pytest-lsp is not installed")
 
-from lsprotocol import types as lsp  # noqa: E402
-from pytest_lsp import ClientServerConfig, LanguageClient, client_capabilities  # noqa: E402
+from lsprotocol import types as lsp
+from pytest_lsp import ClientServerConfig, LanguageClient, client_capabilities
 
 
 @pytest_lsp.fixture(scope="module", config=ClientServerConfig(

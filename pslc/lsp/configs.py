@@ -24,7 +24,7 @@ from pslc.source import Span
 SUFFIXES = (".json", ".yaml", ".yml")
 MAX_FILES = 64
 #: a key `Name/2:` (YAML, plain or quoted) or `"Name/2":` (JSON); group 2 is the name
-_KEY = re.compile(r"""(?:^[ \t]*|[{,][ \t\n]*)(["']?)([A-Za-z0-9_]+)[ \t]*/[ \t]*[0-9]+\1[ \t]*:""", re.M)
+_KEY = re.compile(r"""(?:^[ \t]*|[{,][ \t\n]*)(["']?)([A-Za-z0-9_]+)[ \t]*/[ \t]*[0-9]+\1[ \t]*:""", re.MULTILINE)
 
 
 @dataclass

@@ -33,6 +33,7 @@ diagnostics equal those of a from-scratch analysis.
 from __future__ import annotations
 
 import bisect
+import itertools
 import re
 from dataclasses import dataclass, replace
 
@@ -41,7 +42,7 @@ from pslc.source import SourceFile, Span
 from pslc.syntax import ast
 
 #: a line where the parser always starts a new rule: a weight, `-?NUMBER :`
-_BOUNDARY = re.compile(r"^[ \t]*-?[0-9]+(?:\.[0-9]+)?(?:[eE]-?[0-9]+)?[ \t]*:", re.M)
+_BOUNDARY = re.compile(r"^[ \t]*-?[0-9]+(?:\.[0-9]+)?(?:[eE]-?[0-9]+)?[ \t]*:", re.MULTILINE)
 #: spaces kept after each segment for it to grow into
 SLACK = 64
 
@@ -93,7 +94,7 @@ def _is_boundary(text: str, pos: int) -> bool:
 class VirtualIndex:
     """Positions of virtual offsets in the document (``position`` as :class:`LineIndex`)."""
 
-    __slots__ = ("doc_index", "vstarts", "dstarts", "lengths")
+    __slots__ = ("doc_index", "dstarts", "lengths", "vstarts")
 
     def __init__(self, doc_index, vstarts, dstarts, lengths):
         self.doc_index, self.vstarts, self.dstarts, self.lengths = doc_index, vstarts, dstarts, lengths
@@ -125,9 +126,7 @@ class IncrementalParser:
     # -- the public step ---------------------------------------------------------
     def update(self, text: str) -> tuple[SourceFile, ast.Program, list[Diagnostic]]:
         """Parse ``text`` (the whole new document), reusing what did not change."""
-        if self.text is None or not self.segs:
-            self._layout(text)
-        elif text != self.text and not self._patch(text):
+        if self.text is None or not self.segs or text != self.text and not self._patch(text):
             self._layout(text)
         return self.source, self.program, self.diagnostics
 
@@ -160,7 +159,7 @@ class IncrementalParser:
                     kept.append(c)
             cuts = kept
         bounds = [0] + cuts + [len(text)]
-        segs = [_Seg(text[a:b], SLACK, (), (), []) for a, b in zip(bounds, bounds[1:])]
+        segs = [_Seg(text[a:b], SLACK, (), (), []) for a, b in itertools.pairwise(bounds)]
         vtext = self._virtual(segs)
         program, diags = parse_source(SourceFile(self.name, vtext))
         vstarts = _starts(segs)
@@ -302,4 +301,4 @@ def _common_suffix(a: str, b: str, prefix: int) -> int:
     return lo
 
 
-__all__ = ["IncrementalParser", "VirtualIndex", "SLACK", "Span"]
+__all__ = ["SLACK", "IncrementalParser", "Span", "VirtualIndex"]

@@ -26,8 +26,8 @@ from pygls.lsp.server import LanguageServer
 
 from pslc.lsp import features
 from pslc.lsp.analysis import RulesAnalysis
-from pslc.lsp.options import Options
 from pslc.lsp.convert import diagnostic_file, line_range, same_file, to_lsp, to_range
+from pslc.lsp.options import Options
 from pslc.lsp.state import Document, State, path_to_uri
 
 log = logging.getLogger("pslc.lsp")
