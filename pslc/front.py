@@ -170,7 +170,8 @@ class FrontEnd:
 
 
 def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str | None = None,
-              data=None, duplicates: Policy = "first", find: bool = True, parse=None) -> FrontEnd:
+              data=None, duplicates: Policy = "first", find: bool = True, parse=None,
+              resolve_cache=None) -> FrontEnd:
     """Parse and resolve ``source`` with the declarations of ``schema`` and ``data``.
 
     Args:
@@ -185,6 +186,8 @@ def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str |
             by default; the rules inside a runtime config are parsed string by string in
             place (:mod:`pslc.lint.config_rules`); the language server passes its
             incremental parser (:mod:`pslc.lsp.incremental`).
+        resolve_cache: a :class:`pslc.model.resolve.ResolveCache` kept between calls
+            on the same document (the language server's), or ``None``.
     """
     from pslc.model.resolve import resolve
 
@@ -196,7 +199,7 @@ def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str |
         decls, schema_diags = resolve_schema(schema, rules_path if find else None)
         from_data, data_diags = data_declarations(data)
         decls = merge_declarations(decls, from_data)
-        model, resolve_diags = resolve(program, decls)
+        model, resolve_diags = resolve(program, decls, resolve_cache)
     if decls is None and not schema_diags:
         schema_diags = [_inferred_note(source.name)]
     if duplicates != "first":

@@ -86,6 +86,71 @@ def test_an_edit_parses_only_the_rules_it_touches():
     assert parser.full_parses == 1 and parser.parsed_chars < 2000 < len(text)
 
 
+def _gen_schema():
+    from gen_rules import schema_dict
+
+    from pslc.model.schema import PredicateDecl, Schema
+
+    return Schema(predicates={n.upper(): PredicateDecl(name=n, arity=a, open=o)
+                              for n, (a, o) in schema_dict().items()}, origin="gen.schema.toml")
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("declared", [False, True])
+def test_resolution_with_the_cache_is_resolution_from_scratch(seed, declared):
+    # the cached rules of unchanged nodes, the predicates' ids (by first use), the
+    # duplicates and the errors equal a resolution without the cache, edit after edit
+    from gen_rules import generate
+
+    from pslc.model.resolve import ResolveCache, resolve
+
+    schema = _gen_schema() if declared else None
+    rng, parser, cache = random.Random(seed), IncrementalParser("gen.psl"), ResolveCache()
+    text = generate(60, seed=seed)
+    hits = 0
+    for step in range(40):
+        text = _edit(rng, text) if step % 4 else text + rng.choice(
+            ["1: Zed(X) >> Zed(X) ^2\n", "\n2: B(Y) >> C(Y) .\n", "3: A(X, Y) >> A(X) ^2\n"])
+        _, program, _ = parser.update(text)
+        got_model, got_diags = resolve(program, schema, cache)
+        want_model, want_diags = resolve(program, schema)
+        assert got_model.rules == want_model.rules, f"seed {seed}, step {step}"
+        assert got_model.predicates == want_model.predicates
+        assert got_model.duplicates == want_model.duplicates
+        assert got_diags == want_diags
+        hits += cache.hits
+    assert hits > 0  # (random edits often lay the text out again: new nodes, no hits)
+
+
+def test_the_resolve_cache_renumbers_predicates_used_earlier():
+    # a new first use of a predicate before the others gives every later rule new ids:
+    # the cached rules are resolved again
+    from pslc.model.resolve import ResolveCache, resolve
+
+    parser, cache = IncrementalParser("x.psl"), ResolveCache()
+    text = "1: A(X) >> B(X) ^2\n2: B(X) >> C(X) ^2\n"
+    resolve(parser.update(text)[1], None, cache)
+    program = parser.update("1: C(X) >> A(X) ^2\n" + text)[1]
+    model, _ = resolve(program, None, cache)
+    assert model == resolve(program)[0]
+    assert [p.name for p in model.predicates] == ["C", "A", "B"]
+
+
+def test_a_local_edit_resolves_only_the_rule_it_touches():
+    from gen_rules import generate
+
+    from pslc.model.resolve import ResolveCache, resolve
+
+    parser, cache, schema = IncrementalParser("big.psl"), ResolveCache(), _gen_schema()
+    text = generate(2000)
+    resolve(parser.update(text)[1], schema, cache)
+    at = text.index(":", len(text) // 2) + 1
+    program = parser.update(text[:at] + " " + text[at:])[1]
+    model, diags = resolve(program, schema, cache)
+    assert (model, diags) == resolve(program, schema)
+    assert len(program.rules) - 3 <= cache.hits < len(program.rules)
+
+
 def test_a_minus_before_a_weight_line_is_not_a_cut():
     # `-` then `0.5: ...` on the next line is one weight, `-0.5` (even after a comment)
     server = _server()

@@ -230,7 +230,8 @@ def _analyse(name: str, path: str | None, text: str, schema_source, lint: bool,
                     path=name, line=1, column=1, help="fix the schema file"))
     if incremental is not None:
         source, _, _ = incremental.update(text)
-        fe = front_end(source, schema=schema, find=False, parse=incremental.parse)
+        fe = front_end(source, schema=schema, find=False, parse=incremental.parse,
+                       resolve_cache=incremental.resolve_cache)
         program = incremental.program
     else:
         fe = front_end(SourceFile(name, text), schema=schema, find=False)

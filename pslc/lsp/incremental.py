@@ -122,6 +122,10 @@ class IncrementalParser:
         self.diagnostics: list[Diagnostic] = []
         self.full_parses = 0        # layouts from scratch (for tests and the benchmark)
         self.parsed_chars = 0       # characters parsed by the last update
+        from pslc.model.resolve import ResolveCache
+
+        #: the resolved rules of the unchanged rule nodes, for the next resolution
+        self.resolve_cache = ResolveCache()
 
     # -- the public step ---------------------------------------------------------
     def update(self, text: str) -> tuple[SourceFile, ast.Program, list[Diagnostic]]:

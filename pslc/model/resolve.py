@@ -110,6 +110,8 @@ class _Resolver:
         self.var_args: list[ir.Arg] = []
         self.var_keys: dict[str, tuple] = {}
         self.const_args: dict[str, ir.Arg] = {}
+        #: (atom, predicate id) of each predicate look-up, while a rule is resolved for a cache
+        self.trace: list | None = None
 
     def err(self, code, message, span, help=None, label=""):
         return _RuleError(Diagnostic(code, message, source=self.source, span=span, help=help, label=label))
@@ -178,6 +180,8 @@ class _Resolver:
             pid = pred.id
         else:
             pid = self.table.lookup(atom)
+        if self.trace is not None:
+            self.trace.append((atom, pid))
         return _mk_ratom(pid, tuple(args), atom.span, ""), (pid, "", tuple(parts))
 
     # -- logical -----------------------------------------------------------
@@ -373,21 +377,52 @@ class _Resolver:
                            help="the divisor evaluates to 0; the reference throws `ArithmeticException`")
 
     # -- program ------------------------------------------------------------------
-    def run(self) -> tuple[ir.Model, list[Diagnostic]]:
+    def replay(self, trace) -> bool:
+        """Make the predicate look-ups of a cached rule again: whether each gives the
+        predicate it gave then (the table grows as resolving the rule would grow it)."""
+        checked, lookup = self.checked, self.table.lookup
+        for atom, pid in trace:
+            pred = checked.get(atom.predicate)
+            if pred is not None and len(atom.args) == pred.arity:
+                got = pred.id
+            else:
+                try:
+                    got = lookup(atom)
+                except _RuleError:
+                    return False
+            if got != pid:
+                return False
+        return True
+
+    def build(self, index: int, node) -> tuple[list, object]:
+        """The resolved rule(s) of ``node`` and its duplicate key (raises :class:`_RuleError`)."""
+        if type(node) is ast.LogicalRule:
+            return [self.logical(index, node)], self.last_key  # == rule_key(built[0])
+        built = self.arithmetic(index, node)
+        return built, rule_key(built[0]) if len(built) == 1 else tuple(rule_key(b) for b in built)
+
+    def run(self, cache: ResolveCache | None = None) -> tuple[ir.Model, list[Diagnostic]]:
         rules: list[ir.Rule] = []
         dups: list[ir.Duplicate] = []
         keys: dict = {}
+        old, new = cache.start(self.table.schema) if cache is not None else ({}, None)
+        hits = 0
         for node in self.program.rules:
-            try:
-                if type(node) is ast.LogicalRule:
-                    built = [self.logical(len(rules), node)]
-                    key = self.last_key  # == rule_key(built[0]), built on the way
-                else:
-                    built = self.arithmetic(len(rules), node)
-                    key = rule_key(built[0]) if len(built) == 1 else tuple(rule_key(b) for b in built)
-            except _RuleError as e:
-                self.diags.append(e.diag)
-                continue
+            hit = old.get(id(node))
+            if hit is not None and hit[0] is node and self.replay(hit[3]):
+                built, key = hit[1], hit[2]
+                hits += 1
+            else:
+                if new is not None:
+                    self.trace = []
+                try:
+                    built, key = self.build(len(rules), node)
+                except _RuleError as e:
+                    self.diags.append(e.diag)
+                    continue
+                hit = (node, built, key, tuple(self.trace) if new is not None else ())
+            if new is not None:
+                new[id(node)] = hit
             if key in keys:
                 dups.append(ir.Duplicate(keys[key], node, built[0].weight))
                 continue
@@ -396,9 +431,12 @@ class _Resolver:
             if len(built) == 1:
                 b = built[0]
                 rules.append(b if b.index == base else _reindex(b, base))
-                continue
-            for b in built:
-                rules.append(_reindex(b, base + built.index(b)))
+            else:
+                rules.extend(_reindex(b, base + i) for i, b in enumerate(built))
+            if new is not None and rules[base] is not built[0]:  # keep the re-indexed rules
+                new[id(node)] = (node, rules[base:], key, hit[3])
+        if cache is not None:
+            cache.entries, cache.hits = new, hits
         preds = tuple(sorted(self.table.preds.values(), key=lambda p: p.id))
         model = ir.Model(preds, tuple(rules), self.program, tuple(dups),
                          self.table.schema.origin if self.table.schema else None)
@@ -546,11 +584,35 @@ def _check_filter_repeats(resolver, f) -> None:
                                     "literal where it needs two; remove the repetition")
 
 
-def resolve(program: ast.Program, schema: Schema | None = None) -> tuple[ir.Model, list[Diagnostic]]:
+class ResolveCache:
+    """The resolved rules of one document's previous resolution, for the next one.
+
+    A rule node met again (the same object: an incremental parser keeps the nodes
+    of the text that did not change) whose predicate look-ups give the same
+    predicates again keeps its resolved rules and duplicate key; everything else is
+    resolved again. Only valid rules are kept (an error is found again each time).
+    The declarations are part of the key: another :class:`Schema` object empties it.
+    """
+
+    def __init__(self):
+        self.schema = None
+        self.entries: dict = {}   # id(node) -> (node, built rules, key, look-ups)
+        self.hits = 0
+
+    def start(self, schema) -> tuple[dict, dict]:
+        if schema is not self.schema:
+            self.schema, self.entries = schema, {}
+        return self.entries, {}
+
+
+def resolve(program: ast.Program, schema: Schema | None = None,
+            cache: ResolveCache | None = None) -> tuple[ir.Model, list[Diagnostic]]:
     """Resolve names and check rules as the reference does.
 
     Returns the model of the valid rules and the diagnostics; the caller decides
     whether errors are fatal. Without a schema, declarations are inferred from use.
+    ``cache`` (a :class:`ResolveCache` kept between calls) reuses the resolved
+    rules of unchanged rule nodes: the result is the one without it.
 
     Example:
         >>> from pslc.syntax.parse import parse
@@ -559,4 +621,4 @@ def resolve(program: ast.Program, schema: Schema | None = None) -> tuple[ir.Mode
         (['KNOWS'], [])
     """
     with gc_paused():  # the model is a large acyclic structure
-        return _Resolver(program, schema).run()
+        return _Resolver(program, schema).run(cache)
