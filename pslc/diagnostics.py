@@ -116,6 +116,27 @@ def make_diagnostic(code: str, message: str, source: SourceFile | None, span: Sp
     return d
 
 
+def with_source(d: Diagnostic, source: SourceFile) -> Diagnostic:
+    """``d`` with ``source`` in place of its source (and of its labels' that share it): the
+    same offsets in another text (the language server's virtual texts)."""
+    old = d.source
+    if old is source:
+        return d
+    labels = d.labels
+    if labels:
+        labels = tuple(Label(lab.span, lab.message, source) if lab.source is old and old is not None
+                       else lab for lab in labels)
+    if not _PLAIN_FIELDS:  # pragma: no cover - only if the fields change
+        from dataclasses import replace
+
+        return replace(d, source=source, labels=labels)
+    moved = _new_object(Diagnostic)
+    fields = dict(d.__dict__)
+    fields["source"], fields["labels"] = source, labels
+    moved.__dict__.update(fields)
+    return moved
+
+
 _new_object = object.__new__
 # make_diagnostic writes the instance dict: the fields must be these, and not slots
 _PLAIN_FIELDS = (tuple(f.name for f in fields(Diagnostic)) == _FIELDS

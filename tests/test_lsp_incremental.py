@@ -151,6 +151,42 @@ def test_a_local_edit_resolves_only_the_rule_it_touches():
     assert len(program.rules) - 3 <= cache.hits < len(program.rules)
 
 
+def test_a_local_edit_lints_only_the_rule_it_touches():
+    # the per-rule checks run on the changed rule only; a rule that joins two argument
+    # positions for the first time changes the argument types: PSL204 runs on every rule
+    from gen_rules import generate
+
+    from pslc.lint import lint_model
+    from pslc.lint.incremental import LintCache
+    from pslc.model.resolve import ResolveCache, resolve
+
+    parser, rcache, lcache, schema = IncrementalParser("big.psl"), ResolveCache(), LintCache(), _gen_schema()
+
+    def lint(text):
+        program = parser.update(text)[1]
+        model, diags = resolve(program, schema, rcache)
+        got = lint_model(model, diags, schema=schema, cache=lcache)
+        want = lint_model(resolve(program, schema)[0], diags, schema=schema)
+        assert [(d.code, d.message, d.span, d.labels, d.source is program.source) for d in got] == \
+            [(d.code, d.message, d.span, d.labels, True) for d in want]
+        return got
+
+    text = generate(1500)
+    lint(text)
+    at = text.index(":", len(text) // 2) + 1
+    text = text[:at] + " " + text[at:]
+    assert any(d.code == "PSL201" for d in lint(text))
+    assert 1 <= lcache.checked_rules <= 3
+    from gen_rules import schema_dict
+
+    line = text.index("\n", at) + 1
+    for name, (arity, _) in schema_dict().items():
+        if arity == 2:  # a join of its two positions: new argument types
+            lint(text[:line] + f"1: {name}(A, B) & {name}(B, A) >> {name}(A, A) ^2\n" + text[line:])
+            assert 1 <= lcache.checked_rules <= 5 and lcache.keys["PSL204"] is not None
+            break
+
+
 def test_a_minus_before_a_weight_line_is_not_a_cut():
     # `-` then `0.5: ...` on the next line is one weight, `-0.5` (even after a comment)
     server = _server()

@@ -41,6 +41,19 @@ class LintContext:
     config: LintConfig = field(default_factory=LintConfig)
     schema: Schema | None = None
     has_errors: bool = False
+    #: ``(previous, next)``: per rule node, its variable counts and joins (see :attr:`_index`)
+    #: kept between lints of one document with the same predicates (``None``: no memo)
+    memo: tuple[dict, dict] | None = None
+    #: the context of the whole model, when this one sees some of its rules only: the
+    #: whole-model analyses (:attr:`_slot_table`) are the whole context's
+    whole: LintContext | None = None
+
+    def restricted(self, rules) -> LintContext:
+        """The context of some of the model's rules, sharing the whole-model analyses."""
+        import dataclasses
+
+        return LintContext(dataclasses.replace(self.model, rules=tuple(rules)), self.config,
+                           self.schema, self.has_errors, whole=self.whole or self)
 
     # -- access ----------------------------------------------------------------
     @property
@@ -98,6 +111,8 @@ class LintContext:
         Two positions have the same type when one variable fills both in some
         rule, or two variables filling them are compared with ``==``/``!=``/``%``.
         """
+        if self.whole is not None:
+            return self.whole._slot_table
         offset = self._offsets
         n = offset[-1] + self.model.predicates[-1].arity if offset else 0
         parent = list(range(n))
@@ -131,45 +146,16 @@ class LintContext:
         offset = self._offsets
         counts_of: dict[int, dict[int, int]] = {}
         joins: set[tuple[int, int]] = set()
-        add = joins.add
+        old, new = self.memo if self.memo is not None else ({}, None)
         for rule in self.rules():
-            sums = getattr(rule, "sum_variables", _NO_SUMS)
-            counts: dict[int, int] = {}
-            get = counts.get
-            first: dict[int, int] = {}  # variable -> the first position it fills
-            compared = None
-            for atom in rule_atoms(rule):
-                p = atom.predicate
-                if p < 0:
-                    for arg in atom.args:
-                        if arg.kind is _VAR:
-                            v = arg.var
-                            if v not in sums:
-                                counts[v] = get(v, 0) + 1
-                    if compared is None:
-                        compared = [atom]
-                    else:
-                        compared.append(atom)
-                    continue
-                slot = offset[p]
-                for arg in atom.args:
-                    kind = arg.kind
-                    if kind is not _CONST:
-                        v = arg.var
-                        if kind is _VAR and v not in sums:
-                            counts[v] = get(v, 0) + 1
-                        seen = first.get(v)
-                        if seen is None:
-                            first[v] = slot
-                        elif seen != slot:
-                            add((slot, seen))
-                    slot += 1
-            if compared is not None:
-                for atom in compared:
-                    a, b = atom.args
-                    if a.var in first and b.var in first and a.kind != _CONST and b.kind != _CONST:
-                        add((first[a.var], first[b.var]))
-            counts_of[id(rule.node)] = counts
+            node = rule.node
+            hit = old.get(id(node))
+            if hit is None or hit[0] is not node:
+                hit = (node, *_rule_index(rule, offset))
+            if new is not None:
+                new[id(node)] = hit
+            counts_of[id(node)] = hit[1]
+            joins.update(hit[2])
         return counts_of, joins
 
     def variable_counts(self, rule: ir.Rule) -> dict[int, int]:
@@ -195,6 +181,50 @@ class LintContext:
 
 _VAR, _CONST = ir.ArgKind.VAR, ir.ArgKind.CONST
 _NO_SUMS: frozenset[int] = frozenset()
+
+
+def _rule_index(rule: ir.Rule, offset: list[int]) -> tuple[dict[int, int], set[tuple[int, int]]]:
+    """A rule's part of :attr:`LintContext._index`: its variable counts and the pairs of
+    argument positions it joins."""
+    sums = getattr(rule, "sum_variables", _NO_SUMS)
+    counts: dict[int, int] = {}
+    get = counts.get
+    joins: set[tuple[int, int]] = set()
+    add = joins.add
+    first: dict[int, int] = {}  # variable -> the first position it fills
+    compared = None
+    for atom in rule_atoms(rule):
+        p = atom.predicate
+        if p < 0:
+            for arg in atom.args:
+                if arg.kind is _VAR:
+                    v = arg.var
+                    if v not in sums:
+                        counts[v] = get(v, 0) + 1
+            if compared is None:
+                compared = [atom]
+            else:
+                compared.append(atom)
+            continue
+        slot = offset[p]
+        for arg in atom.args:
+            kind = arg.kind
+            if kind is not _CONST:
+                v = arg.var
+                if kind is _VAR and v not in sums:
+                    counts[v] = get(v, 0) + 1
+                seen = first.get(v)
+                if seen is None:
+                    first[v] = slot
+                elif seen != slot:
+                    add((slot, seen))
+            slot += 1
+    if compared is not None:
+        for atom in compared:
+            a, b = atom.args
+            if a.var in first and b.var in first and a.kind != _CONST and b.kind != _CONST:
+                add((first[a.var], first[b.var]))
+    return counts, joins
 
 
 def _counts(rule: ir.Rule) -> dict[int, int]:

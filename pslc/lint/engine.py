@@ -23,7 +23,7 @@ def _configs(config: PslcConfig | LintConfig | None) -> tuple[PslcConfig, LintCo
 
 def lint_model(model: ir.Model, diagnostics: Iterable[Diagnostic] = (),
                config: PslcConfig | LintConfig | None = None, *,
-               schema: Schema | None = None) -> list[Diagnostic]:
+               schema: Schema | None = None, cache=None) -> list[Diagnostic]:
     """Run every selected check on a model and merge the parse/resolve diagnostics.
 
     Args:
@@ -33,27 +33,35 @@ def lint_model(model: ir.Model, diagnostics: Iterable[Diagnostic] = (),
             ``duplicates``, ``weight-ratio``); defaults when ``None``.
         schema: the declarations used to resolve the model, or ``None`` when
             they were inferred (checks that need a schema are then skipped).
+        cache: a :class:`pslc.lint.incremental.LintCache` kept between lints of the
+            same document (the language server's): the per-rule checks then run on
+            the rules that changed only. The result is the one without it.
 
     Returns:
         The diagnostics that survive selection and ``# noqa``, sorted by position.
     """
     with gc_paused():
-        return _lint_model(model, list(diagnostics), config, schema)
+        return _lint_model(model, list(diagnostics), config, schema, cache)
 
 
-
-
-def _lint_model(model, diagnostics, config, schema) -> list[Diagnostic]:
+def _lint_model(model, diagnostics, config, schema, cache=None) -> list[Diagnostic]:
     full, lint = _configs(config)
     has_errors = any(d.severity is Severity.ERROR for d in diagnostics)
-    ctx = LintContext(model, lint, schema, has_errors)
     selection = Selection.for_file(full, model.source.name)
+    checks = [chk for chk in all_checks() if selection.enabled(chk.code) and not (
+        (chk.needs_schema and schema is None) or (chk.whole_model and has_errors))]
+    per_rule = [chk for chk in checks if chk.per_rule] if cache is not None else []
+    memo = None
+    if cache is not None:
+        memo = cache.memo((model.predicates, id(schema), schema, lint, model.source.name,
+                           tuple(c.code for c in per_rule)))
+    ctx = LintContext(model, lint, schema, has_errors, memo)
     found = diagnostics
-    for chk in all_checks():
-        if not selection.enabled(chk.code) or (chk.needs_schema and schema is None) or (
-                chk.whole_model and has_errors):
-            continue
-        found.extend(chk.func(ctx))
+    for chk in checks:
+        if not (cache is not None and chk.per_rule):
+            found.extend(chk.func(ctx))
+    if per_rule:
+        found.extend(cache.run(ctx, per_rule))
     noqas = parse_noqa(model.program)
     found.extend(noqa_diagnostics(model.program, noqas))
     return sorted(filter_diagnostics(found, selection, noqas), key=sort_key)

@@ -36,12 +36,19 @@ class Check:
     func: CheckFn
     needs_schema: bool = False
     whole_model: bool = False  # looks at all rules together: skipped when rules failed
+    #: what it says of a rule depends on that rule, the predicates, the schema and the
+    #: settings only (each diagnostic inside the rule's text): it may run on some rules
+    per_rule: bool = False
+    #: for a per-rule check that also reads a whole-model analysis: ``ctx -> key`` of
+    #: that analysis (a rule's diagnostics are kept while the key is equal)
+    rule_key: Callable[[LintContext], object] | None = None
 
 
 CHECKS: dict[str, Check] = {}
 
 
-def check(code: str, *, needs_schema: bool = False, whole_model: bool = False):
+def check(code: str, *, needs_schema: bool = False, whole_model: bool = False,
+          per_rule: bool = False, rule_key: Callable[[LintContext], object] | None = None):
     """Register a check function under a PSL2xx code.
 
     Example:
@@ -54,7 +61,7 @@ def check(code: str, *, needs_schema: bool = False, whole_model: bool = False):
     def deco(func: CheckFn) -> CheckFn:
         if code in CHECKS and CHECKS[code].func is not func:
             raise RuntimeError(f"check {code} registered twice")
-        CHECKS[code] = Check(code, func, needs_schema, whole_model)
+        CHECKS[code] = Check(code, func, needs_schema, whole_model, per_rule, rule_key)
         return func
     return deco
 

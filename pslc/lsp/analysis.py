@@ -246,7 +246,9 @@ def _analyse(name: str, path: str | None, text: str, schema_source, lint: bool,
 
         cfg_diags: list[Diagnostic] = []
         cfg = _config(path, cfg_diags)
-        all_diags = lint_model(model, all_diags, cfg, schema=schema) + cfg_diags
+        all_diags = lint_model(model, all_diags, cfg, schema=schema,
+                               cache=incremental.lint_cache if incremental is not None else None
+                               ) + cfg_diags
     out = RulesAnalysis(name, path, text, program, model, schema, schema_path, all_diags)
     if incremental is not None:
         out.incremental = incremental

@@ -122,10 +122,13 @@ class IncrementalParser:
         self.diagnostics: list[Diagnostic] = []
         self.full_parses = 0        # layouts from scratch (for tests and the benchmark)
         self.parsed_chars = 0       # characters parsed by the last update
+        from pslc.lint.incremental import LintCache
         from pslc.model.resolve import ResolveCache
 
-        #: the resolved rules of the unchanged rule nodes, for the next resolution
+        #: the resolved rules and the per-rule checks' diagnostics of the unchanged rule
+        #: nodes, for the next analysis
         self.resolve_cache = ResolveCache()
+        self.lint_cache = LintCache()
 
     # -- the public step ---------------------------------------------------------
     def update(self, text: str) -> tuple[SourceFile, ast.Program, list[Diagnostic]]:

@@ -46,7 +46,7 @@ def _heads(rule: ir.Rule) -> tuple[Label, ...]:
     return (Label(span, "not symmetric in the two variables"),)
 
 
-@check("PSL203")
+@check("PSL203", per_rule=True)
 def asymmetric_percent(ctx: LintContext):
     """``%`` grounds one direction of each pair: only right for symmetric rules."""
     for rule in ctx.rules():

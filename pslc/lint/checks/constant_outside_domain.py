@@ -10,7 +10,7 @@ from pslc.syntax import ast
 from pslc.syntax.unparse import constant_text
 
 
-@check("PSL209")
+@check("PSL209", per_rule=True)
 def constant_outside_domain(ctx: LintContext):
     """Constants compared against the schema's ``domains``."""
     if not any(d is not None for p in ctx.model.predicates for d in p.domains):

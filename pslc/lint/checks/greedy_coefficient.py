@@ -33,7 +33,7 @@ def _greedy(s: ast.Summand) -> bool:
             and c.span.start == s.span.start and _value(c.left) != 0.0)
 
 
-@check("PSL211")
+@check("PSL211", per_rule=True)
 def greedy_coefficient(ctx: LintContext):
     """``1 + 2 * A(X)`` is ``(1 + 2) * A(X)``: show the reading and two unambiguous spellings."""
     for rule in ctx.rules():

@@ -7,7 +7,7 @@ from pslc.lint.registry import check
 from pslc.model.ir import MAX_WEIGHT
 
 
-@check("PSL206")
+@check("PSL206", per_rule=True)
 def non_positive_weight(ctx: LintContext):
     """Weights ``<= 0``: the reference accepts them silently; pslc cannot solve with a negative one."""
     for r in ctx.rules():
@@ -26,7 +26,7 @@ def non_positive_weight(ctx: LintContext):
                            )
 
 
-@check("PSL212")
+@check("PSL212", per_rule=True)
 def weight_too_large(ctx: LintContext):
     """Weights above :data:`~pslc.model.ir.MAX_WEIGHT` (``1e400`` is infinite): refused (PSL504)."""
     for r in ctx.rules():

@@ -14,7 +14,11 @@ _CONST = ir.ArgKind.CONST
 _mk_label = maker(Label)
 
 
-@check("PSL204", whole_model=True)
+def _types(ctx: LintContext):
+    return ctx._slot_table
+
+
+@check("PSL204", whole_model=True, per_rule=True, rule_key=_types)
 def possibly_same_object(ctx: LintContext):
     """Same-typed variables that never meet in an atom and are not kept apart.
 

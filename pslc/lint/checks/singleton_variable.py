@@ -15,7 +15,7 @@ def _atom_count(node: ast.Rule) -> int:
     return len(ast_atoms(node))
 
 
-@check("PSL201")
+@check("PSL201", per_rule=True)
 def singleton_variable(ctx: LintContext):
     """Variables used once in a rule with at least two atoms (priors are exempt)."""
     counts_of = ctx.variable_counts
