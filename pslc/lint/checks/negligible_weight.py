@@ -6,11 +6,25 @@ from pslc.lint.context import LintContext
 from pslc.lint.registry import check
 
 
-@check("PSL205", whole_model=True)
+def _top(ctx: LintContext):
+    """The rule of the largest positive weight of the whole model (the first such), or ``None``."""
+    rules = (ctx.whole or ctx).rules()
+    return max((r for r in rules if r.weight is not None and r.weight > 0),
+               key=lambda r: r.weight, default=None)
+
+
+def _scale(ctx: LintContext):
+    """What a rule's PSL205 depends on beyond the rule: the ratio and the largest weight."""
+    top = _top(ctx)
+    return None if top is None else (
+        ctx.config.weight_ratio, top.weight, top.node.weight.text, ctx.line(top.span))
+
+
+@check("PSL205", whole_model=True, per_rule=True, rule_key=_scale)
 def negligible_weight(ctx: LintContext):
     """Positive weights smaller than ``weight_ratio`` times the largest one."""
     rules = [r for r in ctx.rules() if r.weight is not None]
-    top = max((r for r in rules if r.weight > 0), key=lambda r: r.weight, default=None)
+    top = _top(ctx)
     if top is None:
         return
     ratio = ctx.config.weight_ratio
