@@ -163,8 +163,9 @@ def test_a_local_edit_lints_only_the_rule_it_touches():
     parser, rcache, lcache, schema = IncrementalParser("big.psl"), ResolveCache(), LintCache(), _gen_schema()
 
     def lint(text):
-        program = parser.update(text)[1]
-        model, diags = resolve(program, schema, rcache)
+        _, program, diags = parser.update(text)
+        model, more = resolve(program, schema, rcache)
+        diags = diags + more
         got = lint_model(model, diags, schema=schema, cache=lcache)
         want = lint_model(resolve(program, schema)[0], diags, schema=schema)
         assert [(d.code, d.message, d.span, d.labels, d.source is program.source) for d in got] == \
@@ -185,6 +186,12 @@ def test_a_local_edit_lints_only_the_rule_it_touches():
             lint(text[:line] + f"1: {name}(A, B) & {name}(B, A) >> {name}(A, A) ^2\n" + text[line:])
             assert 1 <= lcache.checked_rules <= 5 and lcache.keys["PSL204"] is not None
             break
+    # an error skips the whole-model checks (PSL204, PSL205); fixed, they run on every rule
+    # again and the other per-rule checks keep their diagnostics
+    assert not any(d.code in ("PSL204", "PSL205") for d in lint(text[:line] + "1: Q(X >> \n" + text[line:]))
+    assert 1 <= lcache.checked_rules <= 5 and "PSL204" not in lcache.keys
+    lint(text)
+    assert lcache.checked_rules <= 5 and "PSL204" in lcache.keys
 
 
 def test_a_minus_before_a_weight_line_is_not_a_cut():

@@ -53,8 +53,9 @@ def _lint_model(model, diagnostics, config, schema, cache=None) -> list[Diagnost
     per_rule = [chk for chk in checks if chk.per_rule] if cache is not None else []
     memo = None
     if cache is not None:
-        memo = cache.memo((model.predicates, id(schema), schema, lint, model.source.name,
-                           tuple(c.code for c in per_rule)))
+        # (which per-rule checks run is not part of it: a check the cache has no
+        # diagnostics of, one skipped while the text has errors, say, runs on every rule)
+        memo = cache.memo((model.predicates, id(schema), schema, lint, model.source.name))
     ctx = LintContext(model, lint, schema, has_errors, memo)
     found = diagnostics
     for chk in checks:
