@@ -62,8 +62,14 @@ def main(argv: list[str] | None = None) -> int:
         for side, root in sides.items():
             runs[side].append(_run(root, bench, [x for x in a.args if x != "--"]))
         print(f"pair {i + 1}/{a.pairs} done", file=sys.stderr, flush=True)
+        _table(bench, sides, runs)  # after every pair: a run cut short still leaves its figures
+    return 0
+
+
+def _table(bench: Path, sides: dict, runs: dict) -> None:
     keys = list(runs["this"][0])
-    print(f"{bench.name}: base {sides['base']} vs this {sides['this']}, {a.pairs} interleaved pairs")
+    n = len(runs["this"])
+    print(f"\n{bench.name}: base {sides['base']} vs this {sides['this']}, {n} interleaved pair{'s' * (n > 1)}")
     print(f"{'figure':46s} {'base median':>12s} {'this median':>12s} {'this/base':>9s}   pairs (base/this)")
     for k in keys:
         b = [r.get(k) for r in runs["base"]]
@@ -75,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             same = "same" if len({json.dumps(x) for x in b + t}) == 1 else f"DIFFERENT: {b[0]!r} vs {t[0]!r}"
             print(f"{k:46s} {same}")
-    return 0
+    sys.stdout.flush()
 
 
 if __name__ == "__main__":
