@@ -183,7 +183,8 @@ def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str |
         find: look for a schema beside ``rules_path`` when none is given.
         parse: ``source -> (ast.Program, diagnostics)``, :func:`pslc.syntax.parse.parse_source`
             by default; the rules inside a runtime config are parsed string by string in
-            place (:mod:`pslc.lint.config_rules`).
+            place (:mod:`pslc.lint.config_rules`); the language server passes its
+            incremental parser (:mod:`pslc.lsp.incremental`).
     """
     from pslc.model.resolve import resolve
 
