@@ -163,10 +163,9 @@ def test_function_sizes():
     assert set(KNOWN_LONG_FUNCTIONS) <= set(long), "a known long function got short: remove it from the list"
 
 
-# What the contract may ignore: plugin registration (the lint checks register themselves with
-# the registry, which imports them to run the registrations) and, until the language server's
-# Options get a module of their own, its features reading them back. Shrink-only.
-ALLOWED_IGNORES = {"pslc.lint.registry -> pslc.lint.checks", "pslc.lsp.features -> pslc.lsp.server"}
+# What the contract may ignore: plugin registration only (the lint checks register themselves
+# with the registry, which imports them to run the registrations).
+ALLOWED_IGNORES = {"pslc.lint.registry -> pslc.lint.checks"}
 
 
 def _contracts() -> list[dict]:
@@ -180,8 +179,7 @@ def test_contract_ignores_only_plugin_registration():
     layers = [n for n in ignored if n.startswith("The layers")]
     assert layers and ignored[layers[0]] == set(), "the layers contract ignores no import"
     every = set().union(*ignored.values())
-    assert every <= ALLOWED_IGNORES, f"new exceptions in the import contract: {sorted(every - ALLOWED_IGNORES)}"
-    assert "pslc.lint.registry -> pslc.lint.checks" in every
+    assert every == ALLOWED_IGNORES, f"exceptions in the import contract: {sorted(every ^ ALLOWED_IGNORES)}"
 
 
 def test_import_contract():
