@@ -57,7 +57,8 @@ def test_a_small_rule_under_the_same_budget_grounds(tmp_path):
 
 def test_the_join_is_checked_at_its_exact_size(tmp_path):
     """Skewed data: the uniformity estimate (about 4,000 groundings) passes the budget,
-    the join's exact size (1,000,999 rows) does not, and is refused before allocation."""
+    the join's exact size (1,000,999 rows, counted before any pair is made) does not,
+    and is refused before allocation."""
     data = tmp_path / "data"
     data.mkdir()
     rows = [f"x{i}\thot\n" for i in range(1000)] + [f"y{i}\tk{i}\n" for i in range(999)]
@@ -66,10 +67,15 @@ def test_the_join_is_checked_at_its_exact_size(tmp_path):
     (tmp_path / "m.psl").write_text(RULE)
     model = load(str(tmp_path / "m.psl"))
     db = load_database(str(data), model=model).infer
-    with pytest.raises(GroundingError) as e:
-        ground(model, db, GroundConfig(max_memory=20 * 2**20))
-    assert "a join of 1,000,999 rows" in e.value.diagnostics[0].message
-    assert join_bytes(1_000_999, 3) > 20 * 2**20
+    tracemalloc.start()
+    try:
+        with pytest.raises(GroundingError) as e:
+            ground(model, db, GroundConfig(max_memory=20 * 2**20))
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert "(1,000,999 groundings)" in e.value.diagnostics[0].message
+    assert peak < join_bytes(1_000_999, 3) / 2  # the atom index (16 MB) and no join
 
 
 def test_the_available_memory_is_the_default_budget(tmp_path):

@@ -10,6 +10,7 @@ over integer id arrays; the only Python loops are over rules and atoms.
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,10 +20,10 @@ from pslc.data.database import ObjectDatabase
 from pslc.diagnostics import Diagnostic
 from pslc.errors import DataError, GroundingError
 from pslc.ground import DEFAULT_MAX_GROUND_RULES
-from pslc.ground.memory import join_bytes
+from pslc.ground.arithmetic_rows import CONSTANT_TOLERANCE, ZERO_COEFFICIENT, keep_arithmetic
+from pslc.ground.chunks import DEFAULT_CHUNK_BYTES, chunked_join, rebatch
 from pslc.ground.program import EQ, LE, AtomTable, GroundProgram
-from pslc.ground.arithmetic_rows import CONSTANT_TOLERANCE, ZERO_COEFFICIENT, keep_arithmetic  # noqa: I001
-from pslc.ground.relations import AtomIndex, Relation, encode_pair, expand_matches, join, unique_rows
+from pslc.ground.relations import AtomIndex, Relation, encode_pair, expand_matches, unique_rows
 from pslc.model import ir
 from pslc.model.resolve import evaluate_coefficient
 
@@ -40,11 +41,14 @@ class GroundConfig:
             need more bytes than this; ``None``: the memory available when grounding starts.
         missing_targets: ``"error"`` (the reference's default, ``pam.throw=true``) or
             ``"drop"`` (drop ground rules that need an unlisted target atom).
+        chunk_bytes: a rule's join runs in chunks of about this many bytes
+            (:mod:`pslc.ground.chunks`; the ground rules are the same whatever it is).
     """
 
     max_ground_rules: int = DEFAULT_MAX_GROUND_RULES
     missing_targets: str = "error"
     max_memory: int | None = None  # bytes grounding may use; None: what is available (pslc.ground.memory)
+    chunk_bytes: int = DEFAULT_CHUNK_BYTES
 
 
 class _Context:
@@ -201,45 +205,18 @@ class _Context:
                 help="restrict the rule with more body atoms or `!=`/`%`, or raise "
                      "`max_ground_rules` in the solver settings"))
 
-    def join_all(self, rule: ir.Rule, atoms: list[ir.RAtom], specials: list[ir.RAtom]) -> Relation:
-        """Join the atoms' relations, applying comparisons as soon as their variables are bound."""
+    def join_all(self, rule: ir.Rule, atoms: list[ir.RAtom], specials: list[ir.RAtom]) -> Iterator[Relation]:
+        """The bindings of the atoms' join, comparisons applied as soon as their variables
+        are bound, in chunks (:func:`pslc.ground.chunks.chunked_join`: the same rows in the
+        same order whatever the chunk size); the totals are checked before allocation."""
         rels = [self.relation(a) for a in atoms]
         if not rels:
-            return Relation((), np.zeros((0, 0), np.int32))
+            return iter(())
         self.check_size(rule, estimate(rels), "groundings")
-        pending = list(range(len(rels)))
-        pending.sort(key=lambda i: len(rels[i]))
-        cur = rels[pending.pop(0)]
-        todo = list(specials)
-        cur, todo = self._apply_specials(cur, todo)
-        distinct: dict[tuple, int] = {}
-
-        def joined_size(i: int) -> float:
-            # |cur| * |R| / distinct(shared variables in R), the estimate's uniformity assumption
-            keys = tuple(v for v in rels[i].vars if v in cur.vars)
-            if not len(rels[i]):
-                return 0.0  # the join is empty: do it first
-            if (i, keys) not in distinct:
-                distinct[i, keys] = max(len(unique_rows(rels[i].project(keys).data, self.radix)), 1) if keys else 1
-            return float(len(cur)) * len(rels[i]) / distinct[i, keys]
-
-        while pending:
-            # the smallest estimated result next, among relations that share a variable:
-            # intermediate joins stay small (time and memory)
-            shared = [i for i in pending if set(rels[i].vars) & set(cur.vars)]
-            pick = min(shared or pending, key=joined_size)
-            pending.remove(pick)
-            nxt = rels[pick]
-            if not (set(nxt.vars) & set(cur.vars)):
-                self.check_size(rule, float(len(cur)) * len(nxt), "groundings")
-            n_vars = len(set(cur.vars) | set(nxt.vars))
-            cur = join(cur, nxt, self.radix, check=lambda rows, r=rule, k=n_vars: self.check_memory(
-                r, join_bytes(rows, k), f"a join of {rows:,} rows"))
-            self.check_size(rule, len(cur), "groundings")
-            cur, todo = self._apply_specials(cur, todo)
-            if len(cur) == 0:
-                break
-        return cur
+        svars = [{a.var for a in sa.args if a.kind != ir.ArgKind.CONST} for sa in specials]
+        return chunked_join(rels, specials, svars, self.radix, self.config.chunk_bytes,
+                            lambda rel, sa: rel.select(self.special_true(sa, rel)),
+                            lambda n, what: self.check_size(rule, n, what))
 
     def _apply_specials(self, rel: Relation, todo: list[ir.RAtom]):
         rest = []
@@ -306,28 +283,23 @@ def estimate(rels: list[Relation]) -> float:
 
 # ---------------------------------------------------------------- logical ----
 def _ground_logical(ctx: _Context, rule: ir.LogicalRule):
+    """The ground rows of a logical rule: a list of parts ``(matrix, constant, binding,
+    hinge)`` in the canonical order, or ``None``. The join comes in chunks; the rows are
+    built over slices of :data:`CHUNK` bindings whatever the chunks were."""
     p_std = [a for a in rule.positive if not a.is_special]
     p_spec = [a for a in rule.positive if a.is_special]
     n_std = [a for a in rule.negative if not a.is_special]
     n_spec = [a for a in rule.negative if a.is_special]
-    rel = ctx.join_all(rule, p_std, p_spec)
-    if len(rel) == 0:
-        return None
-    for sa in n_spec:  # a true comparison in N satisfies the rule
-        rel = rel.select(~ctx.special_true(sa, rel))
-    if len(rel) <= CHUNK:
-        return _logical_rows(ctx, rule, p_std, n_std, rel)
-    # bounded memory: the per-literal lookups of a large rule run over slices of its bindings
-    parts = [_logical_rows(ctx, rule, p_std, n_std, Relation(rel.vars, rel.data[i:i + CHUNK]))
-             for i in range(0, len(rel), CHUNK)]
-    parts = [p for p in parts if p is not None]
-    if not parts:
-        return None
-    binding, hinge = np.concatenate([p[2] for p in parts]), parts[0][3]
-    mats = [[p[0], p[1], 0] for p in parts]
-    del parts
-    mat, const, _, _ = _stack(mats, ctx.atoms.n)
-    return mat, const, binding, hinge
+
+    def bindings() -> Iterator[Relation]:
+        for rel in ctx.join_all(rule, p_std, p_spec):
+            for sa in n_spec:  # a true comparison in N satisfies the rule
+                rel = rel.select(~ctx.special_true(sa, rel))
+            yield rel
+
+    parts = [p for p in (_logical_rows(ctx, rule, p_std, n_std, rel) for rel in rebatch(bindings(), CHUNK))
+             if p is not None]
+    return parts or None
 
 
 CHUNK = 1 << 14
@@ -414,11 +386,9 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
     sumv = rule.sum_variables
     std_terms = [t for t in rule.terms if not t.atom.is_special]
     specials = [t.atom for t in rule.terms if t.atom.is_special]
-    rel_all = ctx.join_all(rule, [t.atom for t in std_terms], [])
-    plain = tuple(v for v in rel_all.vars if v not in sumv)
-    if len(rel_all) == 0:
+    rel = _distinct_bindings(ctx, ctx.join_all(rule, [t.atom for t in std_terms], []), sumv)
+    if rel is None:
         return None
-    rel = rel_all.project(plain).distinct(ctx.radix) if plain else Relation((), np.zeros((1, 0), np.int32))
     rel, rest = ctx._apply_specials(rel, specials)
     n = len(rel)
     if n == 0:
@@ -477,6 +447,22 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
     for j, v in enumerate(rel.vars):
         binding[:, v] = rel.data[rows_idx, j]
     return mat, rhs[rows_idx], binding
+
+
+def _distinct_bindings(ctx: _Context, chunks: Iterator[Relation], sumv) -> Relation | None:
+    """The distinct bindings of the variables that are not summed over, first occurrences
+    in the join's order (each chunk's distinct projection, then across chunks), or
+    ``None`` when the join is empty."""
+    held: list[Relation] = []
+    for c in chunks:
+        plain = tuple(v for v in c.vars if v not in sumv)
+        if not plain:
+            return Relation((), np.zeros((1, 0), np.int32))
+        held.append(c.project(plain).distinct(ctx.radix))
+    if not held:
+        return None
+    rel = Relation(held[0].vars, np.concatenate([h.data for h in held]) if len(held) > 1 else held[0].data)
+    return rel.distinct(ctx.radix) if len(held) > 1 else rel
 
 
 def _summation_candidates(ctx: _Context, rule: ir.ArithmeticRule, atom: ir.RAtom, rel: Relation):
@@ -560,16 +546,19 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
     bindings: list[np.ndarray] = []
     for rule in model.rules:
         if isinstance(rule, ir.LogicalRule):
-            out = _ground_logical(ctx, rule)
-            if out is None:
+            parts = _ground_logical(ctx, rule)
+            if parts is None:
                 bindings.append(np.zeros((0, len(rule.variables)), np.int32))
                 continue
-            mat, const, binding, hinge = out
-            bindings.append(binding)
-            if rule.is_hard:
-                cons.append([mat, -const, rule.index, LE])
-            else:
-                pots.append([mat, const, rule.index, 2 if rule.squared else 1, hinge])
+            bindings.append(np.concatenate([p[2] for p in parts]) if len(parts) > 1 else parts[0][2])
+            start = 0
+            for mat, const, _, hinge in parts:  # one row block per part, binding rows numbered on
+                if rule.is_hard:
+                    cons.append([mat, -const, rule.index, LE, start])
+                else:
+                    pots.append([mat, const, rule.index, 2 if rule.squared else 1, hinge, start])
+                start += mat.shape[0]
+            del parts
         else:
             out = _ground_arithmetic(ctx, rule)
             if out is None:
@@ -580,15 +569,15 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
             cmp = rule.comparator
             if rule.is_hard:
                 if cmp == ">=":
-                    cons.append([-mat, -rhs, rule.index, LE])
+                    cons.append([-mat, -rhs, rule.index, LE, 0])
                 else:
-                    cons.append([mat, rhs, rule.index, EQ if cmp == "=" else LE])
+                    cons.append([mat, rhs, rule.index, EQ if cmp == "=" else LE, 0])
             else:
                 p = 2 if rule.squared else 1
                 if cmp in ("<=", "="):
-                    pots.append([mat, -rhs, rule.index, p, True])
+                    pots.append([mat, -rhs, rule.index, p, True, 0])
                 if cmp in (">=", "="):
-                    pots.append([-mat, rhs, rule.index, p, True])
+                    pots.append([-mat, rhs, rule.index, p, True, 0])
     if ctx.missing:
         raise DataError(ctx.missing)
     n = ctx.atoms.n
@@ -610,9 +599,9 @@ def ground(model: ir.Model, database: ObjectDatabase, config: GroundConfig | Non
 
 
 def _stack(parts: list[list], n: int):
-    """Stack per-rule parts ``[matrix, constant, rule, ...]`` into one CSR matrix, the constants,
-    the rule of each row and its binding row, releasing each part once copied (the peak stays
-    near the result's size)."""
+    """Stack per-rule parts ``[matrix, constant, rule, ..., first binding row]`` into one CSR
+    matrix, the constants, the rule of each row and its binding row, releasing each part once
+    copied (the peak stays near the result's size)."""
     rows = np.array([p[0].shape[0] for p in parts], dtype=np.int64)
     nnz = [p[0].nnz for p in parts]
     m, z = int(rows.sum()), int(sum(nnz))
@@ -629,7 +618,7 @@ def _stack(parts: list[list], n: int):
         indices[at_z:at_z + q] = mat.indices
         indptr[at_r:at_r + k] = mat.indptr[:-1] + at_z
         const[at_r:at_r + k] = parts[i][1]
-        binding[at_r:at_r + k] = np.arange(k, dtype=np.int32)
+        binding[at_r:at_r + k] = np.arange(parts[i][-1], parts[i][-1] + k, dtype=np.int32)
         parts[i][0] = parts[i][1] = mat = None
         at_r, at_z = at_r + k, at_z + q
     indptr[m] = z

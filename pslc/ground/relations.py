@@ -107,6 +107,17 @@ def expand_matches(left_key: np.ndarray, right_key: np.ndarray, space: int | Non
     return left_idx, order[right_pos]
 
 
+def match_counts(left: Relation, right: Relation, radix: int) -> np.ndarray:
+    """How many rows of ``right`` each row of ``left`` joins with (int64, one per left
+    row; nothing of the join is allocated)."""
+    shared = [v for v in left.vars if v in right.vars]
+    if not shared:
+        return np.full(len(left), len(right), dtype=np.int64)
+    lk, rk = encode_pair([left.column(v) for v in shared], [right.column(v) for v in shared], radix)
+    rs = np.sort(rk)
+    return (np.searchsorted(rs, lk, side="right") - np.searchsorted(rs, lk, side="left")).astype(np.int64)
+
+
 def join(left: Relation, right: Relation, radix: int, check=None) -> Relation:
     """Natural join on the shared variables (a cross product when there are none);
     ``check(rows)`` is called with the result's exact size before it is allocated."""
