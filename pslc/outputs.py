@@ -97,11 +97,14 @@ def resolve_target(path: Path, what: str = "output") -> tuple[Path, int | None]:
     return target, stat.S_IMODE(st.st_mode)
 
 
-def write_atomic(path: str | Path, content: str | bytes, *, what: str = "output") -> Path:
-    """Replace ``path`` by ``content`` in one step; returns the file written (the
-    symlink's target where ``path`` is a link). See the module's notes."""
+@contextlib.contextmanager
+def atomic_file(path: str | Path, *, what: str = "output"):
+    """A binary file handle whose content replaces ``path`` in one step when the ``with``
+    block ends without an exception (flushed and ``fsync``-ed, the kept or umask mode,
+    then ``os.replace``); on an exception the temporary file goes and ``path`` is left
+    as it was. The same rules as :func:`write_atomic` (symlinks written through,
+    non-regular targets refused); for writers that stream (``np.savez``, ``torch.save``)."""
     target, mode = resolve_target(Path(path), what)
-    data = content.encode("utf-8") if isinstance(content, str) else content
     try:
         fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     except PermissionError:
@@ -111,7 +114,7 @@ def write_atomic(path: str | Path, content: str | bytes, *, what: str = "output"
         raise _fail(f"cannot write {what} `{path}`: {e.strerror or e}", path, "choose another path") from None
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            yield fh
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, mode if mode is not None else 0o666 & ~current_umask())
@@ -123,7 +126,32 @@ def write_atomic(path: str | Path, content: str | bytes, *, what: str = "output"
             raise _fail(f"cannot write {what} `{path}`: {e.strerror or e}", path,
                         "check the free space and permissions of the folder") from None
         raise
+
+
+def write_atomic(path: str | Path, content: str | bytes, *, what: str = "output") -> Path:
+    """Replace ``path`` by ``content`` in one step; returns the file written (the
+    symlink's target where ``path`` is a link). See the module's notes."""
+    data = content.encode("utf-8") if isinstance(content, str) else content
+    with atomic_file(path, what=what) as fh:
+        fh.write(data)
+    target, _ = resolve_target(Path(path), what)
     return target
+
+
+def replace_folder(staging: Path, dest: Path) -> None:
+    """Put the finished folder ``staging`` at ``dest`` in one step (``dest``'s earlier
+    contents, if any, are moved aside first and removed after): a reader sees the old
+    folder or the new one. The caller holds the lock that orders writers."""
+    old = None
+    if os.path.lexists(dest):
+        old = Path(tempfile.mkdtemp(dir=dest.parent, prefix=f".{dest.name}.", suffix=".old"))
+        os.rmdir(old)
+        os.replace(dest, old)
+    try:
+        os.replace(staging, dest)
+    finally:
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
 
 
 def make_parents(path: str | Path, note=None) -> list[Path]:
@@ -199,28 +227,26 @@ class OutputFolder:
         """Swap the staging folder in: ``out`` is this run's files only."""
         assert self.staging is not None
         parent = self.out.absolute().parent
-        with _lock(parent):
-            old = None
-            if self.out.exists():
-                old = Path(tempfile.mkdtemp(dir=parent, prefix=f".{self.out.name}.", suffix=".old"))
-                os.rmdir(old)
-                os.replace(self.out, old)
-            os.replace(self.staging, self.out)
+        with exclusive_lock(parent):
+            replace_folder(self.staging, self.out.absolute())
             self.staging = None
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
 
 
 @contextlib.contextmanager
-def _lock(folder: Path):
-    """An exclusive advisory lock on a folder (``fcntl.flock`` on the folder itself, so
-    nothing is left behind; a no-op where there is no ``fcntl``)."""
+def exclusive_lock(path: Path):
+    """An exclusive advisory lock (``fcntl.flock``) held for the ``with`` block: on a
+    folder itself (nothing is left behind), or on a lock file, created if missing (the
+    experiment cache's per-key ``.lock-*`` files); a no-op where there is no ``fcntl``."""
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX
         yield
         return
-    fd = os.open(folder, os.O_RDONLY)
+    if Path(path).is_dir():
+        fd = os.open(path, os.O_RDONLY)
+    else:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
         yield

@@ -83,15 +83,55 @@ def test_a_violated_constraint_is_refused_even_when_accepted(data, tmp_path):
     assert violation_limit(1e-8) == 1e-6 and violation_limit(1e-3) == pytest.approx(1e-2)
 
 
-@pytest.mark.parametrize("method", ["mle", "mple"])
+LEARNERS = ["mle", "mple", "perceptron", "bilevel-mse", "bilevel-bce"]
+
+
+@pytest.mark.parametrize("method", LEARNERS)
 def test_learning_with_an_absurd_step_writes_nothing(data, tmp_path, capsys, method):
+    """Every learner: `--step-size 1e300` is PSL723 (refused before learning, or at the
+    first step that would land on a corner of the simplex), exit 1, nothing written."""
     out = tmp_path / "l.psl"
     code = main(["learn", str(PAPER), "--data", str(data), "-o", str(out), "--method", method,
                  "--step-size", "1e300", "-q"])
     err = capsys.readouterr().err
     assert code == 1 and not out.exists(), err
-    assert "PSL719" in err or "PSL511" in err
-    assert "internal error" not in err
+    assert "PSL723" in err and "too large" in err
+    assert "internal error" not in err and "RuntimeWarning" not in err
+
+
+@pytest.mark.parametrize("method, too_large, fine", [
+    ("mle", 1.5e12, 1e3), ("mple", 1.5e12, 1e3), ("perceptron", 30.0, 0.5),
+    ("bilevel-mse", 28.0, 20.0), ("bilevel-bce", 28.0, 20.0)])
+def test_each_learner_refuses_just_past_its_limit_and_learns_below_it(data, tmp_path, method, too_large, fine):
+    """The limits are the learners' own: just past it PSL723 through the API too; below it
+    a result whose weights are finite, at most 1e12 and not all at the floor."""
+    from pslc.api import load
+    from pslc.data.load import load_database
+    from pslc.errors import ConfigError
+    from pslc.learn import learn
+    from pslc.learn.sanity import diverged_weights
+
+    model = load(str(PAPER))
+    db = load_database(str(data), model=model)
+    with pytest.raises(ConfigError) as e:
+        learn(model, db, method=method, step_size=too_large, steps=3)
+    assert e.value.diagnostics[0].code == "PSL723"
+    res = learn(model, db, method=method, step_size=fine, steps=3)
+    assert diverged_weights(model, res.weights, fine) is None
+    soft = ~np.isnan(res.weights)
+    assert np.isfinite(res.weights[soft]).all() and res.weights[soft].max() <= 1e12
+
+
+def test_a_saturating_mirror_step_is_diagnosed():
+    from pslc.api import load
+    from pslc.learn.sanity import LOG_RANGE, saturating_step
+
+    model = load(str(PAPER))
+    g = np.array([0.0, 1.0, -1.0])
+    assert saturating_step(model, LOG_RANGE / 2.0 * 0.99, g, 0) is None  # a move of 0.99 × the range
+    d = saturating_step(model, LOG_RANGE / 2.0 * 1.01, g, 4)
+    assert d.code == "PSL723" and "step 5" in d.message
+    assert saturating_step(model, 1e300, np.zeros(3), 0) is None  # no move at all
 
 
 def test_diverged_weights_check():

@@ -13,6 +13,7 @@ import scipy.sparse as sp
 
 from pslc.backend.conic import ConicProgram, InverseData
 from pslc.ground.program import EQ, GroundProgram
+from pslc.outputs import atomic_file, write_atomic
 
 REQUIRED_MODULES = ("cvxpy",)
 
@@ -85,7 +86,9 @@ def conic_arrays(prog: GroundProgram, cp_: ConicProgram, inv: InverseData) -> di
 
 
 def write_npz(path: Path, prog: GroundProgram, cp_: ConicProgram, inv: InverseData) -> None:
-    np.savez_compressed(path, **conic_arrays(prog, cp_, inv))
+    """``path`` exactly (no ``.npz`` appended), replaced in one step (:func:`pslc.outputs.atomic_file`)."""
+    with atomic_file(path, what="compiled program") as fh:
+        np.savez_compressed(fh, **conic_arrays(prog, cp_, inv))
 
 
 def write_json(path: Path, prog: GroundProgram, cp_: ConicProgram, inv: InverseData) -> None:
@@ -103,7 +106,7 @@ def write_json(path: Path, prog: GroundProgram, cp_: ConicProgram, inv: InverseD
                   for r in prog.model.rules],
         "potential_rule": prog.pot_rule.tolist(), "constraint_rule": prog.con_rule.tolist(),
     }
-    path.write_text(json.dumps(doc), encoding="utf-8")
+    write_atomic(path, json.dumps(doc), what="compiled program")
 
 
 CVXPY_SCRIPT = '''"""Rebuild the MAP problem exported by `pslc compile --to cvxpy` and solve it."""
@@ -136,5 +139,5 @@ def write_cvxpy(path: Path, prog: GroundProgram, cp_: ConicProgram, inv: Inverse
     """Write ``path`` (a Python script) and ``path.npz`` beside it; returns the npz path."""
     npz = path.with_suffix(".npz")
     write_npz(npz, prog, cp_, inv)
-    path.write_text(CVXPY_SCRIPT.format(npz=npz.name), encoding="utf-8")
+    write_atomic(path, CVXPY_SCRIPT.format(npz=npz.name), what="cvxpy script")
     return npz

@@ -49,9 +49,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
     args = (compiled.program, compiled.conic, compiled.inverse)
     make_parents(out, lambda t: click.echo(t, err=True))  # says which folders it made
     if fmt == "npz":
-        export.write_npz(out, *args)
-        if out.suffix != ".npz":  # numpy appends .npz
-            Path(str(out) + ".npz").replace(out)
+        export.write_npz(out, *args)  # to `out` exactly, in one step
     elif fmt == "json":
         export.write_json(out, *args)
     else:

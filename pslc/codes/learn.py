@@ -102,6 +102,17 @@ CODES = (
              "them with exit 0 would hide the failure.",
          example="pslc learn model.psl --data d -o l.psl --method mle --step-size 1e300",
          instead="pslc learn model.psl --data d -o l.psl --method mle"),
+    Code("PSL723", "step-size-too-large", E, "a step size no step of the learner can take meaningfully",
+         what="Refuses a `--step-size` (LearnConfig.step_size) before learning where one step would "
+              "overshoot every weight the learner can represent: above 1e12 for `mle`/`mple` (a unit "
+              "gradient moves a weight past the largest usable weight), above ln(1e12) = 27.6 for the "
+              "bilevel learners (their first step moves the weights' log-ratios by the step size, and "
+              "the simplex's floor of 1e-12 bounds log-ratios by 27.6); for `perceptron`, a step whose "
+              "move in log-ratios exceeds 27.6 at the gradient it meets, when it meets it.",
+         why="Such a step jumps onto a corner of the simplex (every weight but one at the floor) or to "
+             "weights around 1e299: a result that looks legal and means nothing.",
+         example="pslc learn model.psl --data d -o l.psl --method perceptron --step-size 1e300",
+         instead="pslc learn model.psl --data d -o l.psl --method perceptron --step-size 0.5"),
     Code("PSL720", "bad-category", E, "a `--category` that is not PRED:ARG or names no target",
          what="Reports a category spec that does not parse, names a predicate without targets or "
               "predictions, or an argument index outside the predicate's arity.",

@@ -21,7 +21,6 @@ Integrity (docs/reliability.md):
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import os
@@ -33,6 +32,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from pslc.outputs import exclusive_lock, replace_folder, write_atomic
 
 CACHE_VERSION = 4
 """Bumped when a stage's stored format or meaning changes (invalidates every key)."""
@@ -133,23 +134,6 @@ def folder_checksums(folder: Path) -> dict[str, str]:
             if p.is_file() and p.name != "done.json"}
 
 
-@contextlib.contextmanager
-def _locked(path: Path):
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX
-        yield
-        return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX)
-        yield
-    finally:
-        fcntl.flock(fd, fcntl.LOCK_UN)
-        os.close(fd)
-
-
 @dataclass
 class Cache:
     """The stage folders of one cache directory, and a record of hits and misses.
@@ -210,7 +194,7 @@ class Cache:
         t0 = time.perf_counter()
         folder = self.folder(stage, key)
         note = None
-        with _locked(self.root / f".lock-{stage}-{key}"):
+        with exclusive_lock(self.root / f".lock-{stage}-{key}"):
             if self.reuse:
                 why = self.check(stage, key)
                 if why is None:
@@ -234,24 +218,16 @@ class Cache:
         if tmp.exists():
             shutil.rmtree(tmp)
         tmp.mkdir(parents=True)
-        old = None
         try:
             result = compute(tmp)
-            (tmp / "done.json").write_text(json.dumps(
+            write_atomic(tmp / "done.json", json.dumps(
                 {"stage": stage, "key": key, "version": CACHE_VERSION,
                  "seconds": round(time.perf_counter() - t0, 3), "files": folder_checksums(tmp)}) + "\n",
-                encoding="utf-8")
-            if folder.exists():  # replaced in one step: moved aside, then the new one renamed in
-                old = self.root / f".{stage}-{key}.old{os.getpid()}"
-                shutil.rmtree(old, ignore_errors=True)
-                os.replace(folder, old)
-            os.replace(tmp, folder)
+                what="cache entry")
+            replace_folder(tmp, folder)  # in one step: the old entry moved aside, the new one renamed in
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
-        finally:
-            if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
         return result
 
     def hits(self) -> int:

@@ -6,7 +6,6 @@ own checks are in :mod:`pslc.experiment.cache`."""
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 
@@ -37,6 +36,6 @@ def mark_failed(marker: Path, error: BaseException) -> None:
     data["status"] = "interrupted" if interrupted else "failed"
     data["error"] = "interrupted (Ctrl-C)" if interrupted else f"{type(error).__name__}: {str(error)[:300]}"
     data["outputs"] = "the report and tables in this folder, if any, are from an earlier run"
-    tmp = marker.with_name(f".{marker.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
-    os.replace(tmp, marker)
+    from pslc.outputs import write_atomic
+
+    write_atomic(marker, json.dumps(data, indent=1) + "\n", what="experiment marker")

@@ -578,7 +578,7 @@ def _write_marker(out: Path, config: ExperimentConfig, status: str, timings: dic
         data["stages_computed"] = cache.misses()
     if summary is not None:
         data["claims"] = summary.get("claims")
-    tmp = out / f".{MARKER}.tmp"
-    tmp.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
-    os.replace(tmp, out / MARKER)
-    (out / "config.yaml").write_text(dump_yaml(config), encoding="utf-8")
+    from pslc.outputs import write_atomic
+
+    write_atomic(out / MARKER, json.dumps(data, indent=1) + "\n", what="experiment marker")
+    write_atomic(out / "config.yaml", dump_yaml(config), what="experiment config")

@@ -18,10 +18,12 @@ import time
 
 import numpy as np
 
+from pslc.errors import ConfigError
 from pslc.learn.config import LearnConfig
 from pslc.learn.mle import learn_result, record_step
 from pslc.learn.problem import LearningProblem
 from pslc.learn.result import Callback, Iteration, LearnResult
+from pslc.learn.sanity import saturating_step
 
 _FLOOR = 1e-12  # weights stay strictly positive (log regulariser)
 
@@ -68,6 +70,9 @@ def learn_perceptron(problem: LearningProblem, config: LearnConfig,
         if norm > cfg.max_gradient:
             grad = grad * (cfg.max_gradient / norm)
         eta = cfg.step_size / (step + 1) if cfg.scale_step else cfg.step_size
+        bad = saturating_step(problem.program.model, eta, grad, step)
+        if bad is not None:  # the step would land on a corner of the simplex: PSL723
+            raise ConfigError(bad)
         new = mirror_step(theta, grad, eta)
         movement = float(np.linalg.norm(new - theta))
         theta = new

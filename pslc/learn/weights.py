@@ -80,8 +80,29 @@ def learn(model, data=None, config: LearnConfig | None = None, *, callback: Call
 
 
 def run(problem: LearningProblem, config: LearnConfig, callback: Callback | None = None) -> LearnResult:
-    """Run the configured learner on a prepared problem."""
+    """Run the configured learner on a prepared problem.
+
+    Raises:
+        ConfigError: a step size the method cannot take meaningfully (PSL723, before any
+            step), or learned weights that are not a usable result (PSL719: NaN, infinite,
+            above 1e12, all at the floor)."""
+    from pslc.errors import ConfigError
+    from pslc.learn.sanity import diverged_weights, step_size_refusal
+
     cfg = config.resolved()
+    model = problem.program.model
+    bad = step_size_refusal(model, cfg)
+    if bad is not None:
+        raise ConfigError(bad)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a NaN is diagnosed below
+        result = _dispatch(problem, cfg, callback)
+    bad = diverged_weights(model, result.weights, cfg.step_size)
+    if bad is not None:
+        raise ConfigError(bad)
+    return result
+
+
+def _dispatch(problem: LearningProblem, cfg: LearnConfig, callback: Callback | None) -> LearnResult:
     m = cfg.method
     if m == "mle":
         from pslc.learn.mle import learn_mle

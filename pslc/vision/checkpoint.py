@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -112,21 +111,12 @@ def save_checkpoint(
             "torch_version": str(torch.__version__),
         },
     }
+    from pslc.outputs import atomic_file
+
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            torch.save(payload, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        from pslc.outputs import current_umask
-
-        os.chmod(tmp, 0o666 & ~current_umask())  # mkstemp's 0600 would hide it from the group
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_file(target, what="network checkpoint") as fh:  # fsync, umask or kept mode, one step
+        torch.save(payload, fh)
     return target
 
 
