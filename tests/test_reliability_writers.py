@@ -117,6 +117,7 @@ KNOWN_RAW_WRITES = {
     "pslc/scenes/frame.py": "a scene folder being generated",
     "pslc/scenes/generator/store.py": "a scene folder being generated",
     "pslc/data/synthetic.py": "generated data (a new folder)",
+    "pslc/syntax/grammar.py": "arch (the lark table cache: own mkstemp + os.replace)",
 }
 RAW = re.compile(r"\.write_text\(|\.write_bytes\(|open\([^)]*['\"][wa]b?['\"]|np\.save\(|savefig\(|torch\.save\(")
 
