@@ -65,6 +65,26 @@ def test_a_failed_export_leaves_the_old_file(data, tmp_path, monkeypatch, capsys
     assert out.read_bytes() == b"the earlier program" and _leftovers(tmp_path) == []
 
 
+@pytest.mark.parametrize("make", ["folder", "fifo", "devnull"])
+def test_compile_refuses_a_non_regular_output_before_any_work(data, tmp_path, capsys, monkeypatch, make):
+    out = tmp_path / "p.npz"
+    if make == "folder":
+        out.mkdir()
+    elif make == "fifo":
+        os.mkfifo(out)
+    else:
+        out.symlink_to("/dev/null")
+    import pslc.pipeline
+
+    def no_work(*a, **k):
+        raise AssertionError("loaded the inputs before refusing the output")
+
+    monkeypatch.setattr(pslc.pipeline, "load_inputs", no_work)
+    assert main(["compile", PAPER, "--data", str(data), "-o", str(out), "-q", "--force"]) == 1
+    err = capsys.readouterr().err
+    assert "PSL460" in err and "internal error" not in err
+
+
 def test_the_experiment_marker_is_written_atomically(tmp_path, monkeypatch):
     from pslc import outputs
     from pslc.experiment.integrity import mark_failed

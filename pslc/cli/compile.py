@@ -10,7 +10,7 @@ from pslc.cli._inputs import stage
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic
 from pslc.errors import ConfigError
-from pslc.outputs import check_creatable, make_parents
+from pslc.outputs import check_creatable, make_parents, resolve_target
 
 
 @click.command("compile")
@@ -39,6 +39,7 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
             raise ConfigError(Diagnostic("PSL402", f"`{t}` exists", path=str(t),
                                          help="choose another name, or pass --force to overwrite it"))
         check_creatable(t)  # before any work: a folder that is a file, or read-only, is PSL460
+        resolve_target(t, "compiled program")  # ... and so is a folder, FIFO or device at the path
     from pslc.pipeline import load_inputs
 
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
