@@ -116,6 +116,9 @@ def test_each_learner_refuses_just_past_its_limit_and_learns_below_it(data, tmp_
     with pytest.raises(ConfigError) as e:
         learn(model, db, method=method, step_size=too_large, steps=3)
     assert e.value.diagnostics[0].code == "PSL723"
+    with pytest.raises(ConfigError) as e:  # through the API, an infinite step too
+        learn(model, db, method=method, step_size=float("inf"), steps=3)
+    assert e.value.diagnostics[0].code == "PSL723" and "finite" in e.value.diagnostics[0].message
     res = learn(model, db, method=method, step_size=fine, steps=3)
     assert diverged_weights(model, res.weights, fine) is None
     soft = ~np.isnan(res.weights)

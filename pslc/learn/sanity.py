@@ -48,7 +48,9 @@ def step_size_refusal(model, cfg) -> Diagnostic | None:
     """PSL723 before learning when ``cfg.step_size`` (resolved) is one no step of the
     method can take meaningfully (see the code's entry), else ``None``."""
     eta, m = float(cfg.step_size), cfg.method
-    if m in ("mle", "mple") and eta > MAX_WEIGHT:
+    if not math.isfinite(eta):
+        why = "it is not a finite number"
+    elif m in ("mle", "mple") and eta > MAX_WEIGHT:
         why = f"a unit gradient would move a weight by {eta:.3g}, past the largest usable weight ({MAX_WEIGHT:.0e})"
     elif m.startswith("bilevel") and eta > LOG_RANGE:
         why = (f"the first step moves the weights' log-ratios by {eta:.3g}, more than the {LOG_RANGE:.1f} "
