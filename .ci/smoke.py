@@ -66,6 +66,9 @@ def main() -> None:
     out = run("lint", "broken.psl", expect=1)
     assert "broken.psl:1:" in out, out
     run("rule", "PSL201")
+    assert "guide" in run("docs")
+    assert "PSL" in run("docs", "language")
+    run("docs", "no-such-page", expect=1)
 
     run("example", "-o", "data", "--images", "20", "--objects", "6")
     run("infer", "rules/paper.psl", "--data", "data", "-o", "out")

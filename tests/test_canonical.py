@@ -88,3 +88,26 @@ def test_canonical_point_is_the_optimum_nearest_one_half(folders):
     y = np.array([other[k] for k in keys])
     assert np.linalg.norm(x - 0.5) <= np.linalg.norm(y - 0.5) + 1e-9
     assert obj <= obj2 * (1 + 1e-9)
+
+
+def _infer(folder: Path, out: Path, *options: str) -> dict[str, bytes]:
+    from click.testing import CliRunner
+
+    from pslc.cli import main
+
+    res = CliRunner().invoke(main, ["infer", str(PAPER), "--data", str(folder), "-o", str(out), "-q", *options])
+    assert res.exit_code == 0, res.output
+    files = {p.name: p.read_bytes() for p in sorted(out.glob("*.tsv"))}
+    assert files
+    return files
+
+
+def test_written_files_are_byte_identical_under_row_orders_and_blocks(folders, tmp_path):
+    """The canonical order makes the solver's input, hence the written TSV files, the
+    same bytes for 10 row orders x both block layouts (``--canonical off`` may differ)."""
+    ref = _infer(folders[0], tmp_path / "ref", "--blocks", "whole")
+    for i, folder in enumerate(folders):
+        for blocks in ("whole", "split"):
+            assert _infer(folder, tmp_path / f"o{i}{blocks}", "--blocks", blocks) == ref, (i, blocks)
+    off = [_infer(folders[0], tmp_path / f"off{b}", "--blocks", b, "--canonical", "off") for b in ("whole", "split")]
+    assert off[0].keys() == ref.keys()

@@ -39,7 +39,8 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
             raise ConfigError(Diagnostic("PSL402", f"`{t}` exists", path=str(t),
                                          help="choose another name, or pass --force to overwrite it"))
         check_creatable(t)  # before any work: a folder that is a file, or read-only, is PSL460
-        resolve_target(t, "compiled program")  # ... and so is a folder, FIFO or device at the path
+        if t.exists() or t.is_symlink():  # a missing folder is made below, and said so
+            resolve_target(t, "compiled program")  # a folder, FIFO or device at the path: PSL460
     from pslc.pipeline import load_inputs
 
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
