@@ -137,7 +137,7 @@ def merge_declarations(schema: Schema | None, data: Schema | None) -> Schema | N
     for key, decl in data.predicates.items():
         preds.setdefault(key, decl)
     origin = schema.origin if schema.origin == data.origin else f"{schema.origin} and {data.origin}"
-    return Schema(predicates=preds, origin=origin)
+    return Schema(predicates=preds, origin=origin, partition_by=schema.partition_by)
 
 
 def _inferred_note(name: str) -> Diagnostic:

@@ -36,9 +36,15 @@ def executor_from(kind: str, address: str | None, workers: int, tasks_per_worker
 
 
 def partitioning_for(model, variable: str | None):
-    """The model's partitioning, or a PSL462 error saying why there is none."""
-    from pslc.stream.partition import detect
+    """The model's partitioning (by ``--partition-by VAR``, else by the schema's
+    ``partition_by`` argument, else found), or a PSL462 error saying why there is none."""
+    from pslc.stream.partition import by_argument, detect
 
+    if variable is None and model.partition_by:
+        part, diag = by_argument(model, model.partition_by)
+        if diag is not None:
+            raise ConfigError(diag)
+        return part
     part, why = detect(model, variable)
     if part is None:
         asked = f" by {variable}" if variable else ""

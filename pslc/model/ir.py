@@ -172,6 +172,7 @@ class Model:
     program: ast.Program
     duplicates: tuple[Duplicate, ...] = ()
     schema_origin: str | None = None
+    partition_by: str | None = None  # the schema's `partition_by` argument name (docs/scale.md)
 
     @property
     def source(self) -> SourceFile:

@@ -401,7 +401,8 @@ class _Resolver:
                 rules.append(_reindex(b, base + built.index(b)))
         preds = tuple(sorted(self.table.preds.values(), key=lambda p: p.id))
         model = ir.Model(preds, tuple(rules), self.program, tuple(dups),
-                         self.table.schema.origin if self.table.schema else None)
+                         self.table.schema.origin if self.table.schema else None,
+                         self.table.schema.partition_by if self.table.schema else None)
         return model, self.diags
 
 

@@ -10,6 +10,10 @@ Schema file (``<rules>.schema.toml`` or ``schema.toml`` in the same folder)::
 
     [predicates.DISTANCE]
     args = ["object1", "object2", "image"]   # open = false: observed (closed)
+
+A top-level ``partition_by = "image"`` (before the tables) names the argument that
+partitions the rules, for ``pslc infer --stream`` (docs/scale.md); it must be an
+argument name of a declared predicate.
 """
 
 from __future__ import annotations
@@ -63,6 +67,7 @@ class Schema(BaseModel):
 
     predicates: dict[str, PredicateDecl] = Field(default_factory=dict)
     origin: str | None = None
+    partition_by: str | None = None  # the argument name that partitions the rules (docs/scale.md)
 
     def get(self, name: str) -> PredicateDecl | None:
         return self.predicates.get(name.upper())
@@ -72,7 +77,31 @@ def _error(path: Path | str, message: str, help: str | None = None, line: int | 
     return ConfigError(Diagnostic("PSL401", message, path=str(path), line=line, help=help))
 
 
-def _from_mapping(raw: dict, origin: str) -> Schema:
+def _key_line(text: str | None, key: str) -> int | None:
+    """The line of a top-level ``key = ...`` / ``"key": ...`` in the file's text."""
+    pat = re.compile(rf"""^\s*["']?{re.escape(key)}["']?\s*[=:]""")
+    for i, line in enumerate((text or "").splitlines(), 1):
+        if pat.match(line):
+            return i
+    return None
+
+
+def _partition_by(raw: dict, preds: dict[str, PredicateDecl], origin: str, text: str | None) -> str | None:
+    value = raw.get("partition_by")
+    if value is None:
+        return None
+    line = _key_line(text, "partition_by")
+    if not isinstance(value, str) or not value.strip():
+        raise _error(origin, "`partition_by` must be the name of a predicate argument", line=line,
+                     help='for example `partition_by = "image"`, before the `[predicates.…]` tables')
+    if not any(value in d.args for d in preds.values()):
+        names = sorted({a for d in preds.values() for a in d.args})
+        raise _error(origin, f"`partition_by = \"{value}\"`: no declared predicate has an argument of that name",
+                     line=line, help=f"the declared argument names are {', '.join(names) or 'none'}")
+    return value
+
+
+def _from_mapping(raw: dict, origin: str, text: str | None = None) -> Schema:
     preds = {}
     for key, body in (raw.get("predicates") or {}).items():
         body = dict(body or {})
@@ -85,7 +114,7 @@ def _from_mapping(raw: dict, origin: str) -> Schema:
             raise _error(origin, f"predicate `{key}`: {first['msg']}" + (f" (at `{loc}`)" if loc else ""),
                          help="a declaration is `[predicates.NAME]` with `args = [...]`, `open = true|false`")
         preds[decl.name.upper()] = decl
-    return Schema(predicates=preds, origin=origin)
+    return Schema(predicates=preds, origin=origin, partition_by=_partition_by(raw, preds, origin, text))
 
 
 def load_schema_file(path: Path) -> Schema:
@@ -102,7 +131,7 @@ def load_schema_file(path: Path) -> Schema:
         except tomllib.TOMLDecodeError as e:
             m = re.search(r"line (\d+)", str(e))
             raise _error(path, f"invalid TOML: {e}", line=int(m.group(1)) if m else None)
-        return _from_mapping(raw, str(path))
+        return _from_mapping(raw, str(path), text)
     raw = _load_json_or_yaml(path, text)
     if suffix == ".data":
         return schema_from_data_file(raw, path)
@@ -110,7 +139,7 @@ def load_schema_file(path: Path) -> Schema:
         return schema_from_runtime_config(raw, path)
     if not isinstance(raw, dict):
         raise _error(path, "schema must be a mapping with a `predicates` table")
-    return _from_mapping(raw, str(path))
+    return _from_mapping(raw, str(path), text)
 
 
 def _load_json_or_yaml(path: Path, text: str):

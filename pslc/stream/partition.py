@@ -10,7 +10,8 @@ partitioned by the image ``I``).
 
 Detection is a small search over positions (predicates in id order, positions in
 order; the first assignment that fits wins), or, with ``variable``, the positions
-where the rules put the variable of that name.
+where the rules put the variable of that name, or (:func:`by_argument`) the
+argument the schema names with ``partition_by``.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from itertools import product
 
+from pslc.diagnostics import Diagnostic
 from pslc.model import ir
 
 MAX_TRIES = 100_000  # position assignments tried before giving up
@@ -95,6 +97,45 @@ def _by_name(model: ir.Model, rules, used, variable: str) -> tuple[Partitioning 
             if pos.setdefault(a.predicate, at[0]) != at[0] or len(at) > 1:
                 return None, f"{variable} is not at one argument position of {name} in every rule"
     return _result(model, rules, pos), ""
+
+
+def by_argument(model: ir.Model, arg: str) -> tuple[Partitioning | None, Diagnostic | None]:
+    """The partitioning by the argument named ``arg`` (the schema's ``partition_by``): every
+    atom of every rule must have that argument, a plain variable there, one per rule; else
+    a PSL462 diagnostic at the first atom (or rule) that breaks it."""
+    pos: dict[int, int] = {}
+    first: str | None = None
+
+    def bad(node, message: str, label: str) -> tuple[None, Diagnostic]:
+        return None, Diagnostic("PSL462", f"the rules are not partitioned by `{arg}` (the schema's partition_by): "
+                                          f"{message}", source=model.source, span=node.span, label=label,
+                                help="fix the rule or the declaration, or drop `partition_by` from the schema")
+
+    if not model.rules:
+        return None, Diagnostic("PSL462", "the model has no rules to partition", path=model.source.name)
+    for rule in model.rules:
+        atoms = rule_atoms(rule)
+        if not atoms:
+            return bad(rule, "this rule has no predicate atoms", "no atoms")
+        var: int | None = None
+        for a in atoms:
+            p = model.predicates[a.predicate]
+            if arg not in p.arg_names:
+                return bad(a, f"{p.name} has no argument `{arg}` (its arguments: {', '.join(p.arg_names)})",
+                           f"no `{arg}` here")
+            i = p.arg_names.index(arg)
+            x = a.args[i]
+            if x.kind != ir.ArgKind.VAR:
+                what = "a constant" if x.kind == ir.ArgKind.CONST else "a summed variable"
+                return bad(a, f"`{arg}` of {p.name} is {what} here, not a variable", f"{what} at `{arg}`")
+            if var is not None and x.var != var:
+                return bad(a, f"this rule has two different variables at `{arg}` "
+                              f"({rule.variables[var]} and {rule.variables[x.var]}): a ground rule would link "
+                              "two partitions", f"{rule.variables[x.var]}, not {rule.variables[var]}")
+            var = x.var
+            pos[a.predicate] = i
+        first = first or rule.variables[var]
+    return Partitioning({model.predicates[p].name: i for p, i in pos.items()}, first), None
 
 
 def _result(model: ir.Model, rules, pos: dict[int, int]) -> Partitioning:
