@@ -83,3 +83,6 @@ runtime:
   device: auto
   num_threads: 1
   cache_dir: null
+  executor: local
+  workers: 1
+  address: null

@@ -253,6 +253,13 @@ class RuntimeConfig(_Strict):
         1, ge=1, description="torch threads (1 is fastest on a busy 2-core machine).")
     cache_dir: str | None = Field(
         None, description="Cache of intermediate results (default: OUTDIR/cache).")
+    executor: Literal["local", "ray"] = Field(
+        "local", description="Where the per-condition stages (corrupt, predict, features, infer) run: "
+                             "local processes or a Ray cluster (docs/scale.md); results are the same.")
+    workers: int = Field(1, ge=1, le=256, description="Local worker processes (executor local; 1: in this "
+                                                      "process, as before).")
+    address: str | None = Field(None, description="The Ray cluster (executor ray; None: RAY_ADDRESS or a "
+                                                  "new local one).")
 
     @field_validator("device")
     @classmethod

@@ -176,10 +176,11 @@ def clip_unit(v: float) -> float:
     return round(min(1.0, max(0.0, float(v))), 4)
 
 
-def solve(model: ir.Model, db, weights: np.ndarray) -> dict[tuple[str, str, str], float]:
-    """MAP values of every ISTYPE target: ``(object, class, image) -> value``."""
+def solve(model: ir.Model, db, weights: np.ndarray, solver=None) -> dict[tuple[str, str, str], float]:
+    """MAP values of every ISTYPE target: ``(object, class, image) -> value`` (``solver``: a
+    SolverConfig, default settings when ``None``)."""
     from pslc.pipeline import compile as compile_model
 
-    compiled = compile_model(model, db, weights=weights)
+    compiled = compile_model(model, db, weights=weights, solver=solver)
     sol = compiled.solve()
     return {args: v for name, args, v in sol.iter_atoms() if name == "ISTYPE"}

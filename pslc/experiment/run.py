@@ -20,7 +20,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -48,8 +47,8 @@ CODE = {
                    "pslc.experiment.psl"),
     "weights": ("pslc.learn", *_SOLVE),
     "predict": ("pslc.vision", "pslc.scenes", "pslc.experiment.measure",
-                "pslc.experiment.network"),
-    "infer": _SOLVE,
+                "pslc.experiment.network", "pslc.experiment.distributed"),
+    "infer": (*_SOLVE, "pslc.experiment.distributed"),
 }
 
 
@@ -106,6 +105,7 @@ class Context:
     train: Split | None = None
     test: Split | None = None
     _oracle_test: list | None = None
+    prefetched: dict = field(default_factory=dict)  # stage results the executor computed (distributed.py)
 
     def oracle_test(self):
         """Oracle objects of the test frames (computed once, shared by every condition)."""
@@ -357,47 +357,21 @@ def _corrupted(ctx: Context, cond: str, frames) -> list[np.ndarray]:
 OBJECT_FIELDS = ("image", "object", "true_class", "pixels")
 
 
+def predict_key(ctx: Context, cond: str, net_key: str) -> str:
+    cfg = ctx.config
+    return content_hash("predict", code_hash(*CODE["predict"]), net_key, ctx.test.identity(),
+                        cfg.scenes, cond, cfg.conditions.seed, cfg.conditions.frost_dir)
+
+
 def stage_predict(ctx: Context, cond: str, predict, net_key: str):
     """Per-object network scores and observations on the network's prediction."""
-    from pslc.experiment.measure import (
-        confusion,
-        features,
-        object_scores,
-        segmentation_from_probs,
-    )
+    from pslc.experiment.distributed import predict_condition
     from pslc.experiment.psl import Rows
 
-    cfg = ctx.config
-    key = content_hash("predict", code_hash(*CODE["predict"]), net_key, ctx.test.identity(),
-                       cfg.scenes, cond,
-                       cfg.conditions.seed, cfg.conditions.frost_dir)
+    key = predict_key(ctx, cond, net_key)
 
     def compute(folder: Path):
-        ofs = ctx.oracle_test()
-        frames = [o.frame for o in ofs]
-        rows = Rows.empty()
-        records = []
-        conf = np.zeros((len(NAMES), len(NAMES)), np.int64)
-        bs = max(1, cfg.network.batch_size)
-        for start in ctx.progress(range(0, len(ofs), bs), f"{cond}: predict",
-                                  total=(len(ofs) + bs - 1) // bs):
-            chunk = ofs[start:start + bs]
-            fr = frames[start:start + bs]
-            rgbs = _corrupted(ctx, cond, fr)
-            probs = predict(cond, fr, rgbs)
-            for of, rgb, p in zip(chunk, rgbs, probs):
-                seg = segmentation_from_probs(p)
-                conf += confusion(of.frame.labels13, seg.labels)
-                feats = features(of, rgb, seg, cfg.scenes)
-                for obj in of.objects:
-                    s = object_scores(obj, seg.labels, seg.probs)
-                    rec = {"image": of.frame.id, "object": obj.id, "true_class": obj.cls,
-                           "pixels": int(obj.area)}
-                    for c in PSL_CLASSES:
-                        rec[f"network_{c}"] = round(s["fraction"][c], 6)
-                        rec[f"prob_{c}"] = round(s["mean"][c], 6)
-                    records.append(rec)
-                rows.add_frame(of.frame.id, of.objects, feats)
+        rows, records, conf = predict_condition(ctx, cond, predict, _corrupted)
         rows.write(folder / "data")
         np.save(folder / "confusion.npy", conf)
         (folder / "objects.json").write_text(json.dumps(records) + "\n")
@@ -423,26 +397,25 @@ def prior_rows(records: list[dict], method: str) -> list[tuple[str, str, str, fl
             for c in PSL_CLASSES]
 
 
+def infer_key(ctx: Context, pred_key: str, weights_key: str) -> str:
+    cfg = ctx.config
+    return content_hash("infer", code_hash(*CODE["infer"]), pred_key, weights_key,
+                        _rules_hash(cfg.rules.rules), _rules_hash(cfg.rules.prior_rules),
+                        cfg.rules.prior_weight, cfg.rules.prior_method)
+
+
 def stage_infer(ctx: Context, cond: str, rows, records, pred_key: str, models,
                 weights_key: str):
     """MAP values of ISTYPE: rules alone and rules + prior."""
-    from pslc.experiment.psl import solve
+    from pslc.experiment.distributed import map_values
 
     cfg = ctx.config
-    (m_rules, w_rules), (m_prior, w_prior) = models
-    key = content_hash("infer", code_hash(*CODE["infer"]), pred_key, weights_key,
-                       _rules_hash(cfg.rules.rules),
-                       _rules_hash(cfg.rules.prior_rules), cfg.rules.prior_weight,
-                       cfg.rules.prior_method)
+    key = infer_key(ctx, pred_key, weights_key)
 
     def compute(folder: Path):
         out = {}
         rows.prior = prior_rows(records, cfg.rules.prior_method)
-        if rows.targets:
-            r = solve(m_rules, rows.database(), w_rules)
-            p = solve(m_prior, rows.database(prior=True), w_prior)
-        else:
-            r, p = {}, {}
+        r, p = map_values(ctx, cond, rows, models)
         for (o, c, i), v in r.items():
             out.setdefault(f"{i}\t{o}", {})[f"rules_{c}"] = round(v, 6)
         for (o, c, i), v in p.items():
@@ -524,22 +497,21 @@ def _run(config: ExperimentConfig, out: str | Path, resume: bool, force: bool, q
     records: list[dict] = []
     confusions: dict[str, np.ndarray] = {}
     conds = config.conditions.names()
-    t_pred = t_inf = 0.0
-    for cond in ctx.progress(conds, "conditions"):
-        t = time.perf_counter()
-        crows, recs, conf, pred_key = stage_predict(ctx, cond, predict, net_key)
-        t_pred += time.perf_counter() - t
-        t = time.perf_counter()
-        mapv = stage_infer(ctx, cond, crows, recs, pred_key, models, weights_key)
-        t_inf += time.perf_counter() - t
+    from pslc.experiment.distributed import run_conditions  # in this process, or on the executor
+
+    stages = {"predict": lambda c, cond: stage_predict(c, cond, predict, net_key),
+              "infer": lambda c, cond, rows, recs, pk: stage_infer(c, cond, rows, recs, pk, models, weights_key),
+              "predict_key": lambda c, cond: predict_key(c, cond, net_key),
+              "infer_key": lambda c, pk: infer_key(c, pk, weights_key),
+              "corrupted": _corrupted, "prior_rows": prior_rows, "models": models}
+    for cond, (crows, recs, conf, pred_key, mapv) in zip(conds, run_conditions(ctx, conds, predict, stages)):
         corr, sev = parse_condition(cond)
         for rec in recs:
             r = dict(rec)
             r.update(mapv.get(f"{rec['image']}\t{rec['object']}", {}))
             records.append({"condition": cond, "corruption": corr, "severity": sev, **r})
         confusions[cond] = conf
-    ctx.timings["predict"] = t_pred
-    ctx.timings["infer"] = t_inf
+    t_pred, t_inf = ctx.timings["predict"], ctx.timings["infer"]
     log(f"conditions: {len(conds)} (predict {t_pred:.1f} s, inference {t_inf:.1f} s)")
 
     t = time.perf_counter()

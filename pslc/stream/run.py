@@ -56,7 +56,10 @@ from pslc.stream.spill import (
 
 STATE = ".pslc-stream"
 VERSION = 1
-BATCH_BYTES = 1 << 20  # input bytes per batch (about); see docs/scale.md
+BATCH_BYTES = 2 << 20  # input bytes per batch (about); see docs/scale.md
+# a batch's independent blocks are merged into solves of about this many variables: fewer,
+# larger interior-point solves cost less per ground rule up to here (docs/scale.md)
+STREAM_BLOCK_SIZE = 24_000
 FINE = 4  # buckets per batch: batches are packed from consecutive buckets, so none is much above the size
 
 
@@ -207,7 +210,8 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
     say = progress or (lambda s: None)
     t_start = time.perf_counter()
     ground_config = ground_config or GroundConfig()
-    solver = (solver or SolverConfig()).model_copy(update={"threads": 1})
+    solver = solver or SolverConfig()
+    solver = solver.model_copy(update={"threads": 1, "block_size": max(solver.block_size, STREAM_BLOCK_SIZE)})
     try:
         spec = load_spec(str(data))
     except SpecError as e:
