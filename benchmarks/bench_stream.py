@@ -132,7 +132,7 @@ def main() -> None:
     ap.add_argument("--sizes", nargs="+", default=["500x30", "2000x30", "5000x30"])
     ap.add_argument("--memory-max-images", type=int, default=2000, help="in-memory runs up to this size")
     ap.add_argument("--no-memory-path", action="store_true")
-    ap.add_argument("--batch-mb", type=float, default=2.0)
+    ap.add_argument("--batch-mb", type=float, default=1.0)
     ap.add_argument("--plot", default=None, help="write the memory curve to this PNG")
     ap.add_argument("--json", default=None, help="also write the rows as JSON here")
     ap.add_argument("--from", dest="sources", nargs="+", default=None, metavar="JSON",

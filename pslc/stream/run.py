@@ -56,7 +56,7 @@ from pslc.stream.spill import (
 
 STATE = ".pslc-stream"
 VERSION = 1
-BATCH_BYTES = 2 << 20  # input bytes per batch (about); see docs/scale.md
+BATCH_BYTES = 1 << 20  # input bytes per batch (about); see docs/scale.md
 # a batch's independent blocks are merged into solves of about this many variables: fewer,
 # larger interior-point solves cost less per ground rule up to here (docs/scale.md)
 STREAM_BLOCK_SIZE = 24_000
