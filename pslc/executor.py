@@ -45,6 +45,14 @@ class Executor:
         return self.kind == "ray" or self.workers > 1
 
 
+def capacity(executor: Executor) -> int:
+    """How many tasks can run at once: the local workers, or the Ray cluster's CPUs."""
+    if executor.kind != "ray":
+        return max(1, executor.workers)
+    ray = ray_connect(executor.address)
+    return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
 def run_map(fn: Callable[[Any, Any], Any], items: Iterable, shared: Any = None,
             executor: Executor | None = None) -> Iterator:
     """``fn(shared, item)`` for every item, in item order (lazily: results are yielded as

@@ -184,7 +184,7 @@ def _cached(ctx, stage: str, key: str) -> bool:
 
 
 def _prefetch_predict(ctx, conds, predict, stages, ex) -> None:
-    from pslc.executor import run_map
+    from pslc.executor import capacity, run_map
 
     todo = [c for c in conds if not _cached(ctx, f"predict-{c}", stages["predict_key"](ctx, c))]
     if not todo:
@@ -192,7 +192,8 @@ def _prefetch_predict(ctx, conds, predict, stages, ex) -> None:
     ofs = ctx.oracle_test()
     bs = max(1, ctx.config.network.batch_size)
     batches = math.ceil(len(ofs) / bs)
-    tasks_per_cond = max(1, min(batches, math.ceil(4 * max(ex.workers, 2) / len(todo))))
+    # about four tasks per worker (the chunking never changes a result: whole network batches)
+    tasks_per_cond = max(1, min(batches, math.ceil(4 * capacity(ex) / len(todo))))
     per = math.ceil(batches / tasks_per_cond) * bs  # whole network batches, as the serial run's
     items = [(c, a, min(a + per, len(ofs))) for c in todo for a in range(0, len(ofs), per)]
     job = _PredictJob(ctx.config, ofs, predict, stages["corrupted"])
