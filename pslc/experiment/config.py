@@ -332,7 +332,7 @@ def _error(message: str, path: str | None, notes: tuple[str, ...] = (), help: st
     from pslc.errors import ConfigError
 
     return ConfigError(Diagnostic(CONFIG_CODE, message, path=path, notes=notes,
-                                  help=help or "see docs/experiment.md for every key"))
+                                  help=help or "`pslc docs experiment` lists every key"))
 
 
 def _loc(err: dict) -> str:
@@ -410,7 +410,7 @@ def load_config(path: str | Path | None = None, quick: bool = False) -> Experime
         raise _error(f"cannot read configuration: {e.strerror or e}", str(p)) from None
     import yaml
 
-    from pslc.data.structured import StructuredError, load_yaml
+    from pslc.textio import StructuredError, load_yaml
 
     try:
         data = load_yaml(text)  # strict: duplicate keys, deep nesting are errors too
