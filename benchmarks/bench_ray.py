@@ -105,6 +105,11 @@ def main() -> None:
     ap.add_argument("--size", default="500x20")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
+    # Ray starts its workers at niceness 15: on a shared machine they would get a fraction of
+    # the CPU the local executor's workers get, which is not what the comparison measures
+    # (the tests keep Ray's default; with 0 the loopback cluster's scheduler packed the
+    # test's six short tasks on one node)
+    os.environ.setdefault("RAY_worker_niceness", "0")
     from helpers_ray import LocalCluster
 
     import pslc.stream.run as sr

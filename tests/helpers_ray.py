@@ -32,10 +32,7 @@ class LocalCluster:
         self.temp = tempfile.mkdtemp(prefix="ray-", dir="/tmp")  # short: Ray's socket paths are limited
         # a loopback test cluster: no token (Ray 2.61 made token authentication the default
         # of `ray start`; the extra is pinned below it, this keeps the tests working past it)
-        # Ray starts its workers at niceness 15 by default: on a shared machine they then get a
-        # small fraction of the CPU the local executor's workers get, which is not what a
-        # comparison of the two should measure (nor what lets a test finish)
-        self.env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", RAY_AUTH_MODE="disabled", RAY_worker_niceness="0")
+        self.env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0", RAY_AUTH_MODE="disabled")
         self.ray_cmd = str(Path(sys.executable).with_name("ray"))
 
     def _start(self, args: list[str]) -> None:
