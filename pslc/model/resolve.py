@@ -439,7 +439,8 @@ class _Resolver:
             cache.entries, cache.hits = new, hits
         preds = tuple(sorted(self.table.preds.values(), key=lambda p: p.id))
         model = ir.Model(preds, tuple(rules), self.program, tuple(dups),
-                         self.table.schema.origin if self.table.schema else None)
+                         self.table.schema.origin if self.table.schema else None,
+                         self.table.schema.partition_by if self.table.schema else None)
         return model, self.diags
 
 
