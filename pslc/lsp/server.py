@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import functools
+import gc
 import logging
 import re
 import threading
@@ -56,6 +57,7 @@ class PslServer(LanguageServer):
         # published diagnostics: target URI -> source URI -> diagnostics
         self._contrib: dict[str, dict[str, list[lsp.Diagnostic]]] = {}
         self.analysis_seconds: dict[str, float] = {}  # the last analysis of each document
+        self._collect: asyncio.TimerHandle | None = None  # the idle collection (see main)
 
     # -- documents -----------------------------------------------------------
     def sync(self, uri: str, language_id: str = "") -> Document | None:
@@ -119,6 +121,23 @@ class PslServer(LanguageServer):
         if uri in self._dirty or (current is not None and current.text != doc.text):
             self._dirty.discard(uri)
             self.schedule(uri, 0)
+        self._collect_when_idle()
+
+    def _collect_when_idle(self) -> None:
+        """With the cyclic collector off (``pslc lsp`` turns it off), collect once the
+        client has been quiet for a second, so that a full collection never falls between a
+        change and its diagnostics (it cost up to 0.7 s on a 10,000-rule file)."""
+        if gc.isenabled():
+            return
+        if self._collect is not None:
+            self._collect.cancel()
+        self._collect = asyncio.get_event_loop().call_later(1.0, self._idle_collect)
+
+    def _idle_collect(self) -> None:
+        self._collect = None
+        if self._busy or self._timers:  # more work queued: the next publish asks again
+            return
+        gc.collect()
 
     def analyse_now(self, uri: str) -> None:
         """Analyse and publish on this thread (tests, and clients that want no worker)."""
@@ -268,4 +287,7 @@ def build_server() -> PslServer:
 def main() -> None:
     """``pslc lsp``: serve on standard input and output until the client says exit."""
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
+    # The server's own process: cyclic collections run when the client is idle
+    # (PslServer._collect_when_idle), not whenever the allocation count says so.
+    gc.disable()
     build_server().start_io()
