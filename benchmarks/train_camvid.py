@@ -18,23 +18,18 @@ The data stays outside the repository (CamVid is research-only: commit nothing o
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import sys
 import time
 
 
 def load_split(root: str, split: str, size: tuple[int, int]):
-    import numpy as np
+    """The frames of a CamVid split as the experiment's resumable stage reads them."""
+    from pslc.experiment.config import SplitConfig
+    from pslc.experiment.resumable_net import training_arrays
 
-    from pslc.scenes.adapters.camvid import CamVidSource
-    from pslc.vision.train import resize_images, resize_labels
-
-    src = CamVidSource(root, split=split)
-    frames = [src.load(i) for i in src.ids()]
-    x = resize_images(np.stack([f.rgb for f in frames]), size)
-    y = resize_labels(np.stack([f.labels13 for f in frames]), size)
-    return src.ids(), x, y
+    return training_arrays(SplitConfig(source="camvid", path=root, options={"split": split}),
+                           size)
 
 
 def curve(folder: str) -> int:
@@ -84,7 +79,7 @@ def main(argv=None) -> int:
 
     import torch
 
-    from pslc.experiment.cache import tree_signature
+    from pslc.experiment.resumable_net import camvid_identity
     from pslc.scenes.classes import NAMES, camvid_lut
     from pslc.vision.resumable import ResumableConfig, train_resumable
 
@@ -97,9 +92,7 @@ def main(argv=None) -> int:
           f"in {time.perf_counter() - t:.0f} s", flush=True)
     lut = camvid_lut()
     classes = sorted({int(v) for v in lut[:11]})
-    sig = json.dumps([tree_signature(f"{args.root}/{d}") for d in
-                      ("train", "trainannot", "val", "valannot")])
-    ident = hashlib.sha256(sig.encode()).hexdigest()[:16]
+    ident = camvid_identity(args.root, ("train", "val"))  # = the experiment's (same run)
     per_epoch = -(-len(ids) // args.batch_size)
     cfg = ResumableConfig(steps=args.steps, batch_size=args.batch_size, lr=args.lr,
                           width=args.width, class_weight_c=args.class_weight_c,

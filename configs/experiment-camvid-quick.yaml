@@ -1,7 +1,8 @@
 # The CamVid experiment in small (what CI runs, about 2 minutes on 2 cores): the 12-frame
-# CamVid subset in shared/data/real/camvid (7 train, 4 test frames; the val frame is not
-# used), a quarter-width ERFNet trained inside the experiment on the 7 training frames
-# for 8 steps (it learns almost nothing: the quality gate is off),
+# CamVid subset in shared/data/real/camvid (7 train, 1 val, 4 test frames), a quarter-width
+# ERFNet trained inside the experiment as the full one is (resumable, validated on the
+# val frame every epoch = every step here) on the 7 training frames for 8 steps (it
+# learns almost nothing: the quality gate is off),
 # every corruption at every severity. The full experiment is experiment-camvid.yaml.
 #   pslc experiment configs/experiment-camvid-quick.yaml -o runs/camvid-quick
 # Relative paths are relative to this file.
@@ -19,10 +20,16 @@ data:
     count: null
     size: [176, 240]
     options: {split: test}
+  val:
+    source: camvid
+    path: ../../shared/data/real/camvid
+    count: null
+    size: [176, 240]
+    options: {split: val}
 network:
   source: train
   train:
-    epochs: 60
+    resumable: true
     batch_size: 7
     input_size: [176, 240]
     crops: false

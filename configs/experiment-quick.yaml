@@ -22,6 +22,7 @@ data:
     - 256
     - 512
     options: {}
+  val: null
 network:
   source: train
   checkpoint: null
@@ -40,6 +41,8 @@ network:
     poly_by: step
     class_weight_c: 1.02
     seed: 0
+    resumable: false
+    state_from: null
   quality:
     min_miou: 0.06
     min_object_iou: null

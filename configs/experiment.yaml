@@ -24,6 +24,7 @@ data:
     - 256
     - 512
     options: {}
+  val: null
 network:
   source: train
   checkpoint: null
@@ -42,6 +43,8 @@ network:
     poly_by: step
     class_weight_c: 1.02
     seed: 0
+    resumable: false
+    state_from: null
   quality:
     min_miou: 0.4
     min_object_iou: 0.1

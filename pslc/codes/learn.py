@@ -158,6 +158,18 @@ EXPERIMENT_CODES = (
               "building and nature from its output.",
          example="error[PSL751]: the network's classes ['road', 'car'] are not the 13 "
                  "group13 classes"),
+    Code("PSL752", "network-state-mismatch", E,
+         "a resumable training folder holds another run, or cannot be read",
+         what="`network.train.state_from` (or the cache's `network-run-<key>` folder) must "
+              "hold the state of the same run as the experiment's `network.train` and "
+              "`data` (settings, classes, input size, data files); the message lists what "
+              "differs.",
+         why="Continuing another run's state would give a network that neither run "
+             "describes.",
+         example="error[PSL752]: network.train.state_from holds another run (config.steps: "
+                 "480 != 4140)",
+         instead="network:\n  train:\n    max_steps: 480   # the steps the folder was "
+                 "trained with"),
 )
 
 CODES += EXPERIMENT_CODES

@@ -77,6 +77,9 @@ class DataConfig(_Strict):
         count=200, seed=0, size=(256, 512)))
     test: SplitConfig = Field(default_factory=lambda: SplitConfig(
         count=60, seed=1, size=(256, 512)))
+    val: SplitConfig | None = Field(
+        None, description="Validation split for the network's model selection (resumable "
+                          "training: validated every epoch, the best step kept; null: none).")
 
 
 class NetworkTrainConfig(_Strict):
@@ -121,6 +124,25 @@ class NetworkTrainConfig(_Strict):
         1.02, gt=1.0, description="c of the class weights 1/ln(c + p_k) (ERFNet: 1.10); "
                                   "smaller weighs the rare object classes more.")
     seed: int = 0
+    resumable: bool = Field(
+        False, description="Train with pslc.vision.resumable: whole frames resized to "
+                           "`input_size`, `max_steps` steps, the state saved every 10 steps "
+                           "in the cache (`network-run-<key>`) and continued when the "
+                           "experiment is run again; validated on `data.val` every epoch, "
+                           "the best step kept (docs/experiment.md, \"Resumable training\").")
+    state_from: str | None = Field(
+        None, description="Resumable: a training folder of benchmarks/train_camvid.py (or "
+                          "another cache's `network-run-<key>`) holding the same run; its "
+                          "identity is checked (PSL752), it is copied into the cache and "
+                          "continued there (not part of the run's identity).")
+
+    @model_validator(mode="after")
+    def _resumable(self) -> NetworkTrainConfig:
+        if self.resumable and (self.crops or self.max_steps is None):
+            raise ValueError("resumable training needs `crops: false` and `max_steps`")
+        if self.state_from and not self.resumable:
+            raise ValueError("`state_from` needs `resumable: true`")
+        return self
 
     def train_config(self, device: str, num_threads: int | None):
         from pslc.vision.train import TrainConfig
@@ -359,7 +381,7 @@ def _absolute(data: dict[str, Any], root: Path) -> dict[str, Any]:
         elif isinstance(v, str):
             d[key] = str(Path(v).expanduser())
 
-    for split in ("train", "test"):
+    for split in ("train", "test", "val"):
         s = (out.get("data") or {}).get(split)
         if isinstance(s, dict):
             fix(s, "path")
@@ -371,6 +393,8 @@ def _absolute(data: dict[str, Any], root: Path) -> dict[str, Any]:
     if isinstance(net, dict):
         fix(net, "checkpoint")
         fix(net, "predictions")
+        if isinstance(net.get("train"), dict):
+            fix(net["train"], "state_from")
     rules = out.get("rules")
     if isinstance(rules, dict):
         for k in ("rules", "prior_rules"):

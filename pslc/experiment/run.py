@@ -158,6 +158,10 @@ def stage_network(ctx: Context):
         model, meta = user_checkpoint(path, load_checkpoint)
         key = content_hash("checkpoint", file_hash(path))
         info = {"source": "checkpoint", "path": str(path), "meta": _meta_summary(meta)}
+    elif net.train.resumable:           # long trainings: pslc.experiment.resumable_net
+        from pslc.experiment.resumable_net import train_network
+
+        model, meta, key, info = train_network(ctx)
     else:
         tt = net.train
         tc = tt.train_config(_device(cfg), cfg.runtime.num_threads)

@@ -35,7 +35,7 @@ from pslc.vision.checkpoint import save_checkpoint
 from pslc.vision.erfnet import ERFNet
 from pslc.vision.train import VOID, class_frequencies, class_weights
 
-__all__ = ["ResumableConfig", "StateMismatch", "confusion_iou", "train_resumable"]
+__all__ = ["ResumableConfig", "StateMismatch", "confusion_iou", "identity_of", "train_resumable"]
 
 
 class StateMismatch(ValueError):
@@ -120,6 +120,26 @@ def _write_json(path: Path, data) -> None:
     os.replace(tmp, path)
 
 
+def _validate(model: ERFNet, val, names: list[str], classes: list[int], batch_size: int,
+              step: int, per_epoch: int, seconds: float) -> dict:
+    """The learning curve's record of one validation (``miou_raw``: unrounded)."""
+    iou = confusion_iou(_confusion(model, *val, len(names), batch_size), classes)
+    miou = float(np.nanmean(iou))
+    return {"step": step, "epoch": round(step / per_epoch, 3), "miou": round(miou, 5),
+            "iou": {names[k]: (None if np.isnan(v) else round(float(v), 5))
+                    for k, v in zip(classes, iou)},
+            "seconds": round(seconds, 1), "miou_raw": miou}
+
+
+def identity_of(config: ResumableConfig, class_names: Sequence[str], data_identity: str,
+                size: Sequence[int]) -> str:
+    """The identity a state folder is checked against: the settings, the classes, the
+    data's identity and the input (height, width)."""
+    return json.dumps({"config": config.model_dump(mode="json"),
+                       "classes": [str(c) for c in class_names],
+                       "data": data_identity, "size": [int(v) for v in size]}, sort_keys=True)
+
+
 def train_resumable(
     folder: str | Path,
     images: torch.Tensor,
@@ -131,6 +151,7 @@ def train_resumable(
     data_identity: str = "",
     stop_after: int | None = None,
     log: Callable[[str], None] = lambda s: None,
+    on_step: Callable[[int], None] | None = None,
 ) -> dict:
     """Train (or continue training) an ERFNet in ``folder``; returns the history.
 
@@ -145,6 +166,7 @@ def train_resumable(
         data_identity: A string naming the data (a hash); a folder with another is refused.
         stop_after: Stop (resumably) once this many steps of the run are done.
         log: Receives one line per validation and per checkpoint.
+        on_step: Called with the step number after each optimiser step (progress).
 
     Raises:
         StateMismatch: if the folder holds a run of other settings or other data.
@@ -153,9 +175,7 @@ def train_resumable(
     folder.mkdir(parents=True, exist_ok=True)
     names = [str(c) for c in class_names]
     n_cls = len(names)
-    identity = json.dumps({"config": config.model_dump(mode="json"), "classes": names,
-                           "data": data_identity, "size": list(images.shape[-2:])},
-                          sort_keys=True)
+    identity = identity_of(config, names, data_identity, images.shape[-2:])
     h, w = int(images.shape[-2]), int(images.shape[-1])
     torch.manual_seed(config.seed)
     model = ERFNet(n_cls, width=config.width)
@@ -187,7 +207,13 @@ def train_resumable(
     per_epoch = math.ceil(n / config.batch_size)
     classes = list(eval_classes) if eval_classes is not None else list(range(n_cls))
     meta = {"steps_planned": config.steps, "input_size": [h, w]}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
+    base = {k: float(history.get(k) or 0.0) for k in ("seconds", "cpu_seconds")}
+
+    def _times() -> None:  # wall and CPU seconds of every run of the folder together
+        history["seconds"] = round(base["seconds"] + time.perf_counter() - t0, 1)
+        history["cpu_seconds"] = round(base["cpu_seconds"] + time.process_time() - c0, 1)
+
     try:
         while step < config.steps and not stop["flag"]:
             if stop_after is not None and step >= stop_after:
@@ -209,24 +235,24 @@ def train_resumable(
             step += 1
             history["train"].append({"step": step, "epoch": step / per_epoch,
                                      "loss": round(float(loss.detach()), 5), "lr": lr})
+            if on_step is not None:
+                on_step(step)
             if val is not None and (step % config.eval_every == 0 or step == config.steps):
-                iou = confusion_iou(_confusion(model, *val, n_cls, config.batch_size), classes)
-                miou = float(np.nanmean(iou))
-                rec = {"step": step, "epoch": round(step / per_epoch, 3),
-                       "miou": round(miou, 5),
-                       "iou": {names[k]: (None if np.isnan(v) else round(float(v), 5))
-                               for k, v in zip(classes, iou)},
-                       "seconds": round(time.perf_counter() - t0, 1)}
+                rec = _validate(model, val, names, classes, config.batch_size, step,
+                                per_epoch, base["seconds"] + time.perf_counter() - t0)
                 history["val"].append(rec)
-                log(f"step {step}: val mIoU {miou:.3f}")
-                if history["best"] is None or miou > history["best"]["miou"]:
-                    history["best"] = {"step": step, "miou": round(miou, 5)}
+                log(f"step {step}: val mIoU {rec['miou']:.3f}")
+                if history["best"] is None or rec["miou_raw"] > history["best"]["miou"]:
+                    history["best"] = {"step": step, "miou": rec["miou"]}
                     save_checkpoint(folder / "best.pt", model, names, (h, w), config,
-                                    {**meta, "step": step, "val_miou": miou})
+                                    {**meta, "step": step, "val_miou": rec["miou_raw"]})
+                del rec["miou_raw"]
             if step % config.checkpoint_every == 0 or step == config.steps or stop["flag"]:
                 _save_state(folder, model, opt, step, identity)
+                _times()
                 _write_json(folder / "history.json", history)
         _save_state(folder, model, opt, step, identity)
+        _times()
         _write_json(folder / "history.json", history)
         save_checkpoint(folder / "last.pt", model, names, (h, w), config, {**meta, "step": step})
     finally:
