@@ -19,9 +19,7 @@ FUNCTION_LINES = 120
 # Known excesses, each to be removed when its function is split (a test below fails when an
 # entry is no longer needed, so the list only shrinks).
 KNOWN_LONG_MODULES: set[str] = set()
-KNOWN_LONG_FUNCTIONS = {
-    "pslc.experiment.report.write_report",  # being split on the camvid branch
-}
+KNOWN_LONG_FUNCTIONS: set[str] = set()
 
 
 def _modules() -> dict[str, Path]:

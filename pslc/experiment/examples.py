@@ -9,12 +9,12 @@ two corruptions. Figures go to ``figures/examples/`` (``example_<i>.png`` with a
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from pslc.experiment.figures import save_json, save_png
 from pslc.scenes.classes import PSL_CLASSES, palette
 
 CLASS_RGB = {"ped": (230, 30, 30), "tr_sign": (250, 220, 0), "tr_signal": (0, 200, 255)}
@@ -99,9 +99,8 @@ def draw(folder: Path, oracles, predict: Callable, corrupted: Callable, records:
                      "box wrong", fontsize=8, y=0.995)
         fig.tight_layout(rect=(0, 0, 1, 0.975), h_pad=0.4, w_pad=0.4)
         png = folder / f"example_{n}.png"
-        fig.savefig(png)
-        (folder / f"example_{n}.json").write_text(json.dumps(meta, indent=1) + "\n",
-                                                  encoding="utf-8")
+        save_png(fig, png)
+        save_json(folder / f"example_{n}.json", meta)
         out.append({"name": f"example_{n}", "png": f"{folder.name}/{png.name}",
                     "json": f"{folder.name}/example_{n}.json", "kind": "example",
                     "title": f"Example frame {of.frame.id}"})

@@ -81,6 +81,25 @@ def severity_data(records: list[dict], corruption: str, cls: str,
     return data
 
 
+def save_png(fig, path: Path) -> None:
+    """Write a figure as PNG in one step (pslc.outputs.write_atomic: a reader never sees
+    half a file, an interrupted run leaves the old one)."""
+    import io
+
+    from pslc.outputs import write_atomic
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    write_atomic(path, buf.getvalue(), what="figure")
+
+
+def save_json(path: Path, data) -> None:
+    """Write ``data`` as indented JSON in one step."""
+    from pslc.outputs import write_atomic
+
+    write_atomic(path, json.dumps(data, indent=1) + "\n", what="figure data")
+
+
 def _figure(w: float, h: float, dpi: int):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -116,7 +135,7 @@ def plot_histogram(data: dict, path: Path, dpi: int) -> None:
     fig.suptitle(f"{data['condition']}: {data['objects']} {CLASS_NAMES[data['class']]} "
                  f"object(s)", fontsize=11)
     fig.tight_layout()
-    fig.savefig(path)
+    save_png(fig, path)
 
 
 STYLES = {"network": ("-", "o", 5), "rules": ("--", "s", 4), "combined": (":", "^", 6)}
@@ -153,7 +172,7 @@ def plot_severity(data: dict, path: Path, dpi: int) -> None:
     _plot_severity_axes(ax, data)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
+    save_png(fig, path)
 
 
 def plot_grid(grid: list[dict], corruptions, classes, path: Path, dpi: int) -> None:
@@ -172,7 +191,7 @@ def plot_grid(grid: list[dict], corruptions, classes, path: Path, dpi: int) -> N
     fig.legend(handles, labels, loc="upper center", ncol=len(labels), fontsize=8,
                frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / (2.4 * len(corruptions) + 0.5)))
-    fig.savefig(path)
+    save_png(fig, path)
 
 
 def make_all(folder: Path, records: list[dict], config, intervals: dict | None = None
@@ -184,7 +203,7 @@ def make_all(folder: Path, records: list[dict], config, intervals: dict | None =
 
     def save(name: str, data: dict, title: str, draw) -> None:
         png, js = folder / f"{name}.png", folder / f"{name}.json"
-        js.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+        save_json(js, data)
         draw(data, png, dpi)
         out.append({"name": name, "png": png.name, "json": js.name, "title": title,
                     "kind": data["kind"]})

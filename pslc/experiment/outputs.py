@@ -160,11 +160,17 @@ def _fmt(v):
 
 
 def write_csv(path: Path, rows: list[dict], columns) -> None:
-    with open(path, "w", encoding="utf-8", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: _fmt(r.get(k)) for k in columns})
+    """Write a table in one step (pslc.outputs.write_atomic)."""
+    import io
+
+    from pslc.outputs import write_atomic
+
+    fh = io.StringIO(newline="")
+    w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: _fmt(r.get(k)) for k in columns})
+    write_atomic(path, fh.getvalue(), what="table")
 
 
 # ------------------------------------------------------------------ the claims ----
@@ -215,6 +221,7 @@ def write_all(out: Path, config, records: list[dict], confusions: dict, info: di
               timings: dict) -> dict:
     """Write every table, the figures and the report; returns the summary dict."""
     from pslc.experiment import figures, report
+    from pslc.outputs import write_atomic
 
     records = complete(records)
     conds = config.conditions.names()
@@ -233,7 +240,7 @@ def write_all(out: Path, config, records: list[dict], confusions: dict, info: di
             r[k] = float("nan") if r[k] is None else r[k]
     write_csv(out / "weights.csv", wrows, ("rule", "initial", "learned", "text"))
     if w.get("learned_text"):
-        (out / "learned.psl").write_text(w["learned_text"], encoding="utf-8")
+        write_atomic(out / "learned.psl", w["learned_text"], what="learned rules")
     checks = claims(summ, config)
     gate = quality_gate(seg, config.network.quality)
     fig_dir = out / "figures"
@@ -254,8 +261,8 @@ def write_all(out: Path, config, records: list[dict], confusions: dict, info: di
                "stages_computed": cache.misses(),
                "objects_per_class": {c: sum(1 for r in records if r["condition"] == "clean"
                                             and r["true_class"] == c) for c in PSL_CLASSES}}
-    (out / "summary.json").write_text(json.dumps(_jsonable(summary), indent=1) + "\n",
-                                      encoding="utf-8")
+    write_atomic(out / "summary.json", json.dumps(_jsonable(summary), indent=1) + "\n",
+                 what="summary")
     report.write_report(out / "report.html", config, summary, fig_dir)
     return summary
 

@@ -73,36 +73,48 @@ def gate_box(gate: dict | None) -> str:
 
 
 def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
-    from pslc.experiment.config import dump_yaml
+    """The HTML report, section by section, written in one step (pslc.outputs.write_atomic)."""
+    from pslc.outputs import write_atomic
 
+    def img(png: str, title: str) -> str:
+        return _img(fig_dir / png, title)
+
+    parts = [_head(config, summary), gate_box(summary.get("quality")),
+             _comparison(config, summary), _figures(config, summary, img),
+             _every_condition(summary), _network(summary), _weights(config, summary),
+             _run(config, summary)]
+    write_atomic(path, "\n".join(p for p in parts if p), what="report")
+
+
+def _head(config, summary: dict) -> str:
     info = summary["info"]
+    return (f"<!doctype html><html><head><meta charset='utf-8'>"
+            f"<title>pslc experiment: {html.escape(config.name)}</title>"
+            f"<style>{CSS}</style></head><body>"
+            f"<h1>Plants don't walk on the street: rules vs network under corruptions"
+            f"</h1><p class='small'>pslc experiment <b>{html.escape(config.name)}</b>; "
+            f"{info['train_frames']} training and {info['test_frames']} test frames "
+            f"({html.escape(config.data.train.source)} / "
+            f"{html.escape(config.data.test.source)}); "
+            f"{sum(summary['objects_per_class'].values())} test objects "
+            f"({', '.join(f'{c}: {n}' for c, n in summary['objects_per_class'].items())})"
+            f"; {summary['timings_s'].get('total', 0):.0f} s to compute.</p>")
+
+
+def _comparison(config, summary: dict) -> str:
+    """The paper's comparison at the key conditions, and the claims checked per class."""
     by = {(r["condition"], r["class"]): r for r in summary["summary"]}
-    parts = [(f"<!doctype html><html><head><meta charset='utf-8'>"
-              f"<title>pslc experiment: {html.escape(config.name)}</title>"
-              f"<style>{CSS}</style></head><body>")]
-    parts.append(f"<h1>Plants don't walk on the street: rules vs network under corruptions"
-                 f"</h1><p class='small'>pslc experiment <b>{html.escape(config.name)}</b>; "
-                 f"{info['train_frames']} training and {info['test_frames']} test frames "
-                 f"({html.escape(config.data.train.source)} / "
-                 f"{html.escape(config.data.test.source)}); "
-                 f"{sum(summary['objects_per_class'].values())} test objects "
-                 f"({', '.join(f'{c}: {n}' for c, n in summary['objects_per_class'].items())})"
-                 f"; {summary['timings_s'].get('total', 0):.0f} s to compute.</p>")
-
-    parts.append(gate_box(summary.get("quality")))
-
-    # --- the paper's comparison
-    parts.append("<h2>The paper's comparison</h2>"
-                 "<p>Mean score of the objects' true class. <b>Network</b>: the fraction of "
-                 "the object's pixels the network predicts as its class. <b>Rules</b>: the MAP "
-                 "value of ISTYPE(object, class) with the learned rules alone, on features "
-                 "measured from the network's prediction of the (corrupted) image. "
-                 "<b>Rules + prior</b>: the same with the rule PRIOR(O, C, I) &gt;&gt; "
-                 "ISTYPE(O, C, I) added, PRIOR being "
-                 + ("the fraction of the object's pixels the network predicts as the class"
-                    if config.rules.prior_method == "fraction" else
-                    "the network's mean probability of the class inside the object")
-                 + f" (weight {config.rules.prior_weight:g}).</p>")
+    parts = ["<h2>The paper's comparison</h2>"
+             "<p>Mean score of the objects' true class. <b>Network</b>: the fraction of "
+             "the object's pixels the network predicts as its class. <b>Rules</b>: the MAP "
+             "value of ISTYPE(object, class) with the learned rules alone, on features "
+             "measured from the network's prediction of the (corrupted) image. "
+             "<b>Rules + prior</b>: the same with the rule PRIOR(O, C, I) &gt;&gt; "
+             "ISTYPE(O, C, I) added, PRIOR being "
+             + ("the fraction of the object's pixels the network predicts as the class"
+                if config.rules.prior_method == "fraction" else
+                "the network's mean probability of the class inside the object")
+             + f" (weight {config.rules.prior_weight:g}).</p>"]
     rows = []
     for cls in (*PSL_CLASSES, "all"):
         row = [html.escape(cls)]
@@ -114,12 +126,10 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
                                               for c in KEY_CONDITIONS) + "</tr>"
     header = ["class"] + [m for _ in KEY_CONDITIONS for m in ("network", "rules", "rules+prior")]
     parts.append(_table(header, rows).replace("<table>", "<table>" + top, 1))
-    crow = []
-    for c in summary["claims"]:
-        crow.append([html.escape(c["class"]), str(c["objects"]), _f(c["network_drop"]),
-                     _f(c["rules_drop"]), _f(c["combined_drop"]), _yes(c["network_drops"]),
-                     _yes(c["rules_nearly_unaffected"]), html.escape(c["combined_beats_network"]),
-                     _yes(c["combined_beats_network_majority"])])
+    crow = [[html.escape(c["class"]), str(c["objects"]), _f(c["network_drop"]),
+             _f(c["rules_drop"]), _f(c["combined_drop"]), _yes(c["network_drops"]),
+             _yes(c["rules_nearly_unaffected"]), html.escape(c["combined_beats_network"]),
+             _yes(c["combined_beats_network_majority"])] for c in summary["claims"]]
     parts.append("<p>The claims, checked per class: drop = clean mean minus the mean over the "
                  f"corruptions at severity {max(config.conditions.severities)}. "
                  "<i>Rules nearly unaffected</i>: the rules drop by less than half the "
@@ -128,66 +138,92 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
     parts.append(_table(["class", "objects", "network drop", "rules drop", "rules+prior drop",
                          "network drops", "rules nearly unaffected",
                          "rules+prior > network", "in most conditions"], crow))
+    return "".join(parts)
 
+
+def _figures(config, summary: dict, img) -> str:
+    """The robustness sections, the severity grid, the histograms and the curves."""
     figs = summary["figures"]
+    parts = []
     if summary.get("robustness"):
         from pslc.experiment import robust_report
 
         parts.append(robust_report.html(summary["robustness"], config,
-                                        figs + list(info.get("examples") or []),
-                                        lambda png, title: _img(fig_dir / png, title)))
+                                        figs + list(summary["info"].get("examples") or []),
+                                        img))
     grid = [f for f in figs if f["name"] == "severity_grid"]
     if grid:
         parts.append("<h2>Mean score against severity (Fig. 5 and appendix)</h2>")
-        parts.append(_img(fig_dir / grid[0]["png"], grid[0]["title"]))
+        parts.append(img(grid[0]["png"], grid[0]["title"]))
     parts.append("<h2>Score histograms (Fig. 4 and appendix)</h2>")
-    for f in figs:
-        if f["kind"] == "histogram":
-            parts.append(f"<h3>{html.escape(f['title'])}</h3>" + _img(fig_dir / f["png"],
-                                                                     f["title"]))
+    parts += [f"<h3>{html.escape(f['title'])}</h3>" + img(f["png"], f["title"])
+              for f in figs if f["kind"] == "histogram"]
     parts.append("<h2>Per corruption and class</h2><div class='figs'>")
-    for f in figs:
-        if f["kind"] == "severity":
-            parts.append(_img(fig_dir / f["png"], f["title"]))
+    parts += [img(f["png"], f["title"]) for f in figs if f["kind"] == "severity"]
     parts.append("</div>")
+    return "".join(parts)
 
-    # --- full table
-    parts.append("<h2>Every condition</h2><p>Means of the true class's score, the mean score "
-                 "of the wrong classes, and the accuracy (argmax over the three classes = true "
-                 "class; for the network, an object none of whose pixels is predicted as an "
-                 "object class counts as wrong).</p>")
-    rows = []
-    for r in summary["summary"]:
-        rows.append([html.escape(r["condition"]), html.escape(r["class"]), str(r["objects"]),
-                     *(_f(r[f"{m}_mean"]) for m in ("network", "rules", "combined")),
-                     *(_f(r[f"{m}_wrong_mean"]) for m in ("network", "rules", "combined")),
-                     *(_f(r[f"{m}_accuracy"]) for m in ("network", "rules", "combined"))])
-    parts.append(_table(["condition", "class", "objects", "network", "rules", "rules+prior",
-                         "network wrong", "rules wrong", "rules+prior wrong", "network acc",
-                         "rules acc", "rules+prior acc"], rows, left=2))
 
-    # --- segmentation quality
+def _every_condition(summary: dict) -> str:
+    rows = [[html.escape(r["condition"]), html.escape(r["class"]), str(r["objects"]),
+             *(_f(r[f"{m}_mean"]) for m in ("network", "rules", "combined")),
+             *(_f(r[f"{m}_wrong_mean"]) for m in ("network", "rules", "combined")),
+             *(_f(r[f"{m}_accuracy"]) for m in ("network", "rules", "combined"))]
+            for r in summary["summary"]]
+    return ("<h2>Every condition</h2><p>Means of the true class's score, the mean score "
+            "of the wrong classes, and the accuracy (argmax over the three classes = true "
+            "class; for the network, an object none of whose pixels is predicted as an "
+            "object class counts as wrong).</p>"
+            + _table(["condition", "class", "objects", "network", "rules", "rules+prior",
+                      "network wrong", "rules wrong", "rules+prior wrong", "network acc",
+                      "rules acc", "rules+prior acc"], rows, left=2))
+
+
+def _network(summary: dict) -> str:
+    """The network's training facts, its learning curve and its IoU per condition."""
     seg = summary["segmentation"]
-    parts.append("<h2>The network</h2>")
-    net = info["network"]
+    net = summary["info"]["network"]
     meta = net.get("meta") or {}
-    parts.append("<p>" + html.escape(
+    parts = ["<h2>The network</h2>", "<p>" + html.escape(
         f"source: {net['source']}; width {meta.get('width')}, input {meta.get('input_size')}, "
         f"{meta.get('n_params')} parameters, {meta.get('steps')} steps "
         f"({meta.get('epochs_completed')} full epochs) in "
         f"{_f(meta.get('seconds'), 0)} s on {meta.get('device')}, final loss "
-        f"{_f(meta.get('final_loss'))}" if meta else f"source: {net['source']}") + "</p>")
+        f"{_f(meta.get('final_loss'))}" if meta else f"source: {net['source']}") + "</p>"]
+    parts.append(learning_curve(net))
     names = [k[4:] for k in seg[0] if k.startswith("iou_")] if seg else []
     srows = [[html.escape(s["condition"]), _f(s["miou"]), _f(s["pixel_accuracy"]),
               *(_f(s[f"iou_{n}"], 2) for n in names)] for s in seg]
     parts.append(_table(["condition", "mIoU", "pixel acc"] + names, srows))
+    return "".join(parts)
 
-    # --- weights
-    w = info["weights"]
-    parts.append(f"<h2>Rule weights</h2><p>Learned on the training split with ground-truth "
-                 f"observations: {html.escape(str(w['backend']))}, {w['steps']} steps, "
-                 f"{_f(w['seconds'], 1)} s. The rules + prior model uses the same weights and "
-                 f"weight {config.rules.prior_weight:g} on its two PRIOR rules.</p>")
+
+def learning_curve(net: dict, rows: int = 12) -> str:
+    """The validation curve of a resumable training (about ``rows`` rows: evenly spaced
+    epochs, the best one and the last one), or "" without one."""
+    curve = net.get("curve") or []
+    if not curve:
+        return ""
+    best = (net.get("best") or {}).get("step")
+    keep = set(range(0, len(curve), max(1, len(curve) // rows))) | {len(curve) - 1}
+    keep |= {i for i, v in enumerate(curve) if v["step"] == best}
+    cols = [c for c in ("pedestrian", "traffic_sign", "car", "road", "sky")
+            if c in (curve[0].get("iou") or {})]
+    body = [[str(v["step"]) + (" (best)" if v["step"] == best else ""), _f(v["epoch"], 1),
+             _f(v["miou"]), *(_f(v["iou"].get(c)) for c in cols), _f(v.get("seconds"), 0)]
+            for i, v in enumerate(curve) if i in keep]
+    return ("<p>Learning curve (validation split, every epoch; the network is the best "
+            f"step, {best}):</p>"
+            + _table(["step", "epoch", "val mIoU", *(f"{c} IoU" for c in cols), "seconds"],
+                     body))
+
+
+def _weights(config, summary: dict) -> str:
+    w = summary["info"]["weights"]
+    parts = [(f"<h2>Rule weights</h2><p>Learned on the training split with ground-truth "
+             f"observations: {html.escape(str(w['backend']))}, {w['steps']} steps, "
+             f"{_f(w['seconds'], 1)} s. The rules + prior model uses the same weights and "
+             f"weight {config.rules.prior_weight:g} on its two PRIOR rules.</p>")]
     wrows = [[str(i + 1), f"<code>{html.escape(' '.join(t.split()))}</code>", _f(a, 4),
               _f(b, 4)] for i, (t, a, b) in enumerate(zip(w["rules"], w["initial"],
                                                           w["weights"]))]
@@ -202,19 +238,21 @@ def write_report(path: Path, config, summary: dict, fig_dir: Path) -> None:
         parts.append(_table(["step", "loss", "weight movement"],
                             [[str(h.get("step")), _f(h.get("loss"), 4),
                               _f(h.get("movement"), 4)] for h in shown]))
+    return "".join(parts)
 
-    # --- run facts
-    parts.append("<h2>Run</h2>")
+
+def _run(config, summary: dict) -> str:
+    from pslc.experiment.config import dump_yaml
+
     st = summary["stages"]
-    parts.append(f"<p>{summary['stages_computed']} stage(s) computed, "
-                 f"{summary['stages_cached']} loaded from the cache.</p>")
-    parts.append(_table(["stage", "key", "cached", "seconds"],
-                        [[html.escape(s["stage"]), f"<code>{s['key']}</code>",
-                          "yes" if s["cached"] else "no", _f(s["seconds"], 1)] for s in st]))
-    parts.append(_table(["phase", "seconds"], [[html.escape(k), _f(v, 1)]
-                                               for k, v in summary["timings_s"].items()]))
-    parts.append("<h2>Configuration</h2><pre>" + html.escape(dump_yaml(config)) + "</pre>")
-    parts.append("<p class='small'>Numbers: objects.csv, scores.csv, summary.csv, "
-                 "segmentation.csv, weights.csv, summary.json; each figure's data is the "
-                 ".json beside its PNG in figures/.</p></body></html>")
-    path.write_text("\n".join(parts), encoding="utf-8")
+    return (f"<h2>Run</h2><p>{summary['stages_computed']} stage(s) computed, "
+            f"{summary['stages_cached']} loaded from the cache.</p>"
+            + _table(["stage", "key", "cached", "seconds"],
+                     [[html.escape(s["stage"]), f"<code>{s['key']}</code>",
+                       "yes" if s["cached"] else "no", _f(s["seconds"], 1)] for s in st])
+            + _table(["phase", "seconds"], [[html.escape(k), _f(v, 1)]
+                                            for k, v in summary["timings_s"].items()])
+            + "<h2>Configuration</h2><pre>" + html.escape(dump_yaml(config)) + "</pre>"
+            "<p class='small'>Numbers: objects.csv, scores.csv, summary.csv, "
+            "segmentation.csv, weights.csv, summary.json; each figure's data is the "
+            ".json beside its PNG in figures/.</p></body></html>")

@@ -33,7 +33,13 @@ from pathlib import Path
 
 import numpy as np
 
-from pslc.experiment.cache import StageRecord, content_hash, file_hash, tree_signature
+from pslc.experiment.cache import (
+    StageRecord,
+    _locked,
+    content_hash,
+    file_hash,
+    tree_signature,
+)
 from pslc.experiment.config import SplitConfig
 
 STATE_CODE = "PSL752"
@@ -217,17 +223,18 @@ def train_network(ctx, stop_after: int | None = None):
     identity = run_identity(rc, list(NAMES), ident_data, size)
     key = content_hash(STAGE, identity)
     folder = ctx.cache.folder(STAGE, key)
-    ctx.cache.root.mkdir(parents=True, exist_ok=True)
-    if tt.state_from:
-        _adopt(Path(tt.state_from), folder, identity, ctx.log)
     pick = "best.pt" if val is not None else "last.pt"
-    st = _state(folder)
-    if st is not None and st["identity"] != identity:
-        raise _error("the cache's training folder holds another run", str(folder),
-                     "delete the folder")
-    done_before = st is not None and st["step"] >= rc.steps and (folder / pick).is_file()
-    if not done_before:
-        _train(ctx, folder, rc, ident_data, size, stop_after)
+    # one experiment at a time trains (or takes over) the state of a cache's run
+    with _locked(ctx.cache.root / f".lock-{STAGE}-{key}"):
+        if tt.state_from:
+            _adopt(Path(tt.state_from), folder, identity, ctx.log)
+        st = _state(folder)
+        if st is not None and st["identity"] != identity:
+            raise _error("the cache's training folder holds another run", str(folder),
+                         "delete the folder")
+        done_before = st is not None and st["step"] >= rc.steps and (folder / pick).is_file()
+        if not done_before:
+            _train(ctx, folder, rc, ident_data, size, stop_after)
     history = json.loads((folder / "history.json").read_text(encoding="utf-8"))
     model, meta = load_checkpoint(folder / pick, device="cpu")
     ctx.cache.records.append(StageRecord("network", key, done_before,
@@ -283,7 +290,10 @@ def _meta(meta: dict, history: dict, rc, n_train: int) -> dict:
             "input_size": meta.get("input_size"), "steps": rep.get("step"),
             "steps_planned": rc.steps,
             "epochs_completed": (rep.get("step") or 0) // max(1, rc.eval_every),
-            "seconds": history.get("seconds"), "cpu_seconds": history.get("cpu_seconds"),
+            # wall seconds of every run of the folder (a folder written before they were
+            # recorded: those of its last validation, since its last start)
+            "seconds": history.get("seconds") or (history.get("val") or [{}])[-1].get("seconds"),
+            "cpu_seconds": history.get("cpu_seconds"),
             "stopped_early": False, "n_params": None, "device": "cpu",
             "best_step": (history.get("best") or {}).get("step"),
             "final_loss": train[-1]["loss"] if train else None,

@@ -14,11 +14,11 @@
 from __future__ import annotations
 
 import html as _html
-import json
 from pathlib import Path
 
 import numpy as np
 
+from pslc.experiment.figures import save_json, save_png
 from pslc.scenes.classes import PSL_CLASSES
 
 DRAWS = 2000
@@ -114,7 +114,7 @@ def plot_histgrid(data: dict, path: Path, dpi: int) -> None:
     fig.suptitle(f"{data['class']}: true-class scores, means network / rules / rules + prior "
                  f"in each panel", fontsize=9, y=0.955)
     fig.tight_layout(rect=(0, 0, 1, 0.93))
-    fig.savefig(path)
+    save_png(fig, path)
 
 
 def miou_data(rob: dict, config) -> dict:
@@ -146,7 +146,7 @@ def plot_miou(data: dict, path: Path, dpi: int) -> None:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper right")
     fig.tight_layout()
-    fig.savefig(path)
+    save_png(fig, path)
 
 
 def make_figures(folder: Path, records: list[dict], robustness: dict, config) -> list[dict]:
@@ -156,7 +156,7 @@ def make_figures(folder: Path, records: list[dict], robustness: dict, config) ->
 
     def save(name, data, title, draw):
         png, js = folder / f"{name}.png", folder / f"{name}.json"
-        js.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+        save_json(js, data)
         draw(data, png, dpi)
         out.append({"name": name, "png": png.name, "json": js.name, "title": title,
                     "kind": data["kind"]})
