@@ -287,9 +287,9 @@ def _meta(meta: dict, history: dict, rc, n_train: int) -> dict:
     rep = meta.get("report") or {}
     train = history.get("train") or []
     return {"n_classes": meta.get("n_classes"), "width": meta.get("width"),
-            "input_size": meta.get("input_size"), "steps": rep.get("step"),
-            "steps_planned": rc.steps,
-            "epochs_completed": (rep.get("step") or 0) // max(1, rc.eval_every),
+            "input_size": meta.get("input_size"),
+            "steps": train[-1]["step"] if train else 0, "steps_planned": rc.steps,
+            "epochs_completed": (train[-1]["step"] if train else 0) // max(1, rc.eval_every),
             # wall seconds of every run of the folder (a folder written before they were
             # recorded: those of its last validation, since its last start)
             "seconds": history.get("seconds") or (history.get("val") or [{}])[-1].get("seconds"),
