@@ -58,11 +58,16 @@ def _files(rules: int) -> tuple[Path, dict[str, Path]]:
 
 
 def _edit(text: str, i: int) -> str:
-    """Change the first weight's last digit (a different text each time)."""
-    colon = text.index(":")
-    start = text.rfind("\n", 0, colon) + 1
-    weight = text[start:colon]
-    return text[:colon - 1] + str(i % 10) + text[colon:] if weight[-1:].isdigit() else text
+    """Edit number ``i`` of the previous text: a space typed after the colon of a rule at
+    a different place each time (so every edit is one local change that gives a new text
+    of a new length and the same diagnostics, with every later rule moved)."""
+    at = _edit_at(text, i)
+    return text[:at] + " " + text[at:]
+
+
+def _edit_at(text: str, i: int) -> int:
+    at = text.find(":", int(len(text) * ((0.37 * (i + 1)) % 1.0)))
+    return (text.index(":") if at < 0 else at) + 1
 
 
 def in_process(path: Path, edits: int) -> dict:
@@ -77,14 +82,17 @@ def in_process(path: Path, edits: int) -> dict:
     times, cpu = [], []
     n_diags = 0
     for i in range(edits):
-        doc = state.open(uri, _edit(text, i), i + 2, "psl-rules")
+        text = _edit(text, i)
+        doc = state.open(uri, text, i + 2, "psl-rules")
         c0, t0 = time.process_time(), time.perf_counter()
         result = server._compute(doc)
         times.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
         n_diags = len(result[uri])
+    found = state.analyse(doc).diagnostics  # (from scratch: the count of all diagnostics)
     return {"median": statistics.median(times), "max": max(times), "diagnostics": n_diags,
-            "cpu_median": statistics.median(cpu), "all": len(server.state.analyses[uri].diagnostics)}
+            "cpu_median": statistics.median(cpu), "all": len(found),
+            "incremental": uri in state.incremental}
 
 
 async def _end_to_end(path: Path, edits: int, debounce: int | None) -> dict:
@@ -126,10 +134,14 @@ async def _end_to_end(path: Path, edits: int, debounce: int | None) -> dict:
         version = i + 2
         await asyncio.sleep(0.05)  # a pause between keystrokes: each edit is measured alone
         c0 = _cpu_of(pid)
+        new, at = _edit(text, i), _edit_at(text, i)
+        line = text.count("\n", 0, at)
+        pos = lsp.Position(line, at - (text.rfind("\n", 0, at) + 1))  # (the texts are ASCII)
+        text = new
         sent = time.perf_counter()
-        client.text_document_did_change(lsp.DidChangeTextDocumentParams(
+        client.text_document_did_change(lsp.DidChangeTextDocumentParams(  # incremental sync
             lsp.VersionedTextDocumentIdentifier(uri=uri, version=version),
-            [lsp.TextDocumentContentChangeWholeDocument(text=_edit(text, i))]))
+            [lsp.TextDocumentContentChangePartial(range=lsp.Range(pos, pos), text=" ")]))
         times.append(await wait(version) - sent)
         c1 = _cpu_of(pid)
         if c0 is not None and c1 is not None:
@@ -188,7 +200,8 @@ def main(argv: list[str] | None = None) -> int:
         ip, sd, s0 = r["in_process"], r["stdio_default"], r["stdio_no_debounce"]
         print(f"{label}  ({r['edits']} edits, {ip['diagnostics']} diagnostics published; "
               f"target <= {target:g} s)")
-        print(f"  analysis in the server            {ip['median']:.4f} / {ip['max']:.4f}"
+        how = "incremental" if ip["incremental"] else "from scratch"
+        print(f"  analysis in the server ({how:12s}) {ip['median']:.4f} / {ip['max']:.4f}"
               f"   (cpu {ip['cpu_median']:.4f}; {ip['all']} diagnostics found)")
         server_cpu = f"   (server cpu {sd['cpu_median']:.4f})" if sd["cpu_median"] is not None else ""
         print(f"  over stdio, debounce 10 ms        {sd['median']:.4f} / {sd['max']:.4f}{server_cpu}")
