@@ -33,14 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pslc.experiment.cache import (
-    StageRecord,
-    _locked,
-    content_hash,
-    file_hash,
-    tree_signature,
-)
+from pslc.experiment.cache import StageRecord, content_hash, file_hash, tree_signature
 from pslc.experiment.config import SplitConfig
+from pslc.outputs import exclusive_lock
 
 STATE_CODE = "PSL752"
 STAGE = "network-run"
@@ -225,7 +220,7 @@ def train_network(ctx, stop_after: int | None = None):
     folder = ctx.cache.folder(STAGE, key)
     pick = "best.pt" if val is not None else "last.pt"
     # one experiment at a time trains (or takes over) the state of a cache's run
-    with _locked(ctx.cache.root / f".lock-{STAGE}-{key}"):
+    with exclusive_lock(ctx.cache.root / f".lock-{STAGE}-{key}"):
         if tt.state_from:
             _adopt(Path(tt.state_from), folder, identity, ctx.log)
         st = _state(folder)
