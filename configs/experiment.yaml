@@ -42,6 +42,16 @@ network:
     poly_by: step
     class_weight_c: 1.02
     seed: 0
+  train_through_rules:
+    loss: 'off'
+    steps: 100
+    frames_per_step: 1
+    lr: 0.0001
+    segmentation_weight: 1.0
+    rules_weight: 1.0
+    prox: 0.001
+    seed: 0
+    checkpoint_every: 25
   quality:
     min_miou: 0.4
     min_object_iou: 0.1

@@ -18,6 +18,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from pslc.experiment.through_rules import ThroughRulesConfig
 from pslc.learn.config import LearnConfig
 from pslc.scenes.config import SceneConfig
 
@@ -165,6 +166,10 @@ class NetworkConfig(_Strict):
                           "holding `<frame id>.npy` probabilities or `.png` label maps "
                           "(source: predictions; see pslc.vision.predictions).")
     train: NetworkTrainConfig = Field(default_factory=NetworkTrainConfig)
+    train_through_rules: ThroughRulesConfig = Field(
+        default_factory=ThroughRulesConfig,
+        description="Fine-tune the network through the rules + prior model (loss: map | energy | "
+                    "segmentation (the control) | off; pslc.experiment.through_rules, docs/torch.md).")
     quality: QualityGate = Field(default_factory=QualityGate)
     batch_size: int = Field(8, ge=1, description="Images per forward pass at prediction.")
     predict_size: tuple[int, int] | None = Field(
@@ -185,6 +190,9 @@ class NetworkConfig(_Strict):
             raise ValueError("source 'checkpoint' needs `checkpoint`")
         if self.source == "predictions" and not self.predictions:
             raise ValueError("source 'predictions' needs `predictions`")
+        if self.source == "predictions" and self.train_through_rules.loss != "off":
+            raise ValueError("train_through_rules needs a network to fine-tune (source train or "
+                             "checkpoint), not predictions on disk")
         return self
 
 

@@ -230,6 +230,7 @@ def stage_network(ctx: Context):
         return [res[i] for i in range(len(frames))]
 
     info["predict_size"] = list(net.predict_size) if net.predict_size else None
+    predict.model = model  # for network.train_through_rules (pslc.experiment.through_rules)
     return predict, key, info
 
 
@@ -520,6 +521,12 @@ def _run(config: ExperimentConfig, out: str | Path, resume: bool, force: bool, q
     m_prior = load_model(config.rules.prior_rules, prior=True)
     w_prior = transfer_weights(m_rules, w_rules, m_prior, config.rules.prior_weight)
     models = ((m_rules, w_rules), (m_prior, w_prior))
+    from pslc.experiment.through_rules import stage_finetune
+
+    t = time.perf_counter()
+    net_key, net_info = stage_finetune(ctx, predict, net_key, net_info, m_prior, w_prior, weights_key,
+                                       rows, train_key)
+    ctx.timings["through-rules"] = time.perf_counter() - t
 
     records: list[dict] = []
     confusions: dict[str, np.ndarray] = {}
