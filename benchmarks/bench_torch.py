@@ -12,10 +12,11 @@ Three measurements, each printed as one line:
    (``pslc.data.synthetic``, PRIOR a noisy copy of the truth), ρ = 1e-3, loss ``Σ g·x``
    with a fixed random ``g``; median of ``--reps`` after one warm-up.
 2. ``cvxpylayers``: the same program, parameter and loss through cvxpylayers (diffcp with
-   Clarabel at tolerance 1e-10, derivative mode ``--cvx-mode``, default diffcp's own ``lsqr``,
-   which is inexact on this program (1e-2); ``lsmr``/``dense`` are exact and far slower), no
-   warm-up call; the forward values' and gradients' largest differences from
-   pslc's are printed with the speed ratio.
+   Clarabel at tolerance ``--cvx-eps``, default 1e-10, derivative mode ``--cvx-mode``, default
+   diffcp's own ``lsqr``, which is inexact on this program (1e-2); ``lsmr``/``dense`` are exact
+   and far slower: ``dense`` took 7.2 GB at 4 x 10), ``--cvx-reps`` calls, no warm-up call;
+   each call's forward and backward are printed as they finish (wall and CPU), then the
+   forward values' and gradients' largest differences from pslc's with the speed ratios.
 3. ``train``: the layer's forward + backward over ``--train-frames`` frames (the experiment's
    batch size, 8) against one ERFNet training step on CPU at the experiment's settings
    (batch 8, input 128×256, width 0.5, 13 classes, Adam, cross-entropy), both medians.
