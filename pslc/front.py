@@ -137,7 +137,7 @@ def merge_declarations(schema: Schema | None, data: Schema | None) -> Schema | N
     for key, decl in data.predicates.items():
         preds.setdefault(key, decl)
     origin = schema.origin if schema.origin == data.origin else f"{schema.origin} and {data.origin}"
-    return Schema(predicates=preds, origin=origin)
+    return Schema(predicates=preds, origin=origin, partition_by=schema.partition_by)
 
 
 def _inferred_note(name: str) -> Diagnostic:
@@ -170,7 +170,8 @@ class FrontEnd:
 
 
 def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str | None = None,
-              data=None, duplicates: Policy = "first", find: bool = True, parse=None) -> FrontEnd:
+              data=None, duplicates: Policy = "first", find: bool = True, parse=None,
+              resolve_cache=None) -> FrontEnd:
     """Parse and resolve ``source`` with the declarations of ``schema`` and ``data``.
 
     Args:
@@ -183,7 +184,10 @@ def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str |
         find: look for a schema beside ``rules_path`` when none is given.
         parse: ``source -> (ast.Program, diagnostics)``, :func:`pslc.syntax.parse.parse_source`
             by default; the rules inside a runtime config are parsed string by string in
-            place (:mod:`pslc.lint.config_rules`).
+            place (:mod:`pslc.lint.config_rules`); the language server passes its
+            incremental parser (:mod:`pslc.lsp.incremental`).
+        resolve_cache: a :class:`pslc.model.resolve.ResolveCache` kept between calls
+            on the same document (the language server's), or ``None``.
     """
     from pslc.model.resolve import resolve
 
@@ -195,7 +199,7 @@ def front_end(source: SourceFile, *, schema: SchemaArg = None, rules_path: str |
         decls, schema_diags = resolve_schema(schema, rules_path if find else None)
         from_data, data_diags = data_declarations(data)
         decls = merge_declarations(decls, from_data)
-        model, resolve_diags = resolve(program, decls)
+        model, resolve_diags = resolve(program, decls, resolve_cache)
     if decls is None and not schema_diags:
         schema_diags = [_inferred_note(source.name)]
     if duplicates != "first":

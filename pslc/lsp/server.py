@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import asyncio
 import functools
+import gc
 import logging
-import math
 import re
 import threading
 import traceback
@@ -27,7 +27,8 @@ from pygls.lsp.server import LanguageServer
 
 from pslc.lsp import features
 from pslc.lsp.analysis import RulesAnalysis
-from pslc.lsp.convert import codes_url, diagnostic_file, line_range, same_file, to_lsp, to_range
+from pslc.lsp.convert import diagnostic_file, line_range, same_file, to_lsp, to_range
+from pslc.lsp.options import Options
 from pslc.lsp.state import Document, State, path_to_uri
 
 log = logging.getLogger("pslc.lsp")
@@ -39,24 +40,6 @@ class RequestFailed(JsonRpcException):
     """The protocol's ``RequestFailed`` (-32803): a request that was understood and refused."""
 
     CODE = -32803
-
-
-class Options:
-    """``initializationOptions``: ``debounceMs``, ``lineWidth``, ``maxDiagnostics``, ``codesUrl``."""
-
-    def __init__(self, raw: object = None):
-        raw = raw if isinstance(raw, dict) else {}
-        self.debounce = _number(raw.get("debounceMs"), 10, 0, 5000) / 1000.0
-        self.width = int(_number(raw.get("lineWidth"), 100, 40, 1000))
-        self.max_diagnostics = int(_number(raw.get("maxDiagnostics"), 1000, 1, 1_000_000))
-        url = raw.get("codesUrl")
-        self.codes_url = codes_url(url if isinstance(url, str) and url else None)
-
-
-def _number(value, default, lo, hi):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
-        return default
-    return max(lo, min(hi, value))
 
 
 class PslServer(LanguageServer):
@@ -74,6 +57,7 @@ class PslServer(LanguageServer):
         # published diagnostics: target URI -> source URI -> diagnostics
         self._contrib: dict[str, dict[str, list[lsp.Diagnostic]]] = {}
         self.analysis_seconds: dict[str, float] = {}  # the last analysis of each document
+        self._collect: asyncio.TimerHandle | None = None  # the idle collection (see main)
 
     # -- documents -----------------------------------------------------------
     def sync(self, uri: str, language_id: str = "") -> Document | None:
@@ -115,7 +99,7 @@ class PslServer(LanguageServer):
                 if doc.kind == "schema":
                     result = self._schema_diagnostics(doc)
                 else:
-                    result = self._rules_diagnostics(doc, self.state.analyse(doc))
+                    result = self._rules_diagnostics(doc, self.state.diagnose(doc))
         finally:
             self.analysis_seconds[doc.uri] = time.perf_counter() - t0
         return result
@@ -137,6 +121,23 @@ class PslServer(LanguageServer):
         if uri in self._dirty or (current is not None and current.text != doc.text):
             self._dirty.discard(uri)
             self.schedule(uri, 0)
+        self._collect_when_idle()
+
+    def _collect_when_idle(self) -> None:
+        """With the cyclic collector off (``pslc lsp`` turns it off), collect once the
+        client has been quiet for a second, so that a full collection never falls between a
+        change and its diagnostics (it cost up to 0.7 s on a 10,000-rule file)."""
+        if gc.isenabled():
+            return
+        if self._collect is not None:
+            self._collect.cancel()
+        self._collect = asyncio.get_event_loop().call_later(1.0, self._idle_collect)
+
+    def _idle_collect(self) -> None:
+        self._collect = None
+        if self._busy or self._timers:  # more work queued: the next publish asks again
+            return
+        gc.collect()
 
     def analyse_now(self, uri: str) -> None:
         """Analyse and publish on this thread (tests, and clients that want no worker)."""
@@ -157,10 +158,12 @@ class PslServer(LanguageServer):
                 message=f"{dropped:,} more diagnostics are not shown (of {len(an.diagnostics):,}; errors "
                         f"first): `pslc lint {doc.name}` lists them all, or raise the server's "
                         "`maxDiagnostics` option"))
+        spans = an.position_index(doc.index)  # the analysis's offsets -> the document's positions
         for d in diags:
             file = diagnostic_file(d)
             if file is None or file == doc.name or same_file(file, doc.path):
-                out[doc.uri].append(to_lsp(d, doc.index, base, uri_of, self.state.index_for_path))
+                index = spans if d.source is not None and d.span is not None else doc.index
+                out[doc.uri].append(to_lsp(d, index, base, uri_of, self.state.index_for_path))
                 continue
             out.setdefault(path_to_uri(file), []).append(self._foreign(d, file, base))
         return out
@@ -231,7 +234,8 @@ def _capped(diags: list, limit: int) -> tuple[list, int]:
     """At most ``limit`` diagnostics, the most severe first (then in file order)."""
     if len(diags) <= limit:
         return diags, 0
-    ranked = sorted(range(len(diags)), key=lambda i: (-diags[i].severity.rank, i))[:limit]
+    rank = {sev: sev.rank for sev in {d.severity for d in diags}}
+    ranked = sorted(range(len(diags)), key=lambda i: (-rank[diags[i].severity], i))[:limit]
     return [diags[i] for i in sorted(ranked)], len(diags) - limit
 
 
@@ -283,4 +287,7 @@ def build_server() -> PslServer:
 def main() -> None:
     """``pslc lsp``: serve on standard input and output until the client says exit."""
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
+    # The server's own process: cyclic collections run when the client is idle
+    # (PslServer._collect_when_idle), not whenever the allocation count says so.
+    gc.disable()
     build_server().start_io()
