@@ -102,6 +102,7 @@ def prediction_texts(sol: Solution) -> dict[str, str]:
     six decimals), one per target predicate that has atoms: what ``pslc infer`` writes."""
     prog = sol.program
     consts = prog.database.constants
+    rank = prog.database.rank()
     out: dict[str, str] = {}
     for k, name in enumerate(prog.atoms.names):
         args = prog.atoms.args[k]
@@ -109,6 +110,9 @@ def prediction_texts(sol: Solution) -> dict[str, str]:
             continue
         off = int(prog.atoms.offsets[k])
         vals = sol.values[off:off + len(args)]
-        lines = ["\t".join([*(consts[j] for j in row), f"{v:.6f}"]) for row, v in zip(args.tolist(), vals)]
+        # rows in the constants' string order: the file does not depend on the input rows' order
+        r = rank[args.reshape(len(args), -1)]
+        order = np.lexsort(r.T[::-1]) if r.shape[1] else np.arange(len(args))
+        lines = ["\t".join([*(consts[j] for j in args[i].tolist()), f"{vals[i]:.6f}"]) for i in order.tolist()]
         out[name] = "\n".join(lines) + "\n"
     return out

@@ -159,21 +159,36 @@ def solve_program(prog: GroundProgram, inv: InverseData, weights: np.ndarray,
         return _invert(prog, weights, Status.EMPTY, values, con_duals, lower, upper, hinge_duals, 0,
                        time.perf_counter() - t0, 0, stats)
     mode = config.blocks
-    if mode == "auto":
+    if config.canonical:
+        # the canonical layout: the components, in the order of their smallest atom's
+        # canonical key, packed into solves of about block_size variables, whatever
+        # ``blocks`` says (the answer is a function of the program and block_size)
+        mode = "split"
+    elif mode == "auto":
         # one interior-point run over many independent blocks iterates until the
         # slowest block converges and factors one large system; small separate
         # solves are faster past a few thousand variables
         mode = "split" if n + h > config.block_size * 4 else "whole"
     scale = weight_scale(weights)
     t = Terms.of(prog, weights * scale, inv)
+    atom_of = pot_of = con_of = None  # the canonical order's atoms and rows, as those of prog
+    if config.canonical:
+        from pslc.backend.order import atom_ranks, canonical_terms
+
+        rank = atom_ranks(prog)
+        t, pot_of, con_of = canonical_terms(t, rank)
+        atom_of = np.argsort(rank)
+        del rank
     blocks = Blocks(t, config.block_size if mode == "split" else None)
     worst, iters = Status.OPTIMAL, 0
     raw = "Solved"
     for k, res in enumerate(_solve_blocks(blocks, config)):
-        atoms = blocks.group_atoms(k)
+        atoms, cons = blocks.group_atoms(k), blocks.group_constraints(k)
+        if atom_of is not None:
+            atoms, cons = atom_of[atoms], con_of[cons]
         values[atoms] = res.x
         lower[atoms], upper[atoms] = res.lower, res.upper
-        con_duals[blocks.group_constraints(k)] = res.con_duals
+        con_duals[cons] = res.con_duals
         hid = t.hinge_id[blocks.group_potentials(k)]
         hinge_duals[hid[hid >= 0]] = res.hinge_duals
         iters = max(iters, res.iterations)
