@@ -88,3 +88,23 @@ def test_canonical_point_is_the_optimum_nearest_one_half(folders):
     y = np.array([other[k] for k in keys])
     assert np.linalg.norm(x - 0.5) <= np.linalg.norm(y - 0.5) + 1e-9
     assert obj <= obj2 * (1 + 1e-9)
+
+
+def _infer(folder: Path, out: Path, *options: str) -> dict[str, bytes]:
+    from pslc.cli import main
+
+    assert main(["infer", str(PAPER), "--data", str(folder), "-o", str(out), "-q", *options]) == 0
+    files = {p.name: p.read_bytes() for p in sorted(out.glob("*.tsv"))}
+    assert files
+    return files
+
+
+def test_written_files_are_byte_identical_under_row_orders_and_blocks(folders, tmp_path):
+    """The canonical order makes the solver's input, hence the written TSV files, the
+    same bytes for 10 row orders x both block layouts (``--canonical off`` may differ)."""
+    ref = _infer(folders[0], tmp_path / "ref", "--blocks", "whole")
+    for i, folder in enumerate(folders):
+        for blocks in ("whole", "split"):
+            assert _infer(folder, tmp_path / f"o{i}{blocks}", "--blocks", blocks) == ref, (i, blocks)
+    off = _infer(folders[0], tmp_path / "off", "--blocks", "split", "--canonical", "off")
+    assert off.keys() == ref.keys()

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from pslc.backend.conic import Terms
+from pslc.backend.conic import NEVER, Terms
 
 
 def atom_ranks(prog) -> np.ndarray:
@@ -50,14 +50,16 @@ def _renumber(mat: sp.csr_matrix, rank: np.ndarray) -> sp.csr_matrix:
     return out
 
 
-def row_order(mat: sp.csr_matrix, *keys: np.ndarray) -> np.ndarray:
+def row_order(mat: sp.csr_matrix, *keys: np.ndarray, last: np.ndarray | None = None) -> np.ndarray:
     """The rows of ``mat`` (indices sorted) in content order: length, then the
-    entries' columns and values, then ``keys`` (first most significant)."""
+    entries' columns and values, then ``keys`` (first most significant); the rows
+    ``last`` marks come after all others, in their own order."""
     m = mat.shape[0]
     lengths = np.diff(mat.indptr)
+    sort = np.ones(m, dtype=bool) if last is None else ~last
     out = []
-    for L in np.unique(lengths).tolist():  # rows of one length are padded to it
-        rows = np.flatnonzero(lengths == L)
+    for L in np.unique(lengths[sort]).tolist():  # rows of one length are padded to it
+        rows = np.flatnonzero((lengths == L) & sort)
         start = mat.indptr[rows]
         idx = start[:, None] + np.arange(L)[None, :]
         cols, vals = mat.indices[idx], mat.data[idx]
@@ -66,6 +68,8 @@ def row_order(mat: sp.csr_matrix, *keys: np.ndarray) -> np.ndarray:
         sort_keys += [vals[:, j] for j in range(L - 1, -1, -1)]
         sort_keys += [cols[:, j] for j in range(L - 1, -1, -1)]
         out.append(rows[np.lexsort(sort_keys)] if sort_keys else rows)
+    if last is not None:
+        out.append(np.flatnonzero(last))
     return np.concatenate(out) if out else np.zeros(m, dtype=np.int64)
 
 
@@ -75,7 +79,8 @@ def canonical_terms(t: Terms, rank: np.ndarray) -> tuple[Terms, np.ndarray, np.n
     which row of ``t`` each new row is (``hinge_id`` travels with its row)."""
     pm, cm = _renumber(t.pot_matrix, rank), _renumber(t.con_matrix, rank)
     kind = np.where(t.hinge_id >= 0, 1, t.hinge_id)  # hinge, LINEAR or NEVER; not the ordinal
-    p = row_order(pm, t.pot_constant, t.pot_power, t.pot_weight, kind)
+    # rows no point activates are never solved (:class:`pslc.backend.blocks.Blocks`): not sorted
+    p = row_order(pm, t.pot_constant, t.pot_power, t.pot_weight, kind, last=t.hinge_id == NEVER)
     c = row_order(cm, t.con_rhs, t.con_sense)
     return Terms(t.n, pm[p], t.pot_constant[p], t.pot_power[p], t.pot_weight[p], t.hinge_id[p],
                  cm[c], t.con_rhs[c], t.con_sense[c]), p, c
