@@ -3,10 +3,11 @@ not of the order of the data rows or of the block layout.
 
 The paper model's MAP state is not unique; with ``canonical=False`` (today's single
 solve) shuffling the rows or splitting the blocks moves values by up to ~0.03 on this
-instance. With the canonical optimum (the default) 10 row orders and both block
-layouts give the same values to 1e-5, at the same objective (measured: the written
-six-decimal values are identical here; on the reference generator's 100x30 data the
-largest difference left is 3.3e-5, against 7.1e-2 without it).
+instance. With the canonical optimum (the default) the program is put in a canonical
+order before solving (pslc/backend/order.py) and laid out in canonical blocks, so 10 row
+orders and both ``blocks`` settings give a bit-identical solver input: the same values,
+and byte-identical written files (on the reference generator's 100x30 data too, against
+7.1e-2 without it, and 5e-5 with the canonical optimum before the canonical order).
 """
 
 from __future__ import annotations
@@ -61,13 +62,46 @@ def _max_diff(a: dict, b: dict) -> float:
 def test_same_answer_under_row_orders_and_block_layouts(folders):
     ref, obj = _solve(folders[0], blocks="whole")
     for folder in folders[1:]:
-        vals, o = _solve(folder, blocks="whole")
-        assert _max_diff(ref, vals) < 1e-5
-        assert o == pytest.approx(obj, rel=1e-9)
-    for blocks, size in (("split", 6000), ("split", 300)):
-        vals, o = _solve(folders[3], blocks=blocks, block_size=size)
-        assert _max_diff(ref, vals) < 1e-5
-        assert o == pytest.approx(obj, rel=1e-9)
+        for blocks in ("whole", "split", "auto"):
+            vals, o = _solve(folder, blocks=blocks)
+            assert _max_diff(ref, vals) == 0.0  # bit-identical, not close
+            # the objective is summed over the rows in the program's own order: last bits only
+            assert o == pytest.approx(obj, rel=1e-13)
+    # another block_size groups other components together: the same optimum, not the same bits
+    vals, o = _solve(folders[3], blocks="split", block_size=300)
+    assert _max_diff(ref, vals) < 1e-5
+    assert o == pytest.approx(obj, rel=1e-9)
+
+
+def _canonical(folder: Path):
+    from pslc.backend.conic import Terms
+    from pslc.backend.order import atom_ranks, canonical_terms
+
+    global MODEL
+    MODEL = MODEL or load(str(PAPER))
+    c = compile_program(MODEL, load_database(str(folder), model=MODEL).infer)
+    t, _, _ = canonical_terms(Terms.of(c.program, c.weights, c.inverse), atom_ranks(c.program))
+    return t
+
+
+def test_canonical_order_gives_the_solver_the_same_input(folders):
+    """Shuffled rows number atoms and rows differently; the canonical order undoes it
+    (``hinge_id``, the program's own numbering of the hinges, may differ, and the rows
+    no point activates, never solved, come last in any order)."""
+    from pslc.backend.conic import NEVER
+
+    a, b = _canonical(folders[0]), _canonical(folders[1])
+    assert a.n == b.n
+    k = int(np.count_nonzero(a.hinge_id != NEVER))
+    assert k == np.count_nonzero(b.hinge_id != NEVER) and (a.hinge_id[k:] == NEVER).all()
+    for ma, mb in ((a.pot_matrix[:k], b.pot_matrix[:k]), (a.con_matrix, b.con_matrix)):
+        assert np.array_equal(ma.indptr, mb.indptr) and np.array_equal(ma.indices, mb.indices)
+        assert np.array_equal(ma.data, mb.data)
+    for name in ("pot_constant", "pot_power", "pot_weight"):
+        assert np.array_equal(getattr(a, name)[:k], getattr(b, name)[:k]), name
+    for name in ("con_rhs", "con_sense"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert np.array_equal(a.hinge_id >= 0, b.hinge_id >= 0)
 
 
 def test_without_it_the_answer_depends_on_the_layout(folders):

@@ -44,7 +44,8 @@ class SolverConfig(BaseModel):
                           "add any left-out hinge the solution violates and solve again (exact)")
     canonical: bool = Field(
         True, description="return the canonical optimum (the optimal point nearest ½, by a second solve "
-                          "over the optimal face) so the answer does not depend on row order or blocks")
+                          "over the optimal face), of the program in a canonical order and block "
+                          "layout (``blocks`` unused), so the answer does not depend on row order or blocks")
     accept_inaccurate: bool = Field(
         False, description="take an optimal_inaccurate answer as a result (else PSL510); an answer that "
                            "violates a hard constraint is refused either way (PSL511)")

@@ -171,12 +171,12 @@ def solve_program(prog: GroundProgram, inv: InverseData, weights: np.ndarray,
         mode = "split" if n + h > config.block_size * 4 else "whole"
     scale = weight_scale(weights)
     t = Terms.of(prog, weights * scale, inv)
-    atom_of = pot_of = con_of = None  # the canonical order's atoms and rows, as those of prog
+    atom_of = con_of = None  # the canonical order's atoms and constraints, as those of prog
     if config.canonical:
         from pslc.backend.order import atom_ranks, canonical_terms
 
         rank = atom_ranks(prog)
-        t, pot_of, con_of = canonical_terms(t, rank)
+        t, _, con_of = canonical_terms(t, rank)  # hinge_id travels with its row
         atom_of = np.argsort(rank)
         del rank
     blocks = Blocks(t, config.block_size if mode == "split" else None)

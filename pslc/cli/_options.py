@@ -35,4 +35,6 @@ def max_ground_rules_option():
 
 def blocks_option():
     return click.option("--blocks", type=click.Choice(["auto", "whole", "split"]), default="auto",
-                        show_default=True, help="solve independent blocks separately or all at once")
+                        show_default=True,
+                        help="solve independent blocks separately or all at once "
+                             "(with --canonical off; on: the canonical layout)")

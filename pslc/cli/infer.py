@@ -30,8 +30,9 @@ def solver_options(f):
                      help="memory grounding may use, e.g. 4G (default: what is available)")(f)
     f = max_ground_rules_option()(f)
     f = click.option("--canonical", type=click.Choice(["on", "off"]), default="on", show_default=True,
-                     help="on: the optimal point nearest ½ (independent of row order and blocks; a second "
-                          "solve); off: the first optimum the solver finds")(f)
+                     help="on: the optimal point nearest ½, of the program in a canonical order (bit-identical "
+                          "whatever the row order and --blocks; a second solve); off: the first optimum the "
+                          "solver finds")(f)
     f = click.option("--accept-inaccurate", is_flag=True,
                      help="write an optimal_inaccurate answer (never one that breaks a hard constraint)")(f)
     f = blocks_option()(f)
