@@ -34,7 +34,7 @@ def atom_ranks(prog) -> np.ndarray:
         m = int(atoms.offsets[k + 1]) - off
         if m == 0:
             continue
-        r = const_rank[args.reshape(m, -1)]
+        r = const_rank[args] if args.ndim == 2 else np.zeros((m, 0), dtype=np.int64)
         order = np.lexsort(r.T[::-1]) if r.shape[1] else np.arange(m)
         rank[off + order] = pos + np.arange(m)
         pos += m

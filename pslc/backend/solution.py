@@ -111,7 +111,7 @@ def prediction_texts(sol: Solution) -> dict[str, str]:
         off = int(prog.atoms.offsets[k])
         vals = sol.values[off:off + len(args)]
         # rows in the constants' string order: the file does not depend on the input rows' order
-        r = rank[args.reshape(len(args), -1)]
+        r = rank[args] if args.ndim == 2 else np.zeros((len(args), 0), dtype=np.int64)
         order = np.lexsort(r.T[::-1]) if r.shape[1] else np.arange(len(args))
         lines = ["\t".join([*(consts[j] for j in args[i].tolist()), f"{vals[i]:.6f}"]) for i in order.tolist()]
         out[name] = "\n".join(lines) + "\n"
