@@ -186,8 +186,9 @@ def test_report_shows_a_red_box_below_the_gate():
     html = report.gate_box({"passed": False, "failures": ["clean mIoU 0.100 is below 0.4 <b>"]})
     assert "id='quality-gate'" in html and "clean mIoU 0.100 is below 0.4 &lt;b&gt;" in html
     assert report.gate_box({"passed": True, "failures": []}) == "" and report.gate_box(None) == ""
-    src = inspect.getsource(report.write_report)
-    assert src.index("gate_box(") < src.index("The paper's comparison")
+    src = inspect.getsource(report.write_report)  # the box comes before the paper's comparison
+    assert "gate_box(" in src and src.index("gate_box(") < src.index("_comparison(")
+    assert "The paper's comparison" in inspect.getsource(report._comparison)
 
 
 @pytest.mark.parametrize("allow, code", [(False, 3), (True, 0)])

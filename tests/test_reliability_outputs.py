@@ -298,6 +298,9 @@ def test_ctrl_c_in_a_real_process_exits_130():
                             stderr=subprocess.PIPE, stdout=subprocess.PIPE)
     _wait_reading_stdin(proc)  # started (imports done) and blocked reading stdin
     proc.send_signal(signal.SIGINT)
+    # stdin stays open until the process has exited: closing it at once (communicate) could
+    # give a slow-to-schedule process EOF before the signal, which reads as an empty file
+    proc.wait(timeout=60)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
 

@@ -121,11 +121,7 @@ def test_the_cache_uses_the_one_lock_and_swap(tmp_path):
 # Files that still write output without pslc.outputs, each with its owner this round; the
 # test fails when a new one appears (or when one listed here is fixed: drop it from the list).
 KNOWN_RAW_WRITES = {
-    "pslc/experiment/report.py": "camvid (report files, issue 15)",
-    "pslc/experiment/outputs.py": "camvid (summary tables beside the report)",
-    "pslc/experiment/examples.py": "camvid (report figures)",
     "pslc/experiment/figures.py": "camvid (report figures)",
-    "pslc/experiment/robust_report.py": "camvid (robustness figures)",
     "pslc/experiment/run.py": "cache entries: written inside the entry's staging folder, swapped in whole",
     "pslc/experiment/psl.py": "inside a cache entry's staging folder",
     "pslc/experiment/config.py": "presets written by `python -m pslc.experiment.config` (developer tool)",
@@ -151,7 +147,8 @@ def test_no_raw_writes_outside_the_known_list():
         text = p.read_text(encoding="utf-8")
         code = "\n".join(line for line in text.splitlines() if not line.lstrip().startswith(("#", '"', "'")))
         hits = [m.group(0) for m in RAW.finditer(code)]
-        if rel == "pslc/vision/checkpoint.py":  # torch.save into pslc.outputs.atomic_file's handle
+        if rel in ("pslc/vision/checkpoint.py", "pslc/experiment/through_rules.py"):
+            # torch.save into pslc.outputs.atomic_file's handle
             hits = [h for h in hits if h != "torch.save("] if "atomic_file(" in text else hits
         if hits:
             found.add(rel)

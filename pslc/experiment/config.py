@@ -130,7 +130,7 @@ class NetworkTrainConfig(_Strict):
                            "`input_size`, `max_steps` steps, the state saved every 10 steps "
                            "in the cache (`network-run-<key>`) and continued when the "
                            "experiment is run again; validated on `data.val` every epoch, "
-                           "the best step kept (docs/experiment.md, \"Resumable training\").")
+                           "the best step kept (`pslc docs experiment`, \"Resumable training\").")
     state_from: str | None = Field(
         None, description="Resumable: a training folder of benchmarks/train_camvid.py (or "
                           "another cache's `network-run-<key>`) holding the same run; its "
@@ -191,7 +191,7 @@ class NetworkConfig(_Strict):
     train_through_rules: ThroughRulesConfig = Field(
         default_factory=ThroughRulesConfig,
         description="Fine-tune the network through the rules + prior model (loss: map | energy | "
-                    "segmentation (the control) | off; pslc.experiment.through_rules, docs/torch.md).")
+                    "segmentation (the control) | off; pslc.experiment.through_rules, `pslc docs torch`).")
     quality: QualityGate = Field(default_factory=QualityGate)
     batch_size: int = Field(8, ge=1, description="Images per forward pass at prediction.")
     predict_size: tuple[int, int] | None = Field(
@@ -285,7 +285,7 @@ class RuntimeConfig(_Strict):
         None, description="Cache of intermediate results (default: OUTDIR/cache).")
     executor: Literal["local", "ray"] = Field(
         "local", description="Where the per-condition stages (corrupt, predict, features, infer) run: "
-                             "local processes or a Ray cluster (docs/scale.md); results are the same.")
+                             "local processes or a Ray cluster (`pslc docs scale`); results are the same.")
     workers: int = Field(1, ge=1, le=256, description="Local worker processes (executor local; 1: in this "
                                                       "process, as before).")
     address: str | None = Field(None, description="The Ray cluster (executor ray; None: RAY_ADDRESS or a "

@@ -254,10 +254,11 @@ def finetune(model, items: list, cfg: ThroughRulesConfig, class_weights, input_s
         for k, v in sums.items():
             hist[k].append(round(v / len(chosen), 6))
         if partial is not None and ((step + 1) % cfg.checkpoint_every == 0) and step + 1 < cfg.steps:
-            tmp = partial.with_suffix(".tmp")
-            torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(),
-                        "history": hist, "step": step + 1}, tmp)
-            tmp.replace(partial)
+            from pslc.outputs import atomic_file
+
+            with atomic_file(partial, what="fine-tune checkpoint") as fh:
+                torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(),
+                            "history": hist, "step": step + 1}, fh)
         if progress is not None:
             progress(step + 1, hist)
     model.eval()
@@ -281,6 +282,7 @@ def stage_finetune(ctx, predict, net_key: str, net_info: dict, prior_model, prio
     from pslc.experiment.measure import oracle
     from pslc.experiment.network import predict_input
     from pslc.experiment.psl import rule_path
+    from pslc.outputs import write_atomic
     from pslc.scenes.classes import NAMES
     from pslc.vision.checkpoint import load_checkpoint, save_checkpoint
     from pslc.vision.train import class_frequencies, class_weights
@@ -317,7 +319,7 @@ def stage_finetune(ctx, predict, net_key: str, net_info: dict, prior_model, prio
         tuned.class_names, tuned.input_size = list(NAMES), getattr(model, "input_size", None)
         save_checkpoint(folder / "erfnet.pt", tuned, list(NAMES),
                         tuple(tuned.input_size or frames[0].shape), cfg, None)
-        (folder / "history.json").write_text(json.dumps(hist) + "\n")
+        write_atomic(folder / "history.json", json.dumps(hist) + "\n", what="fine-tune history")
         partial.unlink(missing_ok=True)
         return tuned.state_dict(), hist
 

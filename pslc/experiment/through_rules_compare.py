@@ -120,7 +120,9 @@ def main(argv: list[str] | None = None) -> None:
     result = compare([read_run(r) for r in args.runs], args.draws, args.seed)
     print(format_table(result))
     if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
+        from pslc.outputs import write_atomic
+
+        write_atomic(args.json, json.dumps(result, indent=1) + "\n", what="comparison")
 
 
 if __name__ == "__main__":  # pragma: no cover
