@@ -294,8 +294,12 @@ def _wait_reading_stdin(proc, limit: float = 120.0) -> None:
 
 
 def test_ctrl_c_in_a_real_process_exits_130():
+    # A shell's background job (`.ci/run &`, nohup) starts with SIGINT ignored, and a child
+    # inherits that: Python then installs no KeyboardInterrupt handler (rightly). The test
+    # gives the process the default disposition an interactive user's process has.
     proc = subprocess.Popen([sys.executable, "-m", "pslc", "fmt", "-"], stdin=subprocess.PIPE,
-                            stderr=subprocess.PIPE, stdout=subprocess.PIPE)
+                            stderr=subprocess.PIPE, stdout=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     _wait_reading_stdin(proc)  # started (imports done) and blocked reading stdin
     proc.send_signal(signal.SIGINT)
     # stdin stays open until the process has exited: closing it at once (communicate) could
