@@ -187,9 +187,7 @@ def read_schema_text(path: str, text: str) -> SchemaText:
 
     Every problem is a ``PSL401`` diagnostic at the line of the table it is in.
     """
-    from pydantic import ValidationError
-
-    from pslc.model.schema import PredicateDecl, Schema
+    from pslc.model.schema import DECL_HELP, Schema, predicate_decl
 
     out = SchemaText(path, text)
     _scan(out, text)
@@ -213,17 +211,10 @@ def read_schema_text(path: str, text: str) -> SchemaText:
                                               help="write `[predicates.NAME]` with `args = [...]`"))
             ok = False
             continue
-        body = dict(body)
-        body.setdefault("name", key)
-        try:
-            decl = PredicateDecl(**body)
-        except ValidationError as e:
-            first = e.errors()[0]
-            loc = ".".join(str(x) for x in first["loc"])
-            out.diagnostics.append(Diagnostic(
-                "PSL401", f"predicate `{key}`: {first['msg']}" + (f" (at `{loc}`)" if loc else ""),
-                path=path, line=line, column=col,
-                help="a declaration is `[predicates.NAME]` with `args = [...]`, `open = true|false`"))
+        decl = predicate_decl(key, body)
+        if isinstance(decl, str):
+            out.diagnostics.append(Diagnostic("PSL401", decl, path=path, line=line, column=col,
+                                              help=DECL_HELP))
             ok = False
             continue
         decls[decl.name.upper()] = decl

@@ -101,18 +101,28 @@ def _partition_by(raw: dict, preds: dict[str, PredicateDecl], origin: str, text:
     return value
 
 
+DECL_HELP = "a declaration is `[predicates.NAME]` with `args = [...]`, `open = true|false`"
+
+
+def predicate_decl(key: str, body: dict | None) -> PredicateDecl | str:
+    """The declaration of the table ``[predicates.KEY]``, or the message saying what is wrong
+    with it (the schema file reader raises it; the language server shows it in place)."""
+    body = dict(body or {})
+    body.setdefault("name", key)
+    try:
+        return PredicateDecl(**body)
+    except ValidationError as e:
+        first = e.errors()[0]
+        loc = ".".join(str(x) for x in first["loc"])
+        return f"predicate `{key}`: {first['msg']}" + (f" (at `{loc}`)" if loc else "")
+
+
 def _from_mapping(raw: dict, origin: str, text: str | None = None) -> Schema:
     preds = {}
     for key, body in (raw.get("predicates") or {}).items():
-        body = dict(body or {})
-        body.setdefault("name", key)
-        try:
-            decl = PredicateDecl(**body)
-        except ValidationError as e:
-            first = e.errors()[0]
-            loc = ".".join(str(x) for x in first["loc"])
-            raise _error(origin, f"predicate `{key}`: {first['msg']}" + (f" (at `{loc}`)" if loc else ""),
-                         help="a declaration is `[predicates.NAME]` with `args = [...]`, `open = true|false`")
+        decl = predicate_decl(key, body)
+        if isinstance(decl, str):
+            raise _error(origin, decl, help=DECL_HELP)
         preds[decl.name.upper()] = decl
     return Schema(predicates=preds, origin=origin, partition_by=_partition_by(raw, preds, origin, text))
 
