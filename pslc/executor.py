@@ -141,8 +141,20 @@ def _ray_map(fn, items: list, shared, ex: Executor) -> Iterator:
     done = 0
     try:
         for f in futures:
-            yield ray.get(f)
-            done += 1
+            result = ray.get(f)
+            done += 1  # counted before the yield: a caller that stops after the last result
+            yield result  # (``zip`` does) leaves nothing to cancel
     finally:
-        for f in futures[done:]:  # the caller stopped early (an error, Ctrl-C)
-            ray.cancel(f)
+        _cancel_unfinished(ray, futures[done:])
+
+
+def _cancel_unfinished(ray, futures: list) -> None:
+    """Cancel the tasks of a map its caller stopped early (an error, Ctrl-C). Only those not
+    yet finished: Ray 2.60's core worker can abort the whole driver process when a task that
+    has just completed is cancelled (``task_manager.cc``: ``Check failed: it !=
+    submissible_tasks_.end()``)."""
+    if not futures:
+        return
+    _, pending = ray.wait(futures, num_returns=len(futures), timeout=0)
+    for f in pending:
+        ray.cancel(f)

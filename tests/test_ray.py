@@ -72,6 +72,30 @@ def test_tasks_run_on_both_nodes_and_read_the_shared_array(cluster):
     assert len({n for _, _, n in out}) == 2
 
 
+def test_a_map_stopped_after_its_last_result_cancels_nothing(cluster, monkeypatch):
+    """``zip(items, run_map(...))`` stops after the last result without asking the generator
+    for more; closing it then must not cancel that finished task (Ray 2.60's core worker can
+    abort the driver when a just-finished task is cancelled). A map stopped early cancels
+    only what has not finished."""
+    import gc
+
+    import ray
+
+    cancelled = []
+    monkeypatch.setattr(ray, "cancel", lambda f, **kw: cancelled.append(f))
+    items = list(range(4))
+    gen = run_map(_node_of, items, np.ones(3), Executor("ray"))
+    assert [k for _, (k, _, _) in zip(items, gen)] == items
+    gen.close()
+    del gen
+    gc.collect()
+    assert cancelled == []
+    gen = run_map(_node_of, range(4), np.ones(3), Executor("ray"))
+    assert next(gen)[0] == 0
+    gen.close()  # three tasks had not been collected: at most those are cancelled
+    assert 1 <= len(cancelled) <= 3
+
+
 def test_infer_on_ray_equals_local(cluster, data, tmp_path):
     def run(out, *extra):
         assert main(["infer", PAPER, "--data", str(data), "-o", str(out), "-q", "--tolerance", "1e-10", *extra]) == 0

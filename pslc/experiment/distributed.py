@@ -199,7 +199,7 @@ def _prefetch_predict(ctx, conds, predict, stages, ex) -> None:
     job = _PredictJob(ctx.config, ofs, predict, stages["corrupted"])
     parts: dict[str, list] = {c: [] for c in todo}
     for item, res in zip(items, ctx.progress(run_map(_predict_task, items, job, ex), "predict tasks",
-                                             total=len(items))):
+                                             total=len(items)), strict=True):
         parts[item[0]].extend(res)
     for c in todo:
         ctx.prefetched[("predict", c)] = parts[c]
@@ -214,5 +214,5 @@ def _prefetch_infer(ctx, conds, preds, stages, ex) -> None:
             rows.prior = stages["prior_rows"](records, ctx.config.rules.prior_method)
             todo.append((cond, rows))
     for (cond, _), res in zip(todo, ctx.progress(run_map(_infer_task, todo, stages["models"], ex),
-                                                 "infer tasks", total=len(todo))):
+                                                 "infer tasks", total=len(todo)), strict=True):
         ctx.prefetched[("infer", cond)] = res

@@ -39,7 +39,9 @@ class MAPLayer(torch.nn.Module):
         input: the closed predicate whose observed atoms become the input.
         prox: ``ρ ≥ 0``; with ``ρ > 0`` the forward solves ``MAP + ρ/2 ‖x - ½‖²``, which
             has one minimiser and a bounded gradient (see docs/torch.md).
-        solver: the :class:`SolverConfig` (default: the command line's, one process).
+        solver: the :class:`SolverConfig` (default: the command line's, one process; with
+            ``ρ > 0`` without the canonical optimum's second solve, since the minimiser is
+            unique already — it was 45 % of the forward and backward at 16 × 30).
         polish: refine the solver's point by one Newton step on its active set.
     """
 
@@ -50,7 +52,7 @@ class MAPLayer(torch.nn.Module):
             raise _bad(f"prox must be a finite number >= 0, got {prox!r}", "use 0 (off) or a small ρ like 1e-3")
         self.program = ParametricProgram.build(compiled, input)
         self.prox, self.polish, self.tol = float(prox), bool(polish), float(tol)
-        self.solver = solver or SolverConfig(threads=1)
+        self.solver = solver or SolverConfig(threads=1, canonical=not prox > 0)
         w = np.asarray(compiled.weights, dtype=np.float64)
         self.weighted_rules = np.flatnonzero(~np.isnan(w))
         self.rule_weights = w
