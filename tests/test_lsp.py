@@ -269,6 +269,56 @@ async def test_code_actions_fix_what_the_linter_found(client: LanguageClient):
     await replace_all(client, uri, text)
 
 
+SPACED = ("1: A(X) & & B(X, Y) & (X ! = Y) >> C(Y) ^2\n"
+          "2: A(X) & B(X, Y) & (X = = Y) >> C(X) | | D(Y) ^2\n"
+          "3: A(X) & /* and */ & B(X, X) >> C(X) ^2\n"
+          "1 + 2 * C(Z) = 3 .\n")
+
+
+async def test_quick_fixes_write_spaced_operators_and_greedy_coefficients(client: LanguageClient):
+    # PSL213: `& &` -> `&&` etc., one fix per diagnostic, the exact replacement; the fixed
+    # text lints without PSL213 (except where a comment stands inside: no fix offered)
+    folder = client.folder / "spaced"
+    folder.mkdir()
+    path = folder / "spaced.psl"
+    path.write_text(SPACED, encoding="utf-8")
+    uri, diags = await open_doc(client, path)
+    spaced = [d for d in diags if d.code == "PSL213"]
+    assert len(spaced) == 5
+    whole = lsp.Range(lsp.Position(0, 0), lsp.Position(4, 0))
+    found = await client.text_document_code_action_async(lsp.CodeActionParams(
+        tdoc(uri), whole, lsp.CodeActionContext(diagnostics=list(diags))))
+    writes = [a for a in found if a.title.startswith("Write `") and a.diagnostics
+              and a.diagnostics[0].code == "PSL213"]
+    assert sorted(a.title for a in writes) == ["Write `!=` for `! =`", "Write `&&` for `& &`",
+                                               "Write `==` for `= =`", "Write `||` for `| |`"]
+    for a in writes:
+        (edit,) = a.edit.changes[uri]
+        assert a.kind == lsp.CodeActionKind.QuickFix and a.is_preferred
+        assert edit.new_text == a.title[7:9] and edit.range.start.line == edit.range.end.line
+        line = SPACED.split("\n")[edit.range.start.line]
+        assert line[edit.range.start.character:edit.range.end.character] == a.title.split("`")[3]
+    fixed = apply(SPACED, [e for a in writes for e in a.edit.changes[uri]])
+    assert fixed.split("\n")[:2] == ["1: A(X) && B(X, Y) & (X != Y) >> C(Y) ^2",
+                                     "2: A(X) & B(X, Y) & (X == Y) >> C(X) || D(Y) ^2"]
+    after = await replace_all(client, uri, fixed)
+    left = [d for d in after if d.code == "PSL213"]
+    assert len(left) == 1 and left[0].range.start.line == 2  # the one with a comment inside
+    # PSL211: both spellings of the help, replacing the summand; neither lints PSL211
+    greedy = next(d for d in after if d.code == "PSL211")
+    found = await client.text_document_code_action_async(lsp.CodeActionParams(
+        tdoc(uri), greedy.range, lsp.CodeActionContext(diagnostics=[greedy])))
+    titles = [a.title for a in found]
+    assert "Write `2 * C(Z) + 1` (add the constant)" in titles
+    assert "Write `(1 + 2) * C(Z)` (keep the reading)" in titles
+    for a in found:
+        if a.title.startswith("Write `"):
+            text = apply(fixed, a.edit.changes[uri])
+            assert text.split("\n")[3] == a.title.split("`")[1] + " = 3 ."
+            assert "PSL211" not in {d.code for d in await replace_all(client, uri, text)}
+    client.text_document_did_close(lsp.DidCloseTextDocumentParams(tdoc(uri)))
+
+
 async def test_completion_predicates_constants_variables(client: LanguageClient):
     path = paper(client)
     uri, text = path.as_uri(), path.read_text()

@@ -194,6 +194,91 @@ def test_a_local_edit_lints_only_the_rule_it_touches():
     assert lcache.checked_rules <= 5 and "PSL204" in lcache.keys
 
 
+RULE_EDITS = ["1: Smokes(X) >> Cancer(X) ^2\n", "2: Cancer(X) >> ~Smokes(X) ^2\n",
+              "3: Knows(X, Y) & Rich(X) >> Trusts(X, Y) ^2\n", "4: ~Votes(X, Y) ^2\n",
+              "Target4(A, B, C, D) <= 1 .\n", "5: Friends(X, Y) >> Likes(X, Y)\n",
+              "0.5: Rated(A, B, C) + Category(A, B, C) >= 1 ^2\n", "6: Old(X) >> Young(X)\n",
+              # Goal and Aim: targets declared for this test only (the generator does not use them)
+              "7: Old(X) >> ~Goal(X) ^2\n", "8: Goal(X) >> Old(X)\n", "9: Young(X) >> Goal(X) ^2\n",
+              "Goal(X) <= 0.5 .\n", "2: Aim(X, Y) & Knows(X, Y) >> Smokes(X)\n", "Aim(A, B) >= 0.2 .\n",
+              "Aim(A, B) <= 0.7 .\n", "3: Knows(X, Y) >> ~Aim(X, Y) ^2\n"]
+
+
+def _rule_edit(rng: random.Random, text: str) -> str:
+    """Add a rule (naming targets in heads, bodies, bounds) at a rule's start, or drop one
+    that an earlier edit added."""
+    starts = [0] + [i + 1 for i, ch in enumerate(text) if ch == "\n" and text[i + 1:i + 2].isdigit()]
+    added = [a for a in starts if any(text.startswith(r, a) for r in RULE_EDITS)]
+    if added and rng.random() < 0.4:
+        at = rng.choice(added)
+        return text[:at] + text[text.index("\n", at) + 1:]
+    at = rng.choice(starts)
+    return text[:at] + rng.choice(RULE_EDITS) + text[at:]
+
+
+def _with_schema(tmp_path, text: str) -> tuple[PslServer, str]:
+    from gen_rules import schema_dict
+
+    (tmp_path / "gen.schema.toml").write_text("".join(
+        f"[predicates.{n}]\narity = {a}\nopen = {'true' if o else 'false'}\n\n"
+        for n, (a, o) in {**schema_dict(), "Goal": (1, True), "Aim": (2, True)}.items()),
+        encoding="utf-8")
+    path = tmp_path / "gen.psl"
+    path.write_text(text, encoding="utf-8")
+    return _server(), path.as_uri()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_cross_rule_checks_from_kept_summaries_give_the_from_scratch_diagnostics(seed, tmp_path):
+    # PSL207/208/210 (declared but unused, open but never inferred, never raised) from the
+    # roles kept per rule, over edits that add and drop the rules that raise or infer the
+    # targets, and random keystrokes (errors skip the cross-rule checks, fixed they run again)
+    from gen_rules import generate
+
+    text = generate(25, seed=seed)
+    server, uri = _with_schema(tmp_path, text)
+    state, rng = server.state, random.Random(seed)
+    seen: dict[str, set] = {"PSL207": set(), "PSL208": set(), "PSL210": set()}
+    kept = 0
+    for step in range(80):
+        if rng.random() < 0.6:
+            text = base = _rule_edit(rng, text)
+        else:  # a keystroke, then undone: errors come and go
+            base, text = text, _edit(rng, text)
+        doc = state.open(uri, text, step, "psl-rules")
+        got = _key(server._rules_diagnostics(doc, state.diagnose(doc)))
+        want = _key(server._rules_diagnostics(doc, state.analyse(doc)))
+        assert got == want, f"seed {seed}, step {step}: incremental != from scratch"
+        for code, found in seen.items():
+            found.add(tuple(sorted(k[6] for k in got if k[5] == code)))
+        roles = state.incremental[uri].lint_cache.roles
+        kept += 0 < roles.changed_rules < len(roles.entries) // 2
+        text = base
+    # each came and went (with different predicates for PSL207, PSL208)
+    assert all(() in found and len(found) >= 2 for found in seen.values()), seen
+    assert len(seen["PSL207"]) >= 3 and len(seen["PSL208"]) >= 3, seen
+    assert kept > 10  # lints whose roles came from the cache, most rules' kept
+
+
+def test_a_local_edit_updates_the_roles_of_the_rules_it_touches(tmp_path):
+    from gen_rules import generate
+
+    text = generate(2000)
+    server, uri = _with_schema(tmp_path, text)
+    state = server.state
+    state.diagnose(state.open(uri, text, 1, "psl-rules"))
+    roles = state.incremental[uri].lint_cache.roles
+    assert roles.changed_rules == len(roles.entries) > 1900
+    at = text.index(":", len(text) // 2) + 1
+    for version, new in enumerate((text[:at] + " " + text[at:],  # a weight: the same roles
+                                   text[:at] + " ~Young(X) >> Cancer(X) ^2\n0.1:" + text[at:]), 2):
+        doc = state.open(uri, new, version, "psl-rules")
+        got = _key(server._rules_diagnostics(doc, state.diagnose(doc)))
+        assert got == _key(server._rules_diagnostics(doc, state.analyse(doc)))
+        roles = state.incremental[uri].lint_cache.roles
+        assert 1 <= roles.changed_rules <= 6 and len(roles.entries) >= 1990
+
+
 def test_a_minus_before_a_weight_line_is_not_a_cut():
     # `-` then `0.5: ...` on the next line is one weight, `-0.5` (even after a comment)
     server = _server()

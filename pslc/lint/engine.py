@@ -57,6 +57,8 @@ def _lint_model(model, diagnostics, config, schema, cache=None) -> list[Diagnost
         # diagnostics of, one skipped while the text has errors, say, runs on every rule)
         memo = cache.memo((model.predicates, id(schema), schema, lint, model.source.name))
     ctx = LintContext(model, lint, schema, has_errors, memo)
+    if cache is not None:
+        cache.prepare(ctx, checks)  # what it keeps between lints (the predicates' roles)
     found = diagnostics
     for chk in checks:
         if not (cache is not None and chk.per_rule):

@@ -188,6 +188,31 @@ def _syntax_fix(an: RulesAnalysis, where: str, d: Diagnostic) -> Fix | None:
     return None
 
 
+def _spaced_fix(an: RulesAnalysis, where: str, d: Diagnostic) -> Fix | None:
+    """PSL213: ``& &`` -> ``&&`` (what ``pslc fmt`` writes); none when a comment stands
+    inside the operator (replacing the text would drop it: the help says to move it)."""
+    written = an.text[d.span.start:d.span.end]
+    if len(written) < 2 or written[1:-1].strip():
+        return None
+    usual = written[0] + written[-1]
+    return Fix(f"Write `{usual}` for `{' '.join(written.split())}`", {where: [(d.span, usual)]},
+               diagnostic=d, preferred=True)
+
+
+_GREEDY_HELP = re.compile(r"write it after the atom: `([^`]+)`; to keep this reading, write `([^`]+)`$")
+
+
+def _greedy_fixes(an: RulesAnalysis, where: str, d: Diagnostic) -> list[Fix]:
+    """PSL211: the two spellings its help gives, each replacing the summand: the constant
+    after the atom (what was probably meant), or the reading made explicit (same model)."""
+    m = _GREEDY_HELP.search(d.help or "")
+    if m is None:
+        return []
+    separate, reading = m.groups()
+    return [Fix(f"Write `{separate}` (add the constant)", {where: [(d.span, separate)]}, diagnostic=d),
+            Fix(f"Write `{reading}` (keep the reading)", {where: [(d.span, reading)]}, diagnostic=d)]
+
+
 def _rule_refactors(an: RulesAnalysis, where: str, start: int, end: int) -> list[Fix]:
     out = []
     for rule in an.program.rules:
@@ -228,6 +253,8 @@ def _fix_for(state: State, an: RulesAnalysis, where: str, d: Diagnostic) -> Fix 
         return _declare_fix(state, an, d)
     elif d.code in ("PSL002", "PSL008", "PSL013"):
         return _syntax_fix(an, where, d)
+    elif d.code == "PSL213":
+        return _spaced_fix(an, where, d)
     elif d.code == "PSL205":
         rule = an.rule_at(d.span.start)
         if rule is not None:
@@ -254,6 +281,8 @@ def code_actions(state: State, doc: Document, start: int, end: int) -> list[Fix]
         fix = _fix_for(state, an, where, d)
         if fix is not None:
             out.append(fix)
+        if d.code == "PSL211":
+            out.extend(_greedy_fixes(an, where, d))
         if d.severity is not Severity.ERROR:
             out.append(_noqa_fix(an, where, d))
     return out + _rule_refactors(an, where, start, end)

@@ -21,9 +21,15 @@ What makes a cut safe (the parse of the pieces is the parse of the whole):
 
 * the line starts with a weight ``-?NUMBER :``, so the parser cuts there too
   (unless the token before is ``-``, which would make it ``-NUMBER :``);
-* no token or comment crosses it: a string or a block comment may span lines.
-  A segment parsed alone that ends in an unterminated string or comment is not
-  trusted: the whole text is laid out again.
+* no token or comment crosses it: a string or a block comment may span lines,
+  and one never closed runs to the end of the text, so no cut follows its start
+  (the pieces after it, parsed as comment text, would keep that parse once it is
+  closed). A segment parsed alone that ends in an unterminated string or comment
+  is not trusted: the whole text is laid out again.
+
+A patched region becomes one segment; one that would hold more than
+:data:`MAX_REGION_RULES` rules lays the text out again instead, so segments that
+grew together are cut again and a change keeps costing the rules near it.
 
 Anything else unusual (a file with no rules) also falls back to a full parse.
 ``tests/test_lsp_incremental.py`` checks, over random edit sequences, that the
@@ -159,10 +165,14 @@ class IncrementalParser:
             spans = sorted([(s, e) for s, e in zip(toks.starts, toks.ends)] +
                            [(c.span.start, c.span.end) for c in comments])
             starts = [s for s, _ in spans]
+            # an unterminated string or comment runs to the end: no cut after its start
+            # (the pieces after it would keep their parse as comment text once it is closed)
+            stop = min((d.span.start for d in lex_diags if _unterminated(d) and d.span is not None),
+                       default=len(text))
             kept = []
             for c in cuts:
                 i = bisect.bisect_left(starts, c) - 1
-                if i < 0 or spans[i][1] <= c:
+                if c <= stop and (i < 0 or spans[i][1] <= c):
                     kept.append(c)
             cuts = kept
         bounds = [0] + cuts + [len(text)]
@@ -202,7 +212,7 @@ class IncrementalParser:
         b = (dstarts[k + 1] if k + 1 < len(segs) else len(old)) + delta
         region = text[a:b]
         slot = sum(len(g.text) + g.pad for g in segs[j:k + 1])
-        if len(region) > slot:
+        if len(region) > slot or _too_many_rules(region):
             return False
         vstart = self.vstarts[j]
         last = k + 1 == len(segs)
@@ -246,6 +256,20 @@ class IncrementalParser:
         self.source = source
         self.program = ast.Program(rules, comments, source, spaced)
         self.diagnostics = diags
+
+
+#: a patch whose region holds more rules than this lays the text out again instead: a
+#: patched region stays one segment, and segments that grew together (a change on a
+#: segment's first line joins it to the one before; a block comment opened, then closed)
+#: would make every later change there parse them all again
+MAX_REGION_RULES = 16
+
+
+def _too_many_rules(region: str) -> bool:
+    for found, _ in enumerate(_BOUNDARY.finditer(region), 1):
+        if found > MAX_REGION_RULES:
+            return True
+    return False
 
 
 def _tail(text: str, last: bool) -> str:
