@@ -14,6 +14,11 @@ schema declaring its predicates):
   (and with ``debounceMs = 0``: ``--no-debounce-run``), and the server process's
   CPU time for the change (Linux), which a loaded machine inflates less than wall time.
 
+and for the large file, requests after a change (``--requests``): once the change's
+diagnostics have arrived, a hover on the rule just edited (the first request after
+the change), then the semantic tokens of the 60 lines around it and a go to
+definition; their latencies and the server's CPU time for the three.
+
 Targets: paper.psl <= 50 ms after a change; 10,000 rules <= 1 s. Each edit
 changes one weight (so every edit gives new text and the same diagnostics).
 """
@@ -153,6 +158,69 @@ async def _end_to_end(path: Path, edits: int, debounce: int | None) -> dict:
             "diagnostics": counts[edits + 1], "cpu_median": statistics.median(cpu) if cpu else None}
 
 
+async def _requests(path: Path, edits: int) -> dict:
+    """Over stdio: per change, once its diagnostics are in, hover / tokens / definition."""
+    from lsprotocol import types as lsp
+    from pygls.lsp.client import LanguageClient
+
+    client = LanguageClient("bench", "1")
+    got: dict[int, float] = {}
+
+    @client.feature(lsp.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+    def _published(params: lsp.PublishDiagnosticsParams):
+        if params.uri == path.as_uri() and params.version is not None:
+            got.setdefault(params.version, time.perf_counter())
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    await client.start_io(sys.executable, "-m", "pslc", "lsp", env=env)
+    await client.initialize_async(lsp.InitializeParams(
+        capabilities=lsp.ClientCapabilities(), root_uri=path.parent.as_uri()))
+    client.initialized(lsp.InitializedParams())
+    uri = path.as_uri()
+    doc = lsp.TextDocumentIdentifier(uri=uri)
+    text = path.read_text(encoding="utf-8")
+    client.text_document_did_open(lsp.DidOpenTextDocumentParams(
+        lsp.TextDocumentItem(uri=uri, language_id="psl-rules", version=1, text=text)))
+
+    async def wait(version: int) -> None:
+        while version not in got:
+            await asyncio.sleep(0.0005)
+    await wait(1)
+    pid = client._server.pid if getattr(client, "_server", None) is not None else None
+    out: dict[str, list[float]] = {"hover": [], "tokens": [], "definition": [], "cpu": []}
+    for i in range(edits):
+        version = i + 2
+        await asyncio.sleep(0.05)
+        new, at = _edit(text, i), _edit_at(text, i)
+        line = text.count("\n", 0, at)
+        pos = lsp.Position(line, at - (text.rfind("\n", 0, at) + 1))
+        text = new
+        client.text_document_did_change(lsp.DidChangeTextDocumentParams(
+            lsp.VersionedTextDocumentIdentifier(uri=uri, version=version),
+            [lsp.TextDocumentContentChangePartial(range=lsp.Range(pos, pos), text=" ")]))
+        await wait(version)
+        name = lsp.Position(line, pos.character + 2)  # (the rule's first atom, about)
+        c0, t0 = _cpu_of(pid), time.perf_counter()
+        await client.text_document_hover_async(lsp.HoverParams(doc, name))
+        t1 = time.perf_counter()
+        await client.text_document_semantic_tokens_range_async(lsp.SemanticTokensRangeParams(
+            doc, lsp.Range(lsp.Position(max(0, line - 30), 0), lsp.Position(line + 30, 0))))
+        t2 = time.perf_counter()
+        await client.text_document_definition_async(lsp.DefinitionParams(doc, name))
+        t3 = time.perf_counter()
+        c1 = _cpu_of(pid)
+        out["hover"].append(t1 - t0)
+        out["tokens"].append(t2 - t1)
+        out["definition"].append(t3 - t2)
+        if c0 is not None and c1 is not None:
+            out["cpu"].append(c1 - c0)
+    await client.shutdown_async(None)
+    client.exit(None)
+    await client.stop()
+    return {k: (statistics.median(v), max(v)) if v else None for k, v in out.items()}
+
+
 def _cpu_of(pid: int | None) -> float | None:
     """User + system CPU seconds of a process so far (Linux ``/proc``), else ``None``."""
     if pid is None:
@@ -171,6 +239,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", choices=["paper", "big"], help="measure one of the two files")
     ap.add_argument("--no-debounce-run", action="store_true",
                     help="also measure over stdio with debounceMs = 0")
+    ap.add_argument("--requests", action="store_true",
+                    help="also measure hover, semantic tokens and definition after each change "
+                         "(the large file)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     folder, files = _files(args.rules)
@@ -185,6 +256,8 @@ def main(argv: list[str] | None = None) -> int:
                 "stdio_default": asyncio.run(_end_to_end(path, edits, None)),
                 "stdio_no_debounce": asyncio.run(_end_to_end(path, edits, 0))
                 if args.no_debounce_run else None,
+                "requests": asyncio.run(_requests(path, edits))
+                if args.requests and "paper" not in label else None,
                 "edits": edits,
             }
     finally:
@@ -208,6 +281,11 @@ def main(argv: list[str] | None = None) -> int:
         if s0 is not None:
             print(f"  over stdio, no debounce           {s0['median']:.4f} / {s0['max']:.4f}")
         print(f"  start + open -> first diagnostics {sd['first']:.3f}")
+        rq = r["requests"]
+        if rq is not None:
+            print("  requests after each change (median / worst): "
+                  + ", ".join(f"{k} {rq[k][0]:.4f} / {rq[k][1]:.4f}" for k in ("hover", "tokens", "definition"))
+                  + (f"; server cpu for the three {rq['cpu'][0]:.4f} / {rq['cpu'][1]:.4f}" if rq["cpu"] else ""))
     return 0
 
 

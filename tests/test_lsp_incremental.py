@@ -279,6 +279,71 @@ def test_a_local_edit_updates_the_roles_of_the_rules_it_touches(tmp_path):
         assert 1 <= roles.changed_rules <= 6 and len(roles.entries) >= 1990
 
 
+def _answers(server: PslServer, uri: str, text: str, rng: random.Random) -> list:
+    """The requests' answers (as the handlers convert them) at some positions of ``text``."""
+    from pslc.lsp import complete, edits, hover, navigate, outline
+    from pslc.lsp.convert import to_range
+
+    state = server.state
+    doc = state.open(uri, text, 1, "psl-rules")
+
+    def rng_of(where, span):
+        r = to_range(state.span_index(where), span)
+        return (navigate.uri_for(where), r.start.line, r.start.character, r.end.line, r.end.character)
+
+    an = state.analysis(uri)
+    index = state.span_index(uri)
+    out = [("tokens", outline.semantic_tokens(an, index)), ("folds", outline.folding_ranges(an, index)),
+           ("symbols", [(s.name, s.detail, rng_of(uri, s.span), rng_of(uri, s.selection))
+                        for s in outline.rule_symbols(an)])]
+    lines = text.split("\n")
+    for _ in range(12):
+        line = rng.randrange(len(lines))
+        col = rng.randrange(len(lines[line]) + 1)
+        at = state.span_index(uri).offset(line, col)
+        found = hover.hover(state, doc, at, "codes.md")
+        out.append(("hover", (found[0], rng_of(uri, found[1]) if found[1] else None) if found else None))
+        out.append(("definition", [rng_of(w, s) for w, s in navigate.definition(state, doc, at)]))
+        out.append(("references", sorted(rng_of(w, s) for w, s in navigate.references(state, doc, at))))
+        an = state.analysis(uri)
+        out.append(("completion", [(i.label, i.insert) for i in complete.complete(an, an.text, at)]))
+        fixes = edits.code_actions(state, doc, at, state.span_index(uri).offset(line + 1, 0))
+        out.append(("actions", [(f.title, sorted((rng_of(w, s), t) for w, e in f.edits.items() for s, t in e))
+                                for f in fixes]))
+        try:
+            renamed = navigate.rename(state, doc, at, "Zq")
+        except navigate.RenameRefused as e:
+            renamed = str(e)
+        out.append(("rename", renamed if isinstance(renamed, str) else
+                    sorted((rng_of(w, s), t) for w, e in renamed.items() for s, t in e)))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_requests_on_the_incremental_analysis_answer_as_from_scratch(seed, tmp_path):
+    # hover, definition, references, completion, code actions, rename, tokens, folding and
+    # symbols from the analysis of the virtual text (no analysis from scratch) equal the
+    # answers of a server that analyses the same text from scratch, edit after edit
+    from gen_rules import generate
+
+    text = generate(40, seed=seed)
+    server, uri = _with_schema(tmp_path, text)
+    scratch = PslServer()
+    scratch.state.incremental_min = 10**9
+    rng, answered = random.Random(seed), set()
+    for step in range(25):
+        text = _rule_edit(rng, text) if rng.random() < 0.5 else _edit(rng, text)
+        server.state.diagnose(server.state.open(uri, text, step, "psl-rules"))
+        got = _answers(server, uri, text, random.Random(step))
+        want = _answers(scratch, uri, text, random.Random(step))
+        assert server.state.analyses[uri].layout is not None  # (the virtual text's analysis)
+        for g, w in zip(got, want):
+            assert g == w, f"seed {seed}, step {step}: {g[0]}"
+        answered.update(g[0] for g in got if g[1])
+    assert answered == {"tokens", "folds", "symbols", "hover", "definition", "references", "completion",
+                        "actions", "rename"}
+
+
 def test_a_minus_before_a_weight_line_is_not_a_cut():
     # `-` then `0.5: ...` on the next line is one weight, `-0.5` (even after a comment)
     server = _server()
@@ -300,7 +365,10 @@ def test_virtual_offsets_map_to_document_positions():
     second = program.rules[1]
     assert source.text != text  # the slack
     assert index.position(second.span.start) == (1, 0)
-    assert text[index.offset(second.span.start):index.offset(second.span.end)] == "2: B(Y) >> C(Y) ^2"
+    assert text[index.doc_offset(second.span.start):index.doc_offset(second.span.end)] == "2: B(Y) >> C(Y) ^2"
+    # and back, as the requests convert the client's positions
+    assert index.offset(1, 3) == second.span.start + 3 and index.line_text(1) == "2: B(Y) >> C(Y) ^2"
+    assert all(index.doc_offset(index.virtual_offset(i)) == i for i in range(len(text) + 1))
 
 
 # ------------------------------------------------------------- end to end ----
@@ -359,3 +427,19 @@ async def test_incremental_sync_over_stdio_gives_the_from_scratch_diagnostics(cl
         if got == want:
             break
     assert got == want
+    # the requests, answered from the virtual text's analysis, as from scratch
+    from pslc.lsp import hover, outline
+    from pslc.lsp.convert import to_range
+
+    state, tdoc = server.state, lsp.TextDocumentIdentifier(uri=uri)
+    tokens = await client.text_document_semantic_tokens_full_async(lsp.SemanticTokensParams(tdoc))
+    assert list(tokens.data) == list(outline.semantic_tokens(state.analysis(uri), state.span_index(uri)))
+    symbols = await client.text_document_document_symbol_async(lsp.DocumentSymbolParams(tdoc))
+    assert [(s.name, s.range) for s in symbols] == [
+        (s.name or "rule", to_range(doc.index, s.span)) for s in outline.rule_symbols(state.analysis(uri))]
+    lines = text.split("\n")
+    for line in range(0, len(lines), 7):
+        pos = lsp.Position(line, min(len(lines[line]), 4))
+        got_hover = await client.text_document_hover_async(lsp.HoverParams(tdoc, pos))
+        found = hover.hover(state, doc, doc.index.offset(pos.line, pos.character), server.options.codes_url)
+        assert (got_hover.contents.value if got_hover else None) == (found[0] if found else None)

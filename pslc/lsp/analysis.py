@@ -33,30 +33,55 @@ class RulesAnalysis:
 
     name: str                     # the path, or the URI for a document without one
     path: str | None              # a file-system path, when the document has one
-    text: str                     # the analysed text (``\r\n`` as ``\n``)
+    #: the analysed text (``\r\n`` as ``\n``): every span of the analysis is an offset in
+    #: it; of a large document, the incremental parser's virtual text (the document's
+    #: lines, with runs of spaces after some: :meth:`position_index` maps its offsets)
+    text: str
     program: ast.Program
     model: object | None          # pslc.model.ir.Model
     schema: object | None         # pslc.model.schema.Schema
     schema_path: str | None
     diagnostics: list[Diagnostic]
-    predicates: dict[str, list[Span]] = field(default_factory=dict)  # UPPER -> name spans
-    #: the incremental parser whose virtual text this analysis is of (diagnostics only)
-    incremental: object | None = None
-    _rule_starts: list[int] = field(default_factory=list, repr=False)
+    #: the document's text, where :attr:`text` is a virtual text (else ``None``: the same)
+    doc_text: str | None = None
+    #: the virtual text's layout (:meth:`pslc.lsp.incremental.IncrementalParser.layout`)
+    layout: tuple | None = None
+    _predicates: dict[str, list[Span]] | None = field(default=None, repr=False)
+    _rule_starts: list[int] | None = field(default=None, repr=False)
 
     @property
     def source(self) -> SourceFile:
         return self.program.source
 
+    @property
+    def document_text(self) -> str:
+        """The text of the document this is the analysis of."""
+        return self.text if self.doc_text is None else self.doc_text
+
+    @property
+    def predicates(self) -> dict[str, list[Span]]:
+        """UPPER name -> the spans of its names, in order (made on first use)."""
+        if self._predicates is None:
+            self._predicates = _index(self.program)
+        return self._predicates
+
     def position_index(self, doc_index):
-        """What turns this analysis's offsets into the document's positions."""
-        return doc_index if self.incremental is None else self.incremental.index(doc_index)
+        """What turns this analysis's offsets into the document's positions and back
+        (``doc_index``, the document's :class:`~pslc.lsp.text.LineIndex`, or a
+        :class:`~pslc.lsp.incremental.VirtualIndex` over it)."""
+        if self.layout is None:
+            return doc_index
+        from pslc.lsp.incremental import VirtualIndex
+
+        return VirtualIndex(doc_index, *self.layout)
 
     def rule_at(self, offset: int) -> ast.Rule | None:
         """The rule whose text holds ``offset`` (its end included)."""
         import bisect
 
         rules = self.program.rules
+        if self._rule_starts is None:
+            self._rule_starts = [r.span.start for r in rules]
         i = bisect.bisect_right(self._rule_starts, offset) - 1
         if 0 <= i < len(rules) and rules[i].span.start <= offset <= rules[i].span.end:
             return rules[i]
@@ -214,7 +239,7 @@ def _analyse(name: str, path: str | None, text: str, schema_source, lint: bool,
         lint: run the linter (the server does; references and rename only parse).
         incremental: an :class:`~pslc.lsp.incremental.IncrementalParser` for the
             document, or ``None``. With one, the analysis is of its virtual text
-            (offsets are virtual: :attr:`RulesAnalysis.incremental` maps them); the
+            (offsets are virtual: :meth:`RulesAnalysis.position_index` maps them); the
             diagnostics are those of a from-scratch analysis.
     """
     from pslc.front import front_end
@@ -249,13 +274,10 @@ def _analyse(name: str, path: str | None, text: str, schema_source, lint: bool,
         all_diags = lint_model(model, all_diags, cfg, schema=schema,
                                cache=incremental.lint_cache if incremental is not None else None
                                ) + cfg_diags
-    out = RulesAnalysis(name, path, text, program, model, schema, schema_path, all_diags)
     if incremental is not None:
-        out.incremental = incremental
-        return out
-    out.predicates = _index(program)
-    out._rule_starts = [r.span.start for r in program.rules]
-    return out
+        return RulesAnalysis(name, path, program.source.text, program, model, schema, schema_path,
+                             all_diags, doc_text=text, layout=incremental.layout())
+    return RulesAnalysis(name, path, text, program, model, schema, schema_path, all_diags)
 
 
 def _with_notes(diags: list[Diagnostic], notes: list[Diagnostic]) -> list[Diagnostic]:

@@ -28,9 +28,13 @@ class _Ctx:
         doc = self.state.docs.get(uri)
         return doc if doc is not None and doc.kind != "other" else None
 
-    @staticmethod
-    def offset(doc: Document, pos: lsp.Position) -> int:
-        return doc.index.offset(pos.line, pos.character)
+    def index(self, doc: Document):
+        """What converts the spans of ``doc``'s analysis (a rule document's may be of its
+        virtual text: :meth:`State.span_index`) to positions and back."""
+        return self.state.span_index(doc.uri) if doc.kind == "rules" else doc.index
+
+    def offset(self, doc: Document, pos: lsp.Position) -> int:
+        return self.index(doc).offset(pos.line, pos.character)
 
     def location(self, where: str, span: Span) -> lsp.Location | None:
         index = _index_for(self.state, where)
@@ -121,7 +125,7 @@ def _reading(ctx: _Ctx) -> None:
             return None
         text, span = found
         return lsp.Hover(lsp.MarkupContent(lsp.MarkupKind.Markdown, text),
-                         range=to_range(doc.index, span) if span is not None else None)
+                         range=to_range(ctx.index(doc), span) if span is not None else None)
 
     @server.feature(lsp.TEXT_DOCUMENT_DEFINITION)
     @safe(server, "definition")
@@ -151,7 +155,8 @@ def _reading(ctx: _Ctx) -> None:
             return None
         here = doc.path or doc.uri
         found = navigate.references(state, doc, offset(doc, params.position), True)
-        return [lsp.DocumentHighlight(to_range(doc.index, s)) for w, s in found if w == here] or None
+        index = ctx.index(doc)
+        return [lsp.DocumentHighlight(to_range(index, s)) for w, s in found if w == here] or None
 
 
 def _renaming(ctx: _Ctx) -> None:
@@ -165,7 +170,7 @@ def _renaming(ctx: _Ctx) -> None:
         if found is None:
             raise refused("nothing to rename here: place the cursor on a predicate or a variable")
         span, text = found
-        return lsp.PrepareRenamePlaceholder(range=to_range(doc.index, span), placeholder=text)
+        return lsp.PrepareRenamePlaceholder(range=to_range(ctx.index(doc), span), placeholder=text)
 
     @server.feature(lsp.TEXT_DOCUMENT_RENAME, lsp.RenameOptions(prepare_provider=True))
     @safe(server, "rename")
@@ -206,7 +211,9 @@ def _editing(ctx: _Ctx) -> None:
         if found is None:
             return []
         span, text = found
-        return [lsp.TextEdit(to_range(doc.index, span), text)]
+        rng = to_range(ctx.index(doc), span)
+        a, b = (doc.index.offset(p.line, p.character) for p in (rng.start, rng.end))
+        return [lsp.TextEdit(rng, text)] if doc.text[a:b] != text else []
 
     @server.feature(lsp.TEXT_DOCUMENT_CODE_ACTION, lsp.CodeActionOptions(
         code_action_kinds=[lsp.CodeActionKind.QuickFix, lsp.CodeActionKind.RefactorRewrite]))
@@ -247,8 +254,9 @@ def _editing(ctx: _Ctx) -> None:
         doc = doc_of(params.text_document.uri)
         if doc is None or doc.kind != "rules":
             return None
+        at = offset(doc, params.position)
         an = state.analysis(doc.uri)
-        items = complete.complete(an, doc.text, offset(doc, params.position))
+        items = complete.complete(an, an.text if an is not None else doc.text, at)
         return lsp.CompletionList(is_incomplete=False, items=[
             lsp.CompletionItem(label=i.label, kind=_ITEM_KIND[i.kind], detail=i.detail or None,
                                insert_text=i.insert,
@@ -271,9 +279,10 @@ def _structure(ctx: _Ctx) -> None:
             symbols = outline.schema_symbols(st) if st is not None else []
         else:
             symbols = outline.rule_symbols(state.analysis(doc.uri))
+        index = ctx.index(doc)
         return [lsp.DocumentSymbol(name=s.name or "rule", kind=_SYMBOL_KIND[s.kind], detail=s.detail or None,
-                                   range=to_range(doc.index, s.span),
-                                   selection_range=to_range(doc.index, s.selection)) for s in symbols]
+                                   range=to_range(index, s.span),
+                                   selection_range=to_range(index, s.selection)) for s in symbols]
 
     @server.feature(lsp.TEXT_DOCUMENT_FOLDING_RANGE)
     @safe(server, "foldingRange")
@@ -285,7 +294,7 @@ def _structure(ctx: _Ctx) -> None:
             st = state.schema_text(doc.path) if doc.path else None
             found = outline.schema_folding(st, doc.index) if st is not None else []
         else:
-            found = outline.folding_ranges(state.analysis(doc.uri), doc.index)
+            found = outline.folding_ranges(state.analysis(doc.uri), ctx.index(doc))
         return [lsp.FoldingRange(start_line=a, end_line=b, kind=k) for a, b, k in found]
 
     legend = lsp.SemanticTokensLegend(token_types=outline.TOKEN_TYPES,
@@ -297,7 +306,7 @@ def _structure(ctx: _Ctx) -> None:
         doc = doc_of(params.text_document.uri)
         if doc is None or doc.kind != "rules":
             return lsp.SemanticTokens(data=[])
-        return lsp.SemanticTokens(data=outline.semantic_tokens(state.analysis(doc.uri), doc.index))
+        return lsp.SemanticTokens(data=outline.semantic_tokens(state.analysis(doc.uri), ctx.index(doc)))
 
     @server.feature(lsp.TEXT_DOCUMENT_SEMANTIC_TOKENS_RANGE, legend)
     @safe(server, "semanticTokensRange")
@@ -307,14 +316,12 @@ def _structure(ctx: _Ctx) -> None:
             return lsp.SemanticTokens(data=[])
         r = params.range
         return lsp.SemanticTokens(data=outline.semantic_tokens(
-            state.analysis(doc.uri), doc.index, offset(doc, r.start), offset(doc, r.end)))
+            state.analysis(doc.uri), ctx.index(doc), offset(doc, r.start), offset(doc, r.end)))
 
 
 def _index_for(state, where: str) -> LineIndex | None:
-    doc = state.docs.get(where)
-    if doc is not None:
-        return doc.index
-    return state.index_for_path(where)
+    """What converts the spans that the state gives of ``where`` (see :meth:`State.span_index`)."""
+    return state.span_index(where)
 
 
 def _workspace_edit(state, changes: dict[str, list[tuple[Span, str]]],

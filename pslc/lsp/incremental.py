@@ -98,20 +98,38 @@ def _is_boundary(text: str, pos: int) -> bool:
 
 
 class VirtualIndex:
-    """Positions of virtual offsets in the document (``position`` as :class:`LineIndex`)."""
+    """The document's positions of virtual offsets and back: a
+    :class:`~pslc.lsp.text.LineIndex` (``position``, ``offset``, ``line_text``) for the
+    spans of an analysis of the virtual text (the requests' conversions)."""
 
     __slots__ = ("doc_index", "dstarts", "lengths", "vstarts")
 
     def __init__(self, doc_index, vstarts, dstarts, lengths):
         self.doc_index, self.vstarts, self.dstarts, self.lengths = doc_index, vstarts, dstarts, lengths
 
-    def offset(self, voffset: int) -> int:
+    def doc_offset(self, voffset: int) -> int:
         """The document offset of a virtual offset (the slack maps to its segment's end)."""
         k = max(0, bisect.bisect_right(self.vstarts, voffset) - 1)
         return self.dstarts[k] + min(max(0, voffset - self.vstarts[k]), self.lengths[k])
 
+    def virtual_offset(self, offset: int) -> int:
+        """The virtual offset of a document offset."""
+        k = max(0, bisect.bisect_right(self.dstarts, offset) - 1)
+        return self.vstarts[k] + offset - self.dstarts[k]
+
     def position(self, voffset: int) -> tuple[int, int]:
-        return self.doc_index.position(self.offset(voffset))
+        return self.doc_index.position(self.doc_offset(voffset))
+
+    def offset(self, line: int, character: int) -> int:
+        """The virtual offset of a 0-based position of the document."""
+        return self.virtual_offset(self.doc_index.offset(line, character))
+
+    def line_text(self, line: int) -> str:
+        return self.doc_index.line_text(line)
+
+    @property
+    def n_lines(self) -> int:
+        return self.doc_index.n_lines
 
 
 class IncrementalParser:
@@ -148,7 +166,12 @@ class IncrementalParser:
         return self.program, list(self.diagnostics)
 
     def index(self, doc_index) -> VirtualIndex:
-        return VirtualIndex(doc_index, self.vstarts, self.dstarts, [len(s.text) for s in self.segs])
+        return VirtualIndex(doc_index, *self.layout())
+
+    def layout(self) -> tuple[list[int], list[int], list[int]]:
+        """Where the segments are now: virtual starts, document starts, lengths (the lists
+        are replaced, not changed, by the next update: an analysis keeps its own)."""
+        return self.vstarts, self.dstarts, [len(s.text) for s in self.segs]
 
     # -- from scratch ------------------------------------------------------------
     def _layout(self, text: str) -> None:
@@ -183,7 +206,11 @@ class IncrementalParser:
         for r in program.rules:
             segs[_at(vstarts, r.span.start)].rules += (r,)
         for c in program.comments:
-            segs[_at(vstarts, c.span.start)].comments += (c,)
+            k = _at(vstarts, c.span.start)
+            end = vstarts[k] + len(segs[k].text)
+            if c.span.end > end:  # a comment never closed: not into the slack after the text
+                c = ast.Comment(c.text[:end - c.span.start], Span(c.span.start, end))
+            segs[k].comments += (c,)
         for sp in program.spaced:
             segs[_at(vstarts, sp.start)].spaced += (sp,)
         for d in diags:

@@ -141,7 +141,8 @@ def prepare_rename(state: State, doc: Document, offset: int) -> tuple[Span, str]
     t = target_at(state, doc, offset)
     if t is None:
         return None
-    return t.span, (doc.text[t.span.start:t.span.end])
+    text = doc.text if doc.kind == "schema" else state.analysis(doc.uri).text  # (spans' text)
+    return t.span, text[t.span.start:t.span.end]
 
 
 def _existing_predicates(state: State, doc: Document) -> set[str]:

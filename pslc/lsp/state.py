@@ -166,9 +166,9 @@ class State:
         return result
 
     def diagnose(self, doc: Document) -> RulesAnalysis:
-        """The analysis the diagnostics come from: of a large document, incremental (of
-        its virtual text, see :mod:`pslc.lsp.incremental`; the requests analyse it from
-        scratch when they need to), else :meth:`analyse`."""
+        """The analysis of an open rule document after a change (the diagnostics', and
+        the requests' until the next change): of a large document, incremental (of its
+        virtual text, see :mod:`pslc.lsp.incremental`), else :meth:`analyse`."""
         if len(doc.text) < self.incremental_min:
             self.incremental.pop(doc.uri, None)
             return self.analyse(doc)
@@ -177,18 +177,35 @@ class State:
         inc = self.incremental.get(doc.uri)
         if inc is None or inc.name != doc.name:
             inc = self.incremental[doc.uri] = IncrementalParser(doc.name)
-        return analyse_rules(doc.name, doc.path, doc.text, self.schema_source(doc.path),
-                             incremental=inc)
+        result = analyse_rules(doc.name, doc.path, doc.text, self.schema_source(doc.path),
+                               incremental=inc)
+        self.analyses[doc.uri] = result
+        return result
 
     def analysis(self, uri: str) -> RulesAnalysis | None:
-        """The latest analysis of an open rule document (made now if there is none)."""
+        """The latest analysis of an open rule document (made now, as :meth:`diagnose`
+        does, if there is none of its text). Its spans are offsets in its own text:
+        :meth:`span_index` converts them."""
         found = self.analyses.get(uri)
         doc = self.docs.get(uri)
         if doc is None or doc.kind != "rules":
             return found
-        if found is None or found.text != doc.text:
-            found = self.analyse(doc)
+        if found is None or found.document_text != doc.text:
+            found = self.diagnose(doc)
         return found
+
+    def span_index(self, where: str):
+        """What converts the spans the state gives of ``where`` (a URI or a path) to
+        positions and back: an open rule document's analysis's index (virtual offsets
+        for a large one), else the document's or the file's line index."""
+        doc = self.docs.get(where) or self.doc_by_path(where)
+        if doc is None:
+            return self.index_for_path(where)
+        if doc.kind == "rules":
+            an = self.analysis(doc.uri)
+            if an is not None:
+                return an.position_index(doc.index)
+        return doc.index
 
     def rules_at(self, path: str) -> RulesAnalysis | None:
         """An open rule file's analysis, or the file on disk parsed and resolved (not linted)."""
