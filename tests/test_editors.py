@@ -2,7 +2,9 @@
 
 Neovim: the Lua snippet for the installed version, run headless, opens a rule file
 with an undeclared predicate; the diagnostic `pslc lsp` publishes must arrive in
-Neovim's diagnostic list. Skips, saying why, where `nvim` is not installed.
+Neovim's diagnostic list. Emacs: editors/emacs/psl-rules.el (the snippet of the docs)
+in batch mode, with eglot; the diagnostic must arrive in flymake's list. Each skips,
+saying why, where the editor (or eglot) is not installed.
 """
 
 from __future__ import annotations
@@ -74,4 +76,70 @@ def test_neovim_snippet_gets_diagnostics_from_pslc_lsp(tmp_path):
                           capture_output=True, text=True, timeout=120, check=False)
     out = done.stdout + done.stderr
     assert "filetype=psl ok=true" in out, out
+    assert re.search(r"^1:4 undeclared predicate `Foo`", out, re.MULTILINE), out
+
+
+EMACS_EL = ROOT / "editors" / "emacs" / "psl-rules.el"
+
+EMACS_CHECK = r"""
+(require 'package)
+(package-initialize)  ; ELPA packages: eglot before Emacs 29 (Debian's elpa-eglot)
+(load (getenv "PSL_EL") nil t)
+(require 'eglot)
+(find-file (getenv "PSL_FILE"))
+(let ((tries 0))
+  (while (and (< tries 600) (null (flymake-diagnostics)))
+    (setq tries (1+ tries))
+    (run-hooks 'post-command-hook)  ; batch mode runs no commands: eglot-ensure and
+    (when (bound-and-true-p flymake-mode) (flymake-start))  ; flymake wait for one
+    (accept-process-output nil 0.1)))
+(princ (format "mode=%s eglot=%s\n" major-mode (and (bound-and-true-p eglot--managed-mode) t)))
+(dolist (d (flymake-diagnostics))
+  (let ((beg (flymake-diagnostic-beg d)))
+    (princ (format "%d:%d %s\n" (line-number-at-pos beg)
+                   (save-excursion (goto-char beg) (1+ (current-column)))
+                   (car (split-string (flymake-diagnostic-text d) "\n"))))))
+(kill-emacs 0)
+"""
+
+
+def _elisp_blocks() -> list[str]:
+    section = DOC.read_text(encoding="utf-8").split("## Emacs", 1)[1].split("\n## ", 1)[0]
+    return re.findall(r"```elisp\n(.*?)```", section, re.DOTALL)
+
+
+def test_the_docs_show_the_emacs_file():
+    assert _elisp_blocks()[0] == EMACS_EL.read_text(encoding="utf-8")
+
+
+def _emacs_with_eglot(emacs: str, env: dict) -> str | None:
+    """Why Emacs cannot run the check (``None``: it can)."""
+    code = "(progn (require 'package) (package-initialize) (princ (if (require 'eglot nil t) 'eglot 'none)))"
+    probe = subprocess.run([emacs, "--batch", "-Q", "--eval", code],
+                           capture_output=True, text=True, timeout=120, env=env, check=False)
+    if "eglot" not in probe.stdout:
+        return f"eglot is not installed for {emacs} (apt-get install elpa-eglot, or Emacs 29+)"
+    return None
+
+
+def test_emacs_eglot_gets_diagnostics_from_pslc_lsp(tmp_path):
+    emacs = shutil.which("emacs")
+    if emacs is None:
+        pytest.skip("emacs is not installed (apt-get install emacs-nox elpa-eglot)")
+    shutil.copy(ROOT / "rules" / "street" / "paper.schema.toml", tmp_path / "paper.schema.toml")
+    rules = tmp_path / "bad.psl"
+    rules.write_text("1: Foo(X) >> IsType(X, 'car') ^2\n", encoding="utf-8")
+    (tmp_path / "check.el").write_text(EMACS_CHECK, encoding="utf-8")
+    bindir = str(Path(sys.executable).parent)  # `pslc` of this environment first on PATH
+    env = dict(os.environ, PATH=bindir + os.pathsep + os.environ.get("PATH", ""), PSL_FILE=str(rules),
+               PSL_EL=str(EMACS_EL), HOME=str(tmp_path))
+    if shutil.which("pslc", path=env["PATH"]) is None:
+        pytest.skip("no `pslc` command on PATH")
+    why = _emacs_with_eglot(emacs, env)
+    if why is not None:
+        pytest.skip(why)
+    done = subprocess.run([emacs, "--batch", "-Q", "-l", str(tmp_path / "check.el")], cwd=tmp_path,
+                          env=env, capture_output=True, text=True, timeout=180, check=False)
+    out = done.stdout + done.stderr
+    assert "mode=psl-mode eglot=t" in out, out
     assert re.search(r"^1:4 undeclared predicate `Foo`", out, re.MULTILINE), out

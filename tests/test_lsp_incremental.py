@@ -344,6 +344,32 @@ def test_requests_on_the_incremental_analysis_answer_as_from_scratch(seed, tmp_p
                         "actions", "rename"}
 
 
+def test_the_worker_publishes_the_analysis_a_request_made(tmp_path):
+    # a request after a change (before its diagnostics) analyses the new text; the worker
+    # then publishes that analysis instead of making it again, unless the schema or the
+    # settings changed meanwhile
+    from gen_rules import generate
+
+    text = generate(100)
+    server, uri = _with_schema(tmp_path, text)
+    state = server.state
+    server._compute(state.open(uri, text, 1, "psl-rules"))
+    text = text.replace(":", ": ", 1)
+    doc = state.open(uri, text, 2, "psl-rules")
+    made = state.analysis(uri)  # (a hover, say)
+    assert made.document_text == text and made.layout is not None
+    published = server._compute(doc)
+    assert state.analyses[uri] is made
+    assert _key(published) == _key(server._rules_diagnostics(doc, state.analyse(doc)))
+    state.analysis(uri)  # the same text: nothing to make
+    assert uri not in state.requested
+    doc = state.open(uri, text + "\n1: Old(X) >> Young(X) ^2\n", 3, "psl-rules")
+    made = state.analysis(uri)
+    state.inputs_changed(uri)  # (the schema changed on disk)
+    server._compute(doc)
+    assert state.analyses[uri] is not made
+
+
 def test_a_minus_before_a_weight_line_is_not_a_cut():
     # `-` then `0.5: ...` on the next line is one weight, `-0.5` (even after a comment)
     server = _server()

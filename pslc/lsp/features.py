@@ -91,9 +91,11 @@ def _documents(ctx: _Ctx) -> None:
     def did_save(params: lsp.DidSaveTextDocumentParams):
         doc = doc_of(params.text_document.uri)
         if doc is not None:
+            state.inputs_changed(doc.uri)
             server.schedule(doc.uri, 0)
             if doc.kind == "schema" and doc.path:
                 for dep in state.dependents(doc.path):
+                    state.inputs_changed(dep.uri)
                     server.schedule(dep.uri, 0)
 
     @server.feature(lsp.WORKSPACE_DID_CHANGE_WATCHED_FILES)
@@ -103,6 +105,7 @@ def _documents(ctx: _Ctx) -> None:
         if params.changes:
             for doc in list(state.docs.values()):
                 if doc.kind != "other":
+                    state.inputs_changed(doc.uri)
                     server.schedule(doc.uri)
 
     @server.feature(lsp.TEXT_DOCUMENT_DID_CLOSE)

@@ -99,7 +99,8 @@ class PslServer(LanguageServer):
                 if doc.kind == "schema":
                     result = self._schema_diagnostics(doc)
                 else:
-                    result = self._rules_diagnostics(doc, self.state.diagnose(doc))
+                    an = self.state.take_requested(doc) or self.state.diagnose(doc)
+                    result = self._rules_diagnostics(doc, an)
         finally:
             self.analysis_seconds[doc.uri] = time.perf_counter() - t0
         return result
@@ -117,6 +118,7 @@ class PslServer(LanguageServer):
             self._publish_from(uri, by_target)
             if doc.kind == "schema" and doc.path:
                 for dep in self.state.dependents(doc.path):
+                    self.state.inputs_changed(dep.uri)
                     self.schedule(dep.uri, 0)
         if uri in self._dirty or (current is not None and current.text != doc.text):
             self._dirty.discard(uri)

@@ -77,6 +77,9 @@ class State:
         self.incremental: dict[str, object] = {}       # by URI: IncrementalParser of large documents
         #: rule documents at least this long are parsed incrementally for their diagnostics
         self.incremental_min = 50_000
+        #: URIs whose current analysis a request made (after a change, before the worker
+        #: came to it): the worker publishes it rather than analysing the text again
+        self.requested: set[str] = set()
 
     # -- documents ---------------------------------------------------------------
     def open(self, uri: str, text: str, version: int | None, language_id: str = "") -> Document:
@@ -93,6 +96,7 @@ class State:
         return doc
 
     def close(self, uri: str) -> None:
+        self.requested.discard(uri)
         self.docs.pop(uri, None)
         self.analyses.pop(uri, None)
         self.schemas.pop(uri, None)
@@ -192,7 +196,22 @@ class State:
             return found
         if found is None or found.document_text != doc.text:
             found = self.diagnose(doc)
+            self.requested.add(uri)
         return found
+
+    def take_requested(self, doc: Document) -> RulesAnalysis | None:
+        """The analysis of ``doc``'s text that a request made since the last change, if
+        any (the worker's, then: the same inputs give the same analysis)."""
+        if doc.uri not in self.requested:
+            return None
+        self.requested.discard(doc.uri)
+        found = self.analyses.get(doc.uri)
+        return found if found is not None and found.document_text == doc.text else None
+
+    def inputs_changed(self, uri: str) -> None:
+        """Something besides the text changed (a schema, the settings on disk): the next
+        analysis of ``uri`` is made afresh."""
+        self.requested.discard(uri)
 
     def span_index(self, where: str):
         """What converts the spans the state gives of ``where`` (a URI or a path) to
