@@ -83,7 +83,7 @@ EMACS_EL = ROOT / "editors" / "emacs" / "psl-rules.el"
 
 EMACS_CHECK = r"""
 (require 'package)
-(package-initialize)  ; ELPA packages: eglot before Emacs 29 (Debian's elpa-eglot)
+(package-initialize)  ; ELPA packages (Debian's elpa-eglot: its site-start file activates it)
 (load (getenv "PSL_EL") nil t)
 (require 'eglot)
 (find-file (getenv "PSL_FILE"))
@@ -115,7 +115,7 @@ def test_the_docs_show_the_emacs_file():
 def _emacs_with_eglot(emacs: str, env: dict) -> str | None:
     """Why Emacs cannot run the check (``None``: it can)."""
     code = "(progn (require 'package) (package-initialize) (princ (if (require 'eglot nil t) 'eglot 'none)))"
-    probe = subprocess.run([emacs, "--batch", "-Q", "--eval", code],
+    probe = subprocess.run([emacs, "--batch", "--eval", code],
                            capture_output=True, text=True, timeout=120, env=env, check=False)
     if "eglot" not in probe.stdout:
         return f"eglot is not installed for {emacs} (apt-get install elpa-eglot, or Emacs 29+)"
@@ -138,8 +138,9 @@ def test_emacs_eglot_gets_diagnostics_from_pslc_lsp(tmp_path):
     why = _emacs_with_eglot(emacs, env)
     if why is not None:
         pytest.skip(why)
-    done = subprocess.run([emacs, "--batch", "-Q", "-l", str(tmp_path / "check.el")], cwd=tmp_path,
+    done = subprocess.run([emacs, "--batch", "-l", str(tmp_path / "check.el")], cwd=tmp_path,
                           env=env, capture_output=True, text=True, timeout=180, check=False)
     out = done.stdout + done.stderr
     assert "mode=psl-mode eglot=t" in out, out
-    assert re.search(r"^1:4 undeclared predicate `Foo`", out, re.MULTILINE), out
+    # (eglot writes the source and the code before the message)
+    assert re.search(r"^1:4 pslc \[PSL101\]: undeclared predicate `Foo`", out, re.MULTILINE), out
