@@ -22,14 +22,16 @@ What makes a cut safe (the parse of the pieces is the parse of the whole):
 * the line starts with a weight ``-?NUMBER :``, so the parser cuts there too
   (unless the token before is ``-``, which would make it ``-NUMBER :``);
 * no token or comment crosses it: a string or a block comment may span lines,
-  and one never closed runs to the end of the text, so no cut follows its start
-  (the pieces after it, parsed as comment text, would keep that parse once it is
-  closed). A segment parsed alone that ends in an unterminated string or comment
-  is not trusted: the whole text is laid out again.
+  and a block comment never closed runs to the end of the text (the pieces after
+  it, parsed as comment text, would keep that parse once it is closed). A segment
+  parsed alone that ends in an unterminated string or comment is not trusted: the
+  whole text is laid out again.
 
-A patched region becomes one segment; one that would hold more than
-:data:`MAX_REGION_RULES` rules lays the text out again instead, so segments that
-grew together are cut again and a change keeps costing the rules near it.
+A patched region becomes one segment; one that would join more than
+:data:`MAX_PIECES` segments of the last layout lays the text out again instead, so
+segments that grew together are cut again and a change keeps costing the rules
+near it. So does a change in a block comment never closed (it runs to the end:
+closing it gives the rules after it back).
 
 Anything else unusual (a file with no rules) also falls back to a full parse.
 ``tests/test_lsp_incremental.py`` checks, over random edit sequences, that the
@@ -61,6 +63,8 @@ class _Seg:
     comments: tuple
     diags: list          # parse diagnostics (virtual offsets)
     spaced: tuple = ()   # operators written as two tokens (``Program.spaced``)
+    pieces: int = 1      # the segments of a layout that patches joined into this one
+    open: bool = False   # holds a block comment never closed (to the end of the text)
 
 
 def _unterminated(d: Diagnostic) -> bool:
@@ -188,14 +192,13 @@ class IncrementalParser:
             spans = sorted([(s, e) for s, e in zip(toks.starts, toks.ends)] +
                            [(c.span.start, c.span.end) for c in comments])
             starts = [s for s, _ in spans]
-            # an unterminated string or comment runs to the end: no cut after its start
-            # (the pieces after it would keep their parse as comment text once it is closed)
-            stop = min((d.span.start for d in lex_diags if _unterminated(d) and d.span is not None),
-                       default=len(text))
+            # the furthest end of the spans so far: a comment never closed runs to the end
+            # of the text, and the lexer still reports a `//` comment inside it after it
+            reach = list(itertools.accumulate((e for _, e in spans), max))
             kept = []
             for c in cuts:
                 i = bisect.bisect_left(starts, c) - 1
-                if c <= stop and (i < 0 or spans[i][1] <= c):
+                if i < 0 or reach[i] <= c:
                     kept.append(c)
             cuts = kept
         bounds = [0] + cuts + [len(text)]
@@ -215,7 +218,9 @@ class IncrementalParser:
             segs[_at(vstarts, sp.start)].spaced += (sp,)
         for d in diags:
             if d.code != "PSL009":
-                segs[_at(vstarts, d.span.start if d.span is not None else 0)].diags.append(d)
+                seg = segs[_at(vstarts, d.span.start if d.span is not None else 0)]
+                seg.diags.append(d)
+                seg.open |= d.code == "PSL006"
         self.segs = segs
         self._assemble(text)
 
@@ -239,7 +244,8 @@ class IncrementalParser:
         b = (dstarts[k + 1] if k + 1 < len(segs) else len(old)) + delta
         region = text[a:b]
         slot = sum(len(g.text) + g.pad for g in segs[j:k + 1])
-        if len(region) > slot or _too_many_rules(region):
+        pieces = sum(g.pieces for g in segs[j:k + 1])
+        if len(region) > slot or pieces > MAX_PIECES or any(g.open for g in segs[j:k + 1]):
             return False
         vstart = self.vstarts[j]
         last = k + 1 == len(segs)
@@ -250,7 +256,7 @@ class IncrementalParser:
             return False
         self.parsed_chars = len(region)
         new = _Seg(region, slot - len(region), program.rules, program.comments,
-                   [d for d in diags if d.code != "PSL009"], program.spaced)
+                   [d for d in diags if d.code != "PSL009"], program.spaced, pieces)
         self.segs = segs[:j] + [new] + segs[k + 1:]
         self._assemble(text)
         return True
@@ -285,18 +291,11 @@ class IncrementalParser:
         self.diagnostics = diags
 
 
-#: a patch whose region holds more rules than this lays the text out again instead: a
-#: patched region stays one segment, and segments that grew together (a change on a
-#: segment's first line joins it to the one before; a block comment opened, then closed)
-#: would make every later change there parse them all again
-MAX_REGION_RULES = 16
-
-
-def _too_many_rules(region: str) -> bool:
-    for found, _ in enumerate(_BOUNDARY.finditer(region), 1):
-        if found > MAX_REGION_RULES:
-            return True
-    return False
+#: a patch that would join more of a layout's segments than this lays the text out
+#: again instead: a patched region stays one segment, and segments that grew together (a
+#: change on a segment's first line joins it to the one before) would make every later
+#: change there parse them all again
+MAX_PIECES = 16
 
 
 def _tail(text: str, last: bool) -> str:
