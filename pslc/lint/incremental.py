@@ -43,7 +43,7 @@ class LintCache:
         """Before the checks run on ``ctx``: give it the predicates' roles from
         :attr:`roles` when a check that reads them runs."""
         if any(c.code in ROLE_CHECKS for c in checks):
-            from pslc.lint.checks._roles import use_roles
+            from pslc.lint.checks import use_roles
 
             use_roles(ctx, self.roles.update(ctx))
 
@@ -118,7 +118,7 @@ class RolesCache:
 
     def update(self, ctx: LintContext) -> dict:
         """The roles of ``ctx``'s predicates, by id (equal to ``_predicate_roles(ctx)``)."""
-        from pslc.lint.checks._roles import Roles, rule_roles
+        from pslc.lint.checks import Roles, rule_roles
 
         old, new = self.entries, {}
         added = []

@@ -1,4 +1,8 @@
-"""One module per check; importing this package registers them all."""
+"""One module per check; importing this package registers them all.
+
+The predicates' roles (``_roles``) are given here to the lint cache of the language
+server's large-file path (``pslc.lint.incremental``), which keeps them per rule.
+"""
 
 from pslc.lint.checks import (  # noqa: F401
     asymmetric_percent,
@@ -14,3 +18,4 @@ from pslc.lint.checks import (  # noqa: F401
     target_not_pushed_up,
     unused_predicate,
 )
+from pslc.lint.checks._roles import Roles, rule_roles, use_roles  # noqa: F401
