@@ -120,20 +120,16 @@ class RolesCache:
         """The roles of ``ctx``'s predicates, by id (equal to ``_predicate_roles(ctx)``)."""
         from pslc.lint.checks import Roles, rule_roles
 
-        old, new = self.entries, {}
-        added = []
-        for rule in ctx.rules():
-            node = rule.node
-            hit = old.get(id(node))
-            if hit is not None and hit[0] is node:
-                new[id(node)] = hit
-            else:
-                added.append(rule)
-        if not new:  # nothing kept: no need to take the old rules out one by one
+        # (an entry keeps its node alive, so no new node has the id of an entry's)
+        entries, rules = self.entries, ctx.rules()
+        ids = {id(r.node) for r in rules}
+        gone_ids = entries.keys() - ids
+        added = [r for r in rules if id(r.node) not in entries]
+        if len(gone_ids) == len(entries):  # nothing kept: start again
             self.__init__()
-            gone = []
+            entries, gone = self.entries, []
         else:
-            gone = [old[k] for k in old.keys() - new.keys()] if len(new) < len(old) else []
+            gone = [entries.pop(k) for k in gone_ids]
         counts, firsts, first = self.counts, self.firsts, self.first
         moved: set[str] = set()  # predicates whose first use went
         for node, roles in gone:
@@ -151,7 +147,7 @@ class RolesCache:
         for rule in added:
             node = rule.node
             roles = {predicate(pid).name: r for pid, r in rule_roles(ctx, rule).items()}
-            new[id(node)] = (node, roles)
+            entries[id(node)] = (node, roles)
             start = node.span.start
             for name, r in roles.items():
                 c = counts.get(name)
@@ -168,7 +164,6 @@ class RolesCache:
         for name in moved:
             mine = firsts[name]
             first[name] = min(mine.values(), key=_start) if mine else None
-        self.entries = new
         self.changed_rules = len(added) + len(gone)
         out = {}
         for p in ctx.model.predicates:
