@@ -194,6 +194,182 @@ def test_a_local_edit_lints_only_the_rule_it_touches():
     assert lcache.checked_rules <= 5 and "PSL204" in lcache.keys
 
 
+RULE_EDITS = ["1: Smokes(X) >> Cancer(X) ^2\n", "2: Cancer(X) >> ~Smokes(X) ^2\n",
+              "3: Knows(X, Y) & Rich(X) >> Trusts(X, Y) ^2\n", "4: ~Votes(X, Y) ^2\n",
+              "Target4(A, B, C, D) <= 1 .\n", "5: Friends(X, Y) >> Likes(X, Y)\n",
+              "0.5: Rated(A, B, C) + Category(A, B, C) >= 1 ^2\n", "6: Old(X) >> Young(X)\n",
+              # Goal and Aim: targets declared for this test only (the generator does not use them)
+              "7: Old(X) >> ~Goal(X) ^2\n", "8: Goal(X) >> Old(X)\n", "9: Young(X) >> Goal(X) ^2\n",
+              "Goal(X) <= 0.5 .\n", "2: Aim(X, Y) & Knows(X, Y) >> Smokes(X)\n", "Aim(A, B) >= 0.2 .\n",
+              "Aim(A, B) <= 0.7 .\n", "3: Knows(X, Y) >> ~Aim(X, Y) ^2\n"]
+
+
+def _rule_edit(rng: random.Random, text: str) -> str:
+    """Add a rule (naming targets in heads, bodies, bounds) at a rule's start, or drop one
+    that an earlier edit added."""
+    starts = [0] + [i + 1 for i, ch in enumerate(text) if ch == "\n" and text[i + 1:i + 2].isdigit()]
+    added = [a for a in starts if any(text.startswith(r, a) for r in RULE_EDITS)]
+    if added and rng.random() < 0.4:
+        at = rng.choice(added)
+        return text[:at] + text[text.index("\n", at) + 1:]
+    at = rng.choice(starts)
+    return text[:at] + rng.choice(RULE_EDITS) + text[at:]
+
+
+def _with_schema(tmp_path, text: str) -> tuple[PslServer, str]:
+    from gen_rules import schema_dict
+
+    (tmp_path / "gen.schema.toml").write_text("".join(
+        f"[predicates.{n}]\narity = {a}\nopen = {'true' if o else 'false'}\n\n"
+        for n, (a, o) in {**schema_dict(), "Goal": (1, True), "Aim": (2, True)}.items()),
+        encoding="utf-8")
+    path = tmp_path / "gen.psl"
+    path.write_text(text, encoding="utf-8")
+    return _server(), path.as_uri()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_cross_rule_checks_from_kept_summaries_give_the_from_scratch_diagnostics(seed, tmp_path):
+    # PSL207/208/210 (declared but unused, open but never inferred, never raised) from the
+    # roles kept per rule, over edits that add and drop the rules that raise or infer the
+    # targets, and random keystrokes (errors skip the cross-rule checks, fixed they run again)
+    from gen_rules import generate
+
+    text = generate(25, seed=seed)
+    server, uri = _with_schema(tmp_path, text)
+    state, rng = server.state, random.Random(seed)
+    seen: dict[str, set] = {"PSL207": set(), "PSL208": set(), "PSL210": set()}
+    kept = 0
+    for step in range(80):
+        if rng.random() < 0.6:
+            text = base = _rule_edit(rng, text)
+        else:  # a keystroke, then undone: errors come and go
+            base, text = text, _edit(rng, text)
+        doc = state.open(uri, text, step, "psl-rules")
+        got = _key(server._rules_diagnostics(doc, state.diagnose(doc)))
+        want = _key(server._rules_diagnostics(doc, state.analyse(doc)))
+        assert got == want, f"seed {seed}, step {step}: incremental != from scratch"
+        for code, found in seen.items():
+            found.add(tuple(sorted(k[6] for k in got if k[5] == code)))
+        roles = state.incremental[uri].lint_cache.roles
+        kept += 0 < roles.changed_rules < len(roles.entries) // 2
+        text = base
+    # each came and went (with different predicates for PSL207, PSL208)
+    assert all(() in found and len(found) >= 2 for found in seen.values()), seen
+    assert len(seen["PSL207"]) >= 3 and len(seen["PSL208"]) >= 3, seen
+    assert kept > 10  # lints whose roles came from the cache, most rules' kept
+
+
+def test_a_local_edit_updates_the_roles_of_the_rules_it_touches(tmp_path):
+    from gen_rules import generate
+
+    text = generate(2000)
+    server, uri = _with_schema(tmp_path, text)
+    state = server.state
+    state.diagnose(state.open(uri, text, 1, "psl-rules"))
+    roles = state.incremental[uri].lint_cache.roles
+    assert roles.changed_rules == len(roles.entries) > 1900
+    at = text.index(":", len(text) // 2) + 1
+    for version, new in enumerate((text[:at] + " " + text[at:],  # a weight: the same roles
+                                   text[:at] + " ~Young(X) >> Cancer(X) ^2\n0.1:" + text[at:]), 2):
+        doc = state.open(uri, new, version, "psl-rules")
+        got = _key(server._rules_diagnostics(doc, state.diagnose(doc)))
+        assert got == _key(server._rules_diagnostics(doc, state.analyse(doc)))
+        roles = state.incremental[uri].lint_cache.roles
+        assert 1 <= roles.changed_rules <= 6 and len(roles.entries) >= 1990
+
+
+def _answers(server: PslServer, uri: str, text: str, rng: random.Random) -> list:
+    """The requests' answers (as the handlers convert them) at some positions of ``text``."""
+    from pslc.lsp import complete, edits, hover, navigate, outline
+    from pslc.lsp.convert import to_range
+
+    state = server.state
+    doc = state.open(uri, text, 1, "psl-rules")
+
+    def rng_of(where, span):
+        r = to_range(state.span_index(where), span)
+        return (navigate.uri_for(where), r.start.line, r.start.character, r.end.line, r.end.character)
+
+    an = state.analysis(uri)
+    index = state.span_index(uri)
+    out = [("tokens", outline.semantic_tokens(an, index)), ("folds", outline.folding_ranges(an, index)),
+           ("symbols", [(s.name, s.detail, rng_of(uri, s.span), rng_of(uri, s.selection))
+                        for s in outline.rule_symbols(an)])]
+    lines = text.split("\n")
+    for _ in range(12):
+        line = rng.randrange(len(lines))
+        col = rng.randrange(len(lines[line]) + 1)
+        at = state.span_index(uri).offset(line, col)
+        found = hover.hover(state, doc, at, "codes.md")
+        out.append(("hover", (found[0], rng_of(uri, found[1]) if found[1] else None) if found else None))
+        out.append(("definition", [rng_of(w, s) for w, s in navigate.definition(state, doc, at)]))
+        out.append(("references", sorted(rng_of(w, s) for w, s in navigate.references(state, doc, at))))
+        an = state.analysis(uri)
+        out.append(("completion", [(i.label, i.insert) for i in complete.complete(an, an.text, at)]))
+        fixes = edits.code_actions(state, doc, at, state.span_index(uri).offset(line + 1, 0))
+        out.append(("actions", [(f.title, sorted((rng_of(w, s), t) for w, e in f.edits.items() for s, t in e))
+                                for f in fixes]))
+        try:
+            renamed = navigate.rename(state, doc, at, "Zq")
+        except navigate.RenameRefused as e:
+            renamed = str(e)
+        out.append(("rename", renamed if isinstance(renamed, str) else
+                    sorted((rng_of(w, s), t) for w, e in renamed.items() for s, t in e)))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_requests_on_the_incremental_analysis_answer_as_from_scratch(seed, tmp_path):
+    # hover, definition, references, completion, code actions, rename, tokens, folding and
+    # symbols from the analysis of the virtual text (no analysis from scratch) equal the
+    # answers of a server that analyses the same text from scratch, edit after edit
+    from gen_rules import generate
+
+    text = generate(40, seed=seed)
+    server, uri = _with_schema(tmp_path, text)
+    scratch = PslServer()
+    scratch.state.incremental_min = 10**9
+    rng, answered = random.Random(seed), set()
+    for step in range(25):
+        text = _rule_edit(rng, text) if rng.random() < 0.5 else _edit(rng, text)
+        server.state.diagnose(server.state.open(uri, text, step, "psl-rules"))
+        got = _answers(server, uri, text, random.Random(step))
+        want = _answers(scratch, uri, text, random.Random(step))
+        assert server.state.analyses[uri].layout is not None  # (the virtual text's analysis)
+        for g, w in zip(got, want):
+            assert g == w, f"seed {seed}, step {step}: {g[0]}"
+        answered.update(g[0] for g in got if g[1])
+    assert answered == {"tokens", "folds", "symbols", "hover", "definition", "references", "completion",
+                        "actions", "rename"}
+
+
+def test_the_worker_publishes_the_analysis_a_request_made(tmp_path):
+    # a request after a change (before its diagnostics) analyses the new text; the worker
+    # then publishes that analysis instead of making it again, unless the schema or the
+    # settings changed meanwhile
+    from gen_rules import generate
+
+    text = generate(100)
+    server, uri = _with_schema(tmp_path, text)
+    state = server.state
+    server._compute(state.open(uri, text, 1, "psl-rules"))
+    text = text.replace(":", ": ", 1)
+    doc = state.open(uri, text, 2, "psl-rules")
+    made = state.analysis(uri)  # (a hover, say)
+    assert made.document_text == text and made.layout is not None
+    published = server._compute(doc)
+    assert state.analyses[uri] is made
+    assert _key(published) == _key(server._rules_diagnostics(doc, state.analyse(doc)))
+    state.analysis(uri)  # the same text: nothing to make
+    assert uri not in state.requested
+    doc = state.open(uri, text + "\n1: Old(X) >> Young(X) ^2\n", 3, "psl-rules")
+    made = state.analysis(uri)
+    state.inputs_changed(uri)  # (the schema changed on disk)
+    server._compute(doc)
+    assert state.analyses[uri] is not made
+
+
 def test_a_minus_before_a_weight_line_is_not_a_cut():
     # `-` then `0.5: ...` on the next line is one weight, `-0.5` (even after a comment)
     server = _server()
@@ -215,7 +391,10 @@ def test_virtual_offsets_map_to_document_positions():
     second = program.rules[1]
     assert source.text != text  # the slack
     assert index.position(second.span.start) == (1, 0)
-    assert text[index.offset(second.span.start):index.offset(second.span.end)] == "2: B(Y) >> C(Y) ^2"
+    assert text[index.doc_offset(second.span.start):index.doc_offset(second.span.end)] == "2: B(Y) >> C(Y) ^2"
+    # and back, as the requests convert the client's positions
+    assert index.offset(1, 3) == second.span.start + 3 and index.line_text(1) == "2: B(Y) >> C(Y) ^2"
+    assert all(index.doc_offset(index.virtual_offset(i)) == i for i in range(len(text) + 1))
 
 
 # ------------------------------------------------------------- end to end ----
@@ -274,3 +453,19 @@ async def test_incremental_sync_over_stdio_gives_the_from_scratch_diagnostics(cl
         if got == want:
             break
     assert got == want
+    # the requests, answered from the virtual text's analysis, as from scratch
+    from pslc.lsp import hover, outline
+    from pslc.lsp.convert import to_range
+
+    state, tdoc = server.state, lsp.TextDocumentIdentifier(uri=uri)
+    tokens = await client.text_document_semantic_tokens_full_async(lsp.SemanticTokensParams(tdoc))
+    assert list(tokens.data) == list(outline.semantic_tokens(state.analysis(uri), state.span_index(uri)))
+    symbols = await client.text_document_document_symbol_async(lsp.DocumentSymbolParams(tdoc))
+    assert [(s.name, s.range) for s in symbols] == [
+        (s.name or "rule", to_range(doc.index, s.span)) for s in outline.rule_symbols(state.analysis(uri))]
+    lines = text.split("\n")
+    for line in range(0, len(lines), 7):
+        pos = lsp.Position(line, min(len(lines[line]), 4))
+        got_hover = await client.text_document_hover_async(lsp.HoverParams(tdoc, pos))
+        found = hover.hover(state, doc, doc.index.offset(pos.line, pos.character), server.options.codes_url)
+        assert (got_hover.contents.value if got_hover else None) == (found[0] if found else None)

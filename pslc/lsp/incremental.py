@@ -21,9 +21,17 @@ What makes a cut safe (the parse of the pieces is the parse of the whole):
 
 * the line starts with a weight ``-?NUMBER :``, so the parser cuts there too
   (unless the token before is ``-``, which would make it ``-NUMBER :``);
-* no token or comment crosses it: a string or a block comment may span lines.
-  A segment parsed alone that ends in an unterminated string or comment is not
-  trusted: the whole text is laid out again.
+* no token or comment crosses it: a string or a block comment may span lines,
+  and a block comment never closed runs to the end of the text (the pieces after
+  it, parsed as comment text, would keep that parse once it is closed). A segment
+  parsed alone that ends in an unterminated string or comment is not trusted: the
+  whole text is laid out again.
+
+A patched region becomes one segment; one that would join more than
+:data:`MAX_PIECES` segments of the last layout lays the text out again instead, so
+segments that grew together are cut again and a change keeps costing the rules
+near it. So does a change in a block comment never closed (it runs to the end:
+closing it gives the rules after it back).
 
 Anything else unusual (a file with no rules) also falls back to a full parse.
 ``tests/test_lsp_incremental.py`` checks, over random edit sequences, that the
@@ -55,6 +63,8 @@ class _Seg:
     comments: tuple
     diags: list          # parse diagnostics (virtual offsets)
     spaced: tuple = ()   # operators written as two tokens (``Program.spaced``)
+    pieces: int = 1      # the segments of a layout that patches joined into this one
+    open: bool = False   # holds a block comment never closed (to the end of the text)
 
 
 def _unterminated(d: Diagnostic) -> bool:
@@ -92,20 +102,38 @@ def _is_boundary(text: str, pos: int) -> bool:
 
 
 class VirtualIndex:
-    """Positions of virtual offsets in the document (``position`` as :class:`LineIndex`)."""
+    """The document's positions of virtual offsets and back: a
+    :class:`~pslc.lsp.text.LineIndex` (``position``, ``offset``, ``line_text``) for the
+    spans of an analysis of the virtual text (the requests' conversions)."""
 
     __slots__ = ("doc_index", "dstarts", "lengths", "vstarts")
 
     def __init__(self, doc_index, vstarts, dstarts, lengths):
         self.doc_index, self.vstarts, self.dstarts, self.lengths = doc_index, vstarts, dstarts, lengths
 
-    def offset(self, voffset: int) -> int:
+    def doc_offset(self, voffset: int) -> int:
         """The document offset of a virtual offset (the slack maps to its segment's end)."""
         k = max(0, bisect.bisect_right(self.vstarts, voffset) - 1)
         return self.dstarts[k] + min(max(0, voffset - self.vstarts[k]), self.lengths[k])
 
+    def virtual_offset(self, offset: int) -> int:
+        """The virtual offset of a document offset."""
+        k = max(0, bisect.bisect_right(self.dstarts, offset) - 1)
+        return self.vstarts[k] + offset - self.dstarts[k]
+
     def position(self, voffset: int) -> tuple[int, int]:
-        return self.doc_index.position(self.offset(voffset))
+        return self.doc_index.position(self.doc_offset(voffset))
+
+    def offset(self, line: int, character: int) -> int:
+        """The virtual offset of a 0-based position of the document."""
+        return self.virtual_offset(self.doc_index.offset(line, character))
+
+    def line_text(self, line: int) -> str:
+        return self.doc_index.line_text(line)
+
+    @property
+    def n_lines(self) -> int:
+        return self.doc_index.n_lines
 
 
 class IncrementalParser:
@@ -142,7 +170,12 @@ class IncrementalParser:
         return self.program, list(self.diagnostics)
 
     def index(self, doc_index) -> VirtualIndex:
-        return VirtualIndex(doc_index, self.vstarts, self.dstarts, [len(s.text) for s in self.segs])
+        return VirtualIndex(doc_index, *self.layout())
+
+    def layout(self) -> tuple[list[int], list[int], list[int]]:
+        """Where the segments are now: virtual starts, document starts, lengths (the lists
+        are replaced, not changed, by the next update: an analysis keeps its own)."""
+        return self.vstarts, self.dstarts, [len(s.text) for s in self.segs]
 
     # -- from scratch ------------------------------------------------------------
     def _layout(self, text: str) -> None:
@@ -159,10 +192,13 @@ class IncrementalParser:
             spans = sorted([(s, e) for s, e in zip(toks.starts, toks.ends)] +
                            [(c.span.start, c.span.end) for c in comments])
             starts = [s for s, _ in spans]
+            # the furthest end of the spans so far: a comment never closed runs to the end
+            # of the text, and the lexer still reports a `//` comment inside it after it
+            reach = list(itertools.accumulate((e for _, e in spans), max))
             kept = []
             for c in cuts:
                 i = bisect.bisect_left(starts, c) - 1
-                if i < 0 or spans[i][1] <= c:
+                if i < 0 or reach[i] <= c:
                     kept.append(c)
             cuts = kept
         bounds = [0] + cuts + [len(text)]
@@ -173,12 +209,18 @@ class IncrementalParser:
         for r in program.rules:
             segs[_at(vstarts, r.span.start)].rules += (r,)
         for c in program.comments:
-            segs[_at(vstarts, c.span.start)].comments += (c,)
+            k = _at(vstarts, c.span.start)
+            end = vstarts[k] + len(segs[k].text)
+            if c.span.end > end:  # a comment never closed: not into the slack after the text
+                c = ast.Comment(c.text[:end - c.span.start], Span(c.span.start, end))
+            segs[k].comments += (c,)
         for sp in program.spaced:
             segs[_at(vstarts, sp.start)].spaced += (sp,)
         for d in diags:
             if d.code != "PSL009":
-                segs[_at(vstarts, d.span.start if d.span is not None else 0)].diags.append(d)
+                seg = segs[_at(vstarts, d.span.start if d.span is not None else 0)]
+                seg.diags.append(d)
+                seg.open |= d.code == "PSL006"
         self.segs = segs
         self._assemble(text)
 
@@ -202,7 +244,8 @@ class IncrementalParser:
         b = (dstarts[k + 1] if k + 1 < len(segs) else len(old)) + delta
         region = text[a:b]
         slot = sum(len(g.text) + g.pad for g in segs[j:k + 1])
-        if len(region) > slot:
+        pieces = sum(g.pieces for g in segs[j:k + 1])
+        if len(region) > slot or pieces > MAX_PIECES or any(g.open for g in segs[j:k + 1]):
             return False
         vstart = self.vstarts[j]
         last = k + 1 == len(segs)
@@ -213,7 +256,7 @@ class IncrementalParser:
             return False
         self.parsed_chars = len(region)
         new = _Seg(region, slot - len(region), program.rules, program.comments,
-                   [d for d in diags if d.code != "PSL009"], program.spaced)
+                   [d for d in diags if d.code != "PSL009"], program.spaced, pieces)
         self.segs = segs[:j] + [new] + segs[k + 1:]
         self._assemble(text)
         return True
@@ -246,6 +289,13 @@ class IncrementalParser:
         self.source = source
         self.program = ast.Program(rules, comments, source, spaced)
         self.diagnostics = diags
+
+
+#: a patch that would join more of a layout's segments than this lays the text out
+#: again instead: a patched region stays one segment, and segments that grew together (a
+#: change on a segment's first line joins it to the one before) would make every later
+#: change there parse them all again
+MAX_PIECES = 16
 
 
 def _tail(text: str, last: bool) -> str:

@@ -77,6 +77,9 @@ class State:
         self.incremental: dict[str, object] = {}       # by URI: IncrementalParser of large documents
         #: rule documents at least this long are parsed incrementally for their diagnostics
         self.incremental_min = 50_000
+        #: URIs whose current analysis a request made (after a change, before the worker
+        #: came to it): the worker publishes it rather than analysing the text again
+        self.requested: set[str] = set()
 
     # -- documents ---------------------------------------------------------------
     def open(self, uri: str, text: str, version: int | None, language_id: str = "") -> Document:
@@ -93,6 +96,7 @@ class State:
         return doc
 
     def close(self, uri: str) -> None:
+        self.requested.discard(uri)
         self.docs.pop(uri, None)
         self.analyses.pop(uri, None)
         self.schemas.pop(uri, None)
@@ -166,9 +170,9 @@ class State:
         return result
 
     def diagnose(self, doc: Document) -> RulesAnalysis:
-        """The analysis the diagnostics come from: of a large document, incremental (of
-        its virtual text, see :mod:`pslc.lsp.incremental`; the requests analyse it from
-        scratch when they need to), else :meth:`analyse`."""
+        """The analysis of an open rule document after a change (the diagnostics', and
+        the requests' until the next change): of a large document, incremental (of its
+        virtual text, see :mod:`pslc.lsp.incremental`), else :meth:`analyse`."""
         if len(doc.text) < self.incremental_min:
             self.incremental.pop(doc.uri, None)
             return self.analyse(doc)
@@ -177,18 +181,50 @@ class State:
         inc = self.incremental.get(doc.uri)
         if inc is None or inc.name != doc.name:
             inc = self.incremental[doc.uri] = IncrementalParser(doc.name)
-        return analyse_rules(doc.name, doc.path, doc.text, self.schema_source(doc.path),
-                             incremental=inc)
+        result = analyse_rules(doc.name, doc.path, doc.text, self.schema_source(doc.path),
+                               incremental=inc)
+        self.analyses[doc.uri] = result
+        return result
 
     def analysis(self, uri: str) -> RulesAnalysis | None:
-        """The latest analysis of an open rule document (made now if there is none)."""
+        """The latest analysis of an open rule document (made now, as :meth:`diagnose`
+        does, if there is none of its text). Its spans are offsets in its own text:
+        :meth:`span_index` converts them."""
         found = self.analyses.get(uri)
         doc = self.docs.get(uri)
         if doc is None or doc.kind != "rules":
             return found
-        if found is None or found.text != doc.text:
-            found = self.analyse(doc)
+        if found is None or found.document_text != doc.text:
+            found = self.diagnose(doc)
+            self.requested.add(uri)
         return found
+
+    def take_requested(self, doc: Document) -> RulesAnalysis | None:
+        """The analysis of ``doc``'s text that a request made since the last change, if
+        any (the worker's, then: the same inputs give the same analysis)."""
+        if doc.uri not in self.requested:
+            return None
+        self.requested.discard(doc.uri)
+        found = self.analyses.get(doc.uri)
+        return found if found is not None and found.document_text == doc.text else None
+
+    def inputs_changed(self, uri: str) -> None:
+        """Something besides the text changed (a schema, the settings on disk): the next
+        analysis of ``uri`` is made afresh."""
+        self.requested.discard(uri)
+
+    def span_index(self, where: str):
+        """What converts the spans the state gives of ``where`` (a URI or a path) to
+        positions and back: an open rule document's analysis's index (virtual offsets
+        for a large one), else the document's or the file's line index."""
+        doc = self.docs.get(where) or self.doc_by_path(where)
+        if doc is None:
+            return self.index_for_path(where)
+        if doc.kind == "rules":
+            an = self.analysis(doc.uri)
+            if an is not None:
+                return an.position_index(doc.index)
+        return doc.index
 
     def rules_at(self, path: str) -> RulesAnalysis | None:
         """An open rule file's analysis, or the file on disk parsed and resolved (not linted)."""
