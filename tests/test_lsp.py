@@ -52,6 +52,8 @@ async def client(lsp_client: LanguageClient, request):
         capabilities=client_capabilities("visual-studio-code"),
         root_uri=folder.as_uri(), initialization_options={"debounceMs": 0}))
     lsp_client.init_result = result
+    # the shipped rules are open from the start, as in an editor: every test can run on its own
+    await open_doc(lsp_client, folder / "paper.psl")
     yield
     await lsp_client.shutdown_session()
 
