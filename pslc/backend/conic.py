@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from pslc.ground.graph import gather_rows
+from pslc.ground.graph import gather_rows, ranges
 from pslc.ground.program import EQ, GroundProgram
 
 NEVER, LINEAR = -2, -1  # slack classes of potentials that get no slack
@@ -153,10 +153,23 @@ def atom_objective(t: Terms) -> AtomObjective:
         q += np.bincount(cols, weights=vals * np.repeat(coef, lengths), minlength=n)
         offset = float(np.sum(np.where(sq, w * c * c, w * c)))
         if sq.any():
-            A2 = t.pot_matrix[rows[sq]]
-            P = sp.triu(A2.T @ sp.diags(2.0 * w[sq]) @ A2, format="csc")
-            P.sum_duplicates()
+            P = _gram_upper(t.pot_matrix, rows[sq], 2.0 * w[sq], n)
     return AtomObjective(P, q, offset)
+
+
+def _gram_upper(mat: sp.csr_matrix, rows: np.ndarray, w: np.ndarray, n: int) -> sp.csc_matrix:
+    """The upper triangle of ``Σ_r w_r a_r a_rᵀ`` over the rows ``rows`` of ``mat``: every pair
+    of entries of a row, written directly (one sparse conversion, not three products)."""
+    lengths, cols, vals = gather_rows(mat, rows)
+    starts = np.cumsum(lengths) - lengths
+    row_of = np.repeat(np.arange(len(rows)), lengths)
+    i = np.repeat(np.arange(len(cols)), lengths[row_of])  # each entry with every entry of its row
+    j = ranges(starts[row_of], lengths[row_of])
+    up = cols[i] <= cols[j]
+    i, j = i[up], j[up]
+    P = sp.csc_matrix((w[row_of[i]] * vals[i] * vals[j], (cols[i], cols[j])), shape=(n, n))
+    P.sum_duplicates()
+    return P
 
 
 def assemble(t: Terms, hinges: np.ndarray | None = None, obj: AtomObjective | None = None,

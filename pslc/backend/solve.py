@@ -24,6 +24,7 @@ from pslc.ground.program import EQ, GroundProgram
 
 NEAR = 0.1  # when hinges are added, also add those within this of being active at the point
 MAX_ROUNDS = 8  # screening rounds per block; the last gives every hinge its slack
+SCOUT_TOL = 1e-6  # the first round's tolerances: it only picks the hinges of the next round
 
 _STATUS_ORDER = [Status.OPTIMAL, Status.OPTIMAL_INACCURATE, Status.ITERATION_LIMIT, Status.TIME_LIMIT,
                  Status.NUMERICAL_ERROR, Status.UNBOUNDED, Status.INFEASIBLE]
@@ -61,6 +62,11 @@ def start_point(t: Terms) -> np.ndarray:
     return x0
 
 
+def _scout_config(config: SolverConfig) -> SolverConfig:
+    loose = {k: max(getattr(config, k), SCOUT_TOL) for k in ("tol_gap_abs", "tol_gap_rel", "tol_feas")}
+    return config.model_copy(update=loose)
+
+
 def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
     """Solve one block; with ``config.screening``, through rounds over growing hinge sets;
     with ``config.canonical``, then the canonical optimum (:mod:`pslc.backend.canonical`)."""
@@ -77,26 +83,37 @@ def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
         work = H @ start_point(t) + c > 0
     rounds, iters, spent = 0, 0, 0.0
     round_config = config
+    # the first round only finds the hinges the optimum needs: a loose tolerance does that
+    scout = _scout_config(config) if config.screening and not work.all() else None
+    cp = None
     while True:
         rounds += 1
-        sel = cand[work]
-        cp, (eq, le) = assemble(t, sel, obj, csc=True)
-        res = solve_conic(cp, round_config)
+        if cp is None:
+            sel = cand[work]
+            cp, (eq, le) = assemble(t, sel, obj, csc=True)
+        res = solve_conic(cp, scout or round_config)
         iters += res.iterations
         spent += res.solve_time
-        if not res.status.ok or work.all():
+        scouting, scout = scout is not None, None
+        if not scouting and (not res.status.ok or work.all()):
             break
-        ell = H @ np.clip(res.x[:n], 0.0, 1.0) + c
-        if not (~work & (ell > config.tol_feas)).any():
+        grow = None
+        if res.status.ok:
+            ell = H @ np.clip(res.x[:n], 0.0, 1.0) + c
+            if (~work & (ell > config.tol_feas)).any():
+                grow = ell > -NEAR  # the violated ones, and those close to active (fewer rounds)
+        if grow is None and not scouting:
             break
         if spent >= config.time_limit:  # the limit holds for the block's rounds together
             res.status, res.raw_status = Status.TIME_LIMIT, "MaxTime"
             break
         if np.isfinite(config.time_limit):
             round_config = config.model_copy(update={"time_limit": config.time_limit - spent})
-        work |= ell > -NEAR  # the violated ones, and those close to active (fewer rounds)
-        if rounds + 1 >= MAX_ROUNDS:
-            work[:] = True  # a bounded number of solves: the last one has every hinge
+        if grow is not None:  # else the scout's hinges again, to the asked tolerance
+            work |= grow
+            cp = None
+            if rounds + 1 >= MAX_ROUNDS:
+                work[:] = True  # a bounded number of solves: the last one has every hinge
     z = res.z
     n_eq, n_le, h = len(eq), len(le), len(sel)
     con_duals = np.zeros(t.con_rhs.shape[0])
