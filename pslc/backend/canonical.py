@@ -71,25 +71,25 @@ def face_fixed(t: Terms, res) -> tuple[np.ndarray, np.ndarray]:
         (t.pot_matrix, sel[(t.pot_power[sel] == 2) & (duals > POSITIVE)]),
         (t.pot_matrix, _pinned_rows(t)),
     ]
-    parts = []
-    for mat, rows in equal:
-        lengths, cols, vals = gather_rows(mat, rows)
-        parts.append((np.repeat(np.arange(len(rows)), lengths), cols, vals))
-    offs = np.cumsum([0] + [len(rows) for _, rows in equal])
-    r = np.concatenate([p[0] + o for p, o in zip(parts, offs)])
-    c = np.concatenate([p[1] for p in parts]).astype(np.int64)
-    E = sp.csr_matrix((np.concatenate([p[2] for p in parts]), (r, c)), shape=(int(offs[-1]), n))
-    E.sum_duplicates()
-    E.eliminate_zeros()  # an atom whose coefficients cancel is not in the row
-    E.data[:] = 1.0
+    parts = [gather_rows(mat, rows) + (len(rows),) for mat, rows in equal]
+    offs = np.cumsum([0] + [p[3] for p in parts])
+    r = np.concatenate([np.repeat(np.arange(p[3]), p[0]) + o for p, o in zip(parts, offs)]).astype(np.int64)
+    key = r * n + np.concatenate([p[1] for p in parts])
+    vals = np.concatenate([p[2] for p in parts])
+    order = np.argsort(key, kind="stable")
+    key, vals = key[order], vals[order]
+    first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]]) if len(key) else np.zeros(0, dtype=np.int64)
+    total = np.add.reduceat(vals, first) if len(key) else vals
+    key = key[first][total != 0.0]  # an atom whose coefficients cancel is not in the row
+    rows, cols = key // max(n, 1), key % max(n, 1)
     unknown = ~known
     while True:  # an equality with one atom not fixed fixes it
-        left = E @ unknown.astype(np.float64)
-        one = np.flatnonzero(left == 1.0)
-        if not len(one):
+        open_ = unknown[cols]
+        single = np.bincount(rows[open_], minlength=int(offs[-1])) == 1
+        hit = open_ & single[rows]
+        if not hit.any():
             break
-        lengths, cols, _ = gather_rows(E, one)
-        unknown[cols[unknown[cols]]] = False
+        unknown[cols[hit]] = False
     return ~unknown, value
 
 

@@ -21,6 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from pslc.backend.conic import NEVER, Terms
+from pslc.ground.graph import ranges
 
 
 def atom_ranks(prog) -> np.ndarray:
@@ -50,7 +51,60 @@ def _renumber(mat: sp.csr_matrix, rank: np.ndarray) -> sp.csr_matrix:
     return out
 
 
+def _mix(x: np.ndarray) -> np.ndarray:
+    """SplitMix64's finaliser on uint64 (wrapping arithmetic): a hash of each value."""
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    if a.dtype.kind == "f":
+        return (a.astype(np.float64) + 0.0).view(np.uint64)  # + 0.0: -0.0 and 0.0 are one value
+    return a.astype(np.int64).view(np.uint64)
+
+
 def row_order(mat: sp.csr_matrix, *keys: np.ndarray, last: np.ndarray | None = None) -> np.ndarray:
+    """The rows of ``mat`` (indices sorted) in an order of their content alone: by a
+    64-bit hash of the length, the entries' columns and values and ``keys``; rows with
+    the same hash are identical (checked), so interchangeable. Where two different
+    rows share a hash, :func:`content_order` instead. The rows ``last`` marks come
+    after all others, in their own order."""
+    m = mat.shape[0]
+    lengths = np.diff(mat.indptr)
+    sort = np.flatnonzero(np.ones(m, dtype=bool) if last is None else ~last)
+    h = _mix(lengths.astype(np.uint64) + np.uint64(0x9E3779B97F4A7C15))
+    if mat.nnz:
+        pos = np.arange(mat.nnz) - np.repeat(mat.indptr[:-1], lengths)
+        e = _mix(_mix(mat.indices.astype(np.uint64) * np.uint64(0x100000001B3) + pos.astype(np.uint64))
+                 ^ _bits(mat.data))
+        full = np.flatnonzero(lengths > 0)
+        h[full] ^= _mix(np.add.reduceat(e, mat.indptr[full]))
+    for i, k in enumerate(keys):
+        h = _mix(h ^ (_bits(np.asarray(k)) + np.uint64(i + 1)))
+    order = sort[np.argsort(h[sort], kind="stable")]
+    if not _same_where_equal(mat, keys, h, order):
+        return content_order(mat, *keys, last=last)
+    return np.concatenate([order, np.flatnonzero(last)]) if last is not None else order
+
+
+def _same_where_equal(mat: sp.csr_matrix, keys, h: np.ndarray, order: np.ndarray) -> bool:
+    """Whether rows next to each other in ``order`` with one hash have one content."""
+    if len(order) < 2:
+        return True
+    tie = np.flatnonzero(h[order[1:]] == h[order[:-1]])
+    a, b = order[tie], order[tie + 1]
+    lengths = np.diff(mat.indptr)
+    if not np.array_equal(lengths[a], lengths[b]):
+        return False
+    if not all(np.array_equal(_bits(np.asarray(k)[a]), _bits(np.asarray(k)[b])) for k in keys):
+        return False
+    ia, ib = ranges(mat.indptr[a], lengths[a]), ranges(mat.indptr[b], lengths[b])
+    return bool(np.array_equal(mat.indices[ia], mat.indices[ib])
+                and np.array_equal(_bits(mat.data[ia]), _bits(mat.data[ib])))
+
+
+def content_order(mat: sp.csr_matrix, *keys: np.ndarray, last: np.ndarray | None = None) -> np.ndarray:
     """The rows of ``mat`` (indices sorted) in content order: length, then the
     entries' columns and values, then ``keys`` (first most significant); the rows
     ``last`` marks come after all others, in their own order."""

@@ -18,13 +18,14 @@ import numpy as np
 
 from pslc.backend.blocks import Blocks
 from pslc.backend.clarabel_backend import SolverConfig, solve_conic
-from pslc.backend.conic import InverseData, Terms, activity_bounds, assemble, atom_objective
+from pslc.backend.conic import NEVER, InverseData, Terms, activity_bounds, assemble, atom_objective
 from pslc.backend.solution import Solution, Status
+from pslc.ground.graph import components, gather_rows, star_edges
 from pslc.ground.program import EQ, GroundProgram
 
 NEAR = 0.1  # when hinges are added, also add those within this of being active at the point
 MAX_ROUNDS = 8  # screening rounds per block; the last gives every hinge its slack
-SCOUT_TOL = 1e-6  # the first round's tolerances: it only picks the hinges of the next round
+SCOUT_TOL = 1e-4  # the first round's tolerances: it only picks the hinges of the next round
 
 _STATUS_ORDER = [Status.OPTIMAL, Status.OPTIMAL_INACCURATE, Status.ITERATION_LIMIT, Status.TIME_LIMIT,
                  Status.NUMERICAL_ERROR, Status.UNBOUNDED, Status.INFEASIBLE]
@@ -74,46 +75,69 @@ def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
         from pslc.backend.canonical import solve_canonical
 
         return solve_canonical(t, config, solve_block)
+    cand = np.flatnonzero(t.hinge_id >= 0)
+    work = np.ones(len(cand), dtype=bool)
+    if config.screening and len(cand):
+        work = t.pot_matrix[cand] @ start_point(t) + t.pot_constant[cand] > 0
+    # the first round only finds the hinges the optimum needs: a loose tolerance does that
+    return _screened(t, config, work, config.screening and not work.all(), 0)
+
+
+def _screened(t: Terms, config: SolverConfig, work: np.ndarray, scout: bool, done: int) -> BlockResult:
+    """Rounds over growing hinge sets from ``work`` (``done`` rounds spent before). After a
+    round at the asked tolerance, only the components with a violated hinge are solved
+    again: the others are optimal already (their left-out hinges are inactive)."""
     n = t.n
     obj = atom_objective(t)
     cand = np.flatnonzero(t.hinge_id >= 0)
     H, c = t.pot_matrix[cand], t.pot_constant[cand]
-    work = np.ones(len(cand), dtype=bool)
-    if config.screening and len(cand):
-        work = H @ start_point(t) + c > 0
-    rounds, iters, spent = 0, 0, 0.0
+    rounds, iters, spent = done, 0, 0.0
     round_config = config
-    # the first round only finds the hinges the optimum needs: a loose tolerance does that
-    scout = _scout_config(config) if config.screening and not work.all() else None
-    cp = None
+    scout_config = _scout_config(config) if scout else None
+    cp, grow = None, None
     while True:
         rounds += 1
         if cp is None:
             sel = cand[work]
             cp, (eq, le) = assemble(t, sel, obj, csc=True)
-        res = solve_conic(cp, scout or round_config)
+        res = solve_conic(cp, scout_config or round_config)
         iters += res.iterations
         spent += res.solve_time
-        scouting, scout = scout is not None, None
+        scouting, scout_config = scout_config is not None, None
         if not scouting and (not res.status.ok or work.all()):
             break
         grow = None
         if res.status.ok:
             ell = H @ np.clip(res.x[:n], 0.0, 1.0) + c
-            if (~work & (ell > config.tol_feas)).any():
+            violated = ~work & (ell > config.tol_feas)
+            if violated.any():
                 grow = ell > -NEAR  # the violated ones, and those close to active (fewer rounds)
         if grow is None and not scouting:
             break
         if spent >= config.time_limit:  # the limit holds for the block's rounds together
             res.status, res.raw_status = Status.TIME_LIMIT, "MaxTime"
+            grow = None
             break
         if np.isfinite(config.time_limit):
             round_config = config.model_copy(update={"time_limit": config.time_limit - spent})
+        if grow is not None and not scouting and rounds + 1 < MAX_ROUNDS:
+            part = _affected(t, cand[violated])
+            if not part.all():
+                break  # solve those components again, below
         if grow is not None:  # else the scout's hinges again, to the asked tolerance
             work |= grow
+            grow = None
             cp = None
             if rounds + 1 >= MAX_ROUNDS:
                 work[:] = True  # a bounded number of solves: the last one has every hinge
+    out = _result(t, res, cand, work, eq, le, sel, iters, rounds, spent)
+    if grow is not None:
+        out = _resolve_part(t, round_config, out, part, cand, work | grow)
+    return out
+
+
+def _result(t: Terms, res, cand, work, eq, le, sel, iters, rounds, spent) -> BlockResult:
+    n = t.n
     z = res.z
     n_eq, n_le, h = len(eq), len(le), len(sel)
     con_duals = np.zeros(t.con_rhs.shape[0])
@@ -124,7 +148,58 @@ def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
     hinge_duals[work] = z[r:r + h]
     r += h + int(np.count_nonzero(t.pot_power[sel] == 1))
     return BlockResult(res.status, res.raw_status, res.x[:n], con_duals, z[r:r + n], z[r + n:r + 2 * n],
-                       hinge_duals, iters, rounds, h, spent, 0, work, res.x)
+                       hinge_duals, iters, rounds, h, spent, 0, work.copy(), res.x)
+
+
+def _affected(t: Terms, rows: np.ndarray) -> np.ndarray:
+    """The atoms of the block's components (atoms linked as in :class:`Blocks`) that
+    ``rows`` touch."""
+    M, C = t.pot_matrix, t.con_matrix
+    p_len, c_len = np.diff(M.indptr), np.diff(C.indptr)
+    linking = np.flatnonzero((t.hinge_id != NEVER) & (p_len > 1) & ((t.hinge_id >= 0) | (t.pot_power == 2)))
+
+    def edges():
+        yield from star_edges(M, linking)
+        yield from star_edges(C, np.flatnonzero(c_len > 1))
+
+    _, comp = components(t.n, edges=edges())
+    hit = np.zeros(int(comp.max()) + 1 if t.n else 0, dtype=bool)
+    hit[comp[gather_rows(M, rows)[1]]] = True
+    return hit[comp]
+
+
+def _resolve_part(t: Terms, config: SolverConfig, res: BlockResult, part: np.ndarray, cand: np.ndarray,
+                  work: np.ndarray) -> BlockResult:
+    """``res`` with the components ``part`` marks solved again, from the hinges ``work``."""
+    atoms = np.flatnonzero(part)
+    pots = np.flatnonzero(np.bincount(np.repeat(np.arange(t.pot_matrix.shape[0]), np.diff(t.pot_matrix.indptr)),
+                                      weights=part[t.pot_matrix.indices], minlength=t.pot_matrix.shape[0]) > 0)
+    cons = np.flatnonzero(np.bincount(np.repeat(np.arange(t.con_matrix.shape[0]), np.diff(t.con_matrix.indptr)),
+                                      weights=part[t.con_matrix.indices], minlength=t.con_matrix.shape[0]) > 0)
+    sub = Terms(len(atoms), t.pot_matrix[pots][:, atoms], t.pot_constant[pots], t.pot_power[pots],
+                t.pot_weight[pots], t.hinge_id[pots], t.con_matrix[cons][:, atoms], t.con_rhs[cons],
+                t.con_sense[cons])
+    pos = np.searchsorted(cand, pots[t.hinge_id[pots] >= 0])  # the sub-block's hinges among cand
+    if res.rounds + 1 >= MAX_ROUNDS:
+        work = np.ones_like(work)
+    r = _screened(sub, config, work[pos], False, res.rounds)
+    n = t.n
+    slack = np.zeros(len(cand))
+    slack[res.selected] = res.z[n:]
+    slack[pos] = 0.0
+    slack[pos[r.selected]] = r.z[r.x.shape[0]:]
+    selected = res.selected.copy()
+    selected[pos] = r.selected
+    x, lower, upper = res.x.copy(), res.lower.copy(), res.upper.copy()
+    x[atoms], lower[atoms], upper[atoms] = r.x, r.lower, r.upper
+    con_duals, hinge_duals = res.con_duals.copy(), res.hinge_duals.copy()
+    con_duals[cons] = r.con_duals
+    hinge_duals[pos] = r.hinge_duals
+    status = r.status if _STATUS_ORDER.index(r.status) > _STATUS_ORDER.index(res.status) else res.status
+    raw = r.raw_status if status is r.status else res.raw_status
+    return BlockResult(status, raw, x, con_duals, lower, upper, hinge_duals, res.iterations + r.iterations,
+                       r.rounds, int(selected.sum()), res.solve_time + r.solve_time, 0, selected,
+                       np.concatenate([x, slack[selected]]))
 
 
 def _solve_range(shared: tuple, bounds: tuple[int, int]) -> list[BlockResult]:
