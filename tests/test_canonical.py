@@ -142,3 +142,62 @@ def test_written_files_are_byte_identical_under_row_orders_and_blocks(folders, t
             assert _infer(folder, tmp_path / f"o{i}{blocks}", "--blocks", blocks) == ref, (i, blocks)
     off = _infer(folders[0], tmp_path / "off", "--blocks", "split", "--canonical", "off")
     assert off.keys() == ref.keys()
+
+
+@pytest.mark.parametrize("name", ["paper", "social"])
+def test_fixed_atoms_leave_the_canonical_point_unchanged(name, folders, monkeypatch):
+    """The second solve runs over the atoms the optimal face does not fix (bounds and rows
+    with a positive multiplier, peeling); with nothing fixed it runs over every atom.
+    Both give the same point (to the solves' accuracy), on the paper model (squared
+    hinges) and on the social model (linear hinges, the objective's linear part)."""
+    import pslc.backend.canonical as canon
+
+    root = Path(__file__).resolve().parents[1]
+    if name == "paper":
+        model, folder = load(str(PAPER)), folders[0]
+    else:
+        model, folder = load(str(root / "rules" / "examples" / "social.psl")), root / "tests/fixtures/models/social"
+    db = load_database(str(folder), model=model).infer
+    counts = []
+    real = canon.face_fixed
+
+    def spy(t, res):
+        fixed, value = real(t, res)
+        counts.append((int(fixed.sum()), t.n))
+        return fixed, value
+
+    monkeypatch.setattr(canon, "face_fixed", spy)
+    one = SolverConfig(threads=1)  # the spies see the blocks in this process
+    reduced = compile_program(model, db, solver=one).solve()
+    assert sum(k for k, _ in counts) > 0.3 * sum(n for _, n in counts)  # most of the atoms need no second solve
+    monkeypatch.setattr(canon, "face_fixed", lambda t, res: (np.zeros(t.n, dtype=bool), np.clip(res.z[:t.n], 0, 1)))
+    whole = compile_program(model, db, solver=one).solve()
+    for sol in (reduced, whole):
+        assert sol.stats.get("canonical_failed", 0) == 0
+    assert np.abs(reduced.values - whole.values).max() < 1e-6
+    assert reduced.objective == pytest.approx(whole.objective, rel=1e-9)
+
+
+def test_a_unique_optimum_needs_no_second_solve(monkeypatch):
+    """Every atom with a squared prior: the optimum is unique, every atom is fixed, and the
+    second solve is skipped (no solver call after the first solve's rounds)."""
+    import pslc.backend.canonical as canon
+    from helpers_ground import db_from, model
+
+    m = model("2: A(X) >> T(X) ^2\n1: ~T(X) ^2\n1: T(X) & B(X) >> U(X) ^2\n0.5: ~U(X) ^2\n")
+    db = db_from({"A": {"obs": [("a", 0.9), ("b", 0.4)]}, "B": {"obs": [("a", 1.0), ("b", 0.7)]},
+                  "T": {"targets": [("a",), ("b",)]}, "U": {"targets": [("a",), ("b",)]}})
+    calls = []
+    real = canon.canonical_point
+
+    def spy(t, res, config, delta):
+        x, iters, spent = real(t, res, config, delta)
+        calls.append(iters)
+        return x, iters, spent
+
+    monkeypatch.setattr(canon, "canonical_point", spy)
+    sol = compile_program(m, db, solver=SolverConfig(threads=1)).solve()
+    assert calls and all(i == 0 for i in calls)
+    # a: argmin 2 (0.9 - t)^2 + t^2 + (t - u)^2 + 0.5 u^2 (strictly convex): u = 2t/3, t = 0.54
+    assert sol.value_of("T", "a") == pytest.approx(0.54, abs=1e-7)
+    assert sol.value_of("U", "a") == pytest.approx(0.36, abs=1e-7)

@@ -291,3 +291,32 @@ def test_screening_rounds_are_bounded(monkeypatch, paper_small):
     assert sol.stats["rounds"] == 2
     assert sol.stats["hinges_solved"] == sol.stats["hinge_candidates"]
     assert sol.objective == pytest.approx(ref.objective, rel=1e-7)
+
+
+def test_only_components_with_a_violated_hinge_are_solved_again(monkeypatch, paper_small):
+    """After a round at the asked tolerance, the components whose hinges it violates are
+    solved again on their own (the others are optimal already): the optimum, the
+    constraints and the multipliers are those of the full program."""
+    import pslc.backend.solve as solve_mod
+    from pslc.explain.core import stationarity
+
+    m, db = paper_small
+    full_c = compile(m, db, solver=SolverConfig(screening=False, canonical=False))
+    full = full_c.solve()
+    parts = []
+    real = solve_mod._resolve_part
+
+    def spy(t, config, res, part, cand, work):
+        parts.append((int(part.sum()), t.n))
+        return real(t, config, res, part, cand, work)
+
+    monkeypatch.setattr(solve_mod, "_resolve_part", spy)
+    monkeypatch.setattr(solve_mod, "NEAR", -1e9)  # only the violated hinges: more rounds
+    c = compile(m, db, solver=SolverConfig(blocks="whole", canonical=False, threads=1))
+    sol = c.solve()
+    assert parts and all(0 < k < n for k, n in parts)  # a part of the block, not all of it
+    assert sol.status is Status.OPTIMAL
+    assert sol.objective == pytest.approx(full.objective, rel=1e-7, abs=1e-9)
+    assert sol.max_constraint_violation <= 1e-7
+    scale = max(1.0, float(np.abs(stationarity(full_c, full)).max()))
+    assert np.abs(stationarity(c, sol)).max() <= 1e-6 * scale + 1e-6

@@ -11,8 +11,10 @@ solver input, hence a bit-identical answer.
 
 * atoms by ``(predicate name, constants in string order)``;
 * inside a row, entries by their atom's canonical rank;
-* rows by their content (length, the entries' ranks and coefficients, then
-  constant, power, weight and kind), identical rows staying interchangeable.
+* rows by a 64-bit hash of their content (length, the entries' ranks and
+  coefficients, constant, power, weight and kind): one sort, not one per key.
+  Rows with one hash are checked to be identical (interchangeable); if two
+  different rows ever share one, the rows are sorted by that content itself.
 """
 
 from __future__ import annotations

@@ -7,6 +7,12 @@ the solution, the violated ones (``a·x + c > tol_feas``) are added, with those
 within ``NEAR`` of it, and the block is solved again, until none is violated. The result is the optimum of the full
 block: a left-out hinge is zero with zero gradient there, so the KKT conditions
 of the smaller program are those of the full one (its multiplier is 0).
+
+Two things keep the rounds cheap. The first round only picks the hinges, so it is
+solved to :data:`SCOUT_TOL`; the next round (to the asked tolerance) has its hinges
+plus any it violates. And a block is a union of independent components: after a
+round at the asked tolerance, only the components with a violated hinge are solved
+again (the others are optimal already), not the whole block.
 """
 
 from __future__ import annotations
