@@ -27,8 +27,10 @@ def ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
 
 def gather_rows(mat, rows: np.ndarray):
     """``(lengths, indices, data)`` of some rows of a CSR matrix, in the given order."""
-    lengths = np.diff(mat.indptr)[rows]
-    idx = ranges(mat.indptr[rows], lengths)
+    rows = np.asarray(rows)
+    starts = mat.indptr[rows]
+    lengths = mat.indptr[rows + 1] - starts  # not np.diff of the whole indptr: rows may be few
+    idx = ranges(starts, lengths)
     return lengths, mat.indices[idx], mat.data[idx]
 
 
