@@ -23,7 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from pslc.backend.conic import NEVER, Terms
-from pslc.ground.graph import ranges
+from pslc.ground.graph import gather_rows, ranges
 
 
 def atom_ranks(prog) -> np.ndarray:
@@ -73,18 +73,21 @@ def row_order(mat: sp.csr_matrix, *keys: np.ndarray, last: np.ndarray | None = N
     rows share a hash, :func:`content_order` instead. The rows ``last`` marks come
     after all others, in their own order."""
     m = mat.shape[0]
-    lengths = np.diff(mat.indptr)
-    sort = np.flatnonzero(np.ones(m, dtype=bool) if last is None else ~last)
+    sort = np.arange(m) if last is None else np.flatnonzero(~last)
+    lengths, cols, vals = gather_rows(mat, sort)  # only the rows sorted are hashed
     h = _mix(lengths.astype(np.uint64) + np.uint64(0x9E3779B97F4A7C15))
-    if mat.nnz:
-        pos = np.arange(mat.nnz) - np.repeat(mat.indptr[:-1], lengths)
-        e = _mix(_mix(mat.indices.astype(np.uint64) * np.uint64(0x100000001B3) + pos.astype(np.uint64))
-                 ^ _bits(mat.data))
+    if len(cols):
+        starts = np.cumsum(lengths) - lengths
+        pos = np.arange(len(cols)) - np.repeat(starts, lengths)
+        e = _mix(_mix(cols.astype(np.uint64) * np.uint64(0x100000001B3) + pos.astype(np.uint64)) ^ _bits(vals))
         full = np.flatnonzero(lengths > 0)
-        h[full] ^= _mix(np.add.reduceat(e, mat.indptr[full]))
+        h[full] ^= _mix(np.add.reduceat(e, starts[full]))
     for i, k in enumerate(keys):
-        h = _mix(h ^ (_bits(np.asarray(k)) + np.uint64(i + 1)))
-    order = sort[np.argsort(h[sort], kind="stable")]
+        h = _mix(h ^ (_bits(np.asarray(k)[sort]) + np.uint64(i + 1)))
+    order = sort[np.argsort(h)]  # rows with one hash are identical: no need for a stable sort
+    h_of = np.empty(m, dtype=np.uint64)
+    h_of[sort] = h
+    h = h_of
     if not _same_where_equal(mat, keys, h, order):
         return content_order(mat, *keys, last=last)
     return np.concatenate([order, np.flatnonzero(last)]) if last is not None else order
