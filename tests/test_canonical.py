@@ -181,8 +181,9 @@ def test_fixed_atoms_leave_the_canonical_point_unchanged(name, folders, monkeypa
 def test_a_unique_optimum_needs_no_second_solve(monkeypatch):
     """Every atom with a squared prior: the optimum is unique, every atom is fixed, and the
     second solve is skipped (no solver call after the first solve's rounds)."""
-    import pslc.backend.canonical as canon
     from helpers_ground import db_from, model
+
+    import pslc.backend.canonical as canon
 
     m = model("2: A(X) >> T(X) ^2\n1: ~T(X) ^2\n1: T(X) & B(X) >> U(X) ^2\n0.5: ~U(X) ^2\n")
     db = db_from({"A": {"obs": [("a", 0.9), ("b", 0.4)]}, "B": {"obs": [("a", 1.0), ("b", 0.7)]},
