@@ -202,3 +202,36 @@ def test_a_unique_optimum_needs_no_second_solve(monkeypatch):
     # a: argmin 2 (0.9 - t)^2 + t^2 + (t - u)^2 + 0.5 u^2 (strictly convex): u = 2t/3, t = 0.54
     assert sol.value_of("T", "a") == pytest.approx(0.54, abs=1e-7)
     assert sol.value_of("U", "a") == pytest.approx(0.36, abs=1e-7)
+
+
+def test_fixed_values_that_break_a_hard_constraint_fall_back_to_the_full_face(folders, monkeypatch):
+    """If the atoms the face fixes carry values that leave a hard constraint short (an atom
+    snapped to its bound while the first solve had it at 1.2e-6 broke a sum-to-one by 1.2e-6
+    at 5,000 x 30), the second solve runs over every atom instead: the answer is feasible
+    to 1e-9 and equals the full face solve's."""
+    import pslc.backend.canonical as canon
+
+    model = load(str(PAPER))
+    db = load_database(str(folders[0]), model=model).infer
+    real = canon.face_fixed
+    spoiled = []
+
+    def spoil(t, res):
+        fixed, value = real(t, res)
+        k = np.flatnonzero(fixed & (value > 0.1) & (value < 0.9))
+        if len(k):  # one fixed atom of the block moved by 1e-5: its sum-to-one breaks
+            value = value.copy()
+            value[k[0]] += 1e-5
+            spoiled.append(t.n)
+        return fixed, value
+
+    one = SolverConfig(threads=1)
+    monkeypatch.setattr(canon, "face_fixed", spoil)
+    fallen = compile_program(model, db, solver=one).solve()
+    assert spoiled
+    monkeypatch.setattr(canon, "face_fixed", lambda t, res: (np.zeros(t.n, dtype=bool), np.clip(res.z[:t.n], 0, 1)))
+    whole = compile_program(model, db, solver=one).solve()
+    prog = fallen.program
+    assert float(prog.constraint_violation(fallen.values).max()) < 1e-9
+    assert np.abs(fallen.values - whole.values).max() < 1e-6
+    assert fallen.objective == pytest.approx(whole.objective, rel=1e-9)

@@ -51,6 +51,10 @@ REFERENCE = 0.5  # the point the canonical optimum is nearest to (every atom)
 TIGHT = 1e-12  # the first solve's tolerances: the face is pinned at its slacks, so they must be accurate
 SLACK = 10.0  # δ = SLACK × the solver's feasibility tolerance (of the tight solve)
 POSITIVE = 1e-6  # a multiplier above this (1e6 × TIGHT) is positive: its bound or row is active on the face
+AT_BOUND = 1e-9  # ... and an atom is fixed at its bound only if the first solve has it this close to it:
+# at a 1e-12 complementarity gap an atom at 1.2e-6 can carry a bound multiplier of 1e-6
+# (seen at 5,000 x 30: snapping it to 0 broke its sum-to-one by 1.2e-6)
+FEASIBLE = 1e-9  # the canonical point's largest hard-constraint violation before the full face solve is used
 MAX_ROUNDS = 4  # rounds that add hinges a move activated; the last adds every hinge
 
 
@@ -59,8 +63,8 @@ def face_fixed(t: Terms, res) -> tuple[np.ndarray, np.ndarray]:
     (``res`` is the first solve's :class:`pslc.backend.solve.BlockResult`)."""
     n = t.n
     value = np.clip(res.z[:n], 0.0, 1.0)
-    low = res.lower > POSITIVE
-    high = (res.upper > POSITIVE) & ~low
+    low = (res.lower > POSITIVE) & (value <= AT_BOUND)
+    high = (res.upper > POSITIVE) & (value >= 1.0 - AT_BOUND) & ~low
     value[low], value[high] = 0.0, 1.0
     known = low | high
     cand = np.flatnonzero(t.hinge_id >= 0)
@@ -245,10 +249,31 @@ def canonical_point(t: Terms, res, config, delta: float) -> tuple[np.ndarray | N
     """The canonical optimum of one block (its atoms) from the first solve's result
     ``res``, the solver iterations it took and its seconds; ``None`` when the second
     solve failed (the caller keeps the first optimum). ``delta`` is the face's slack."""
+    fixed, value = face_fixed(t, res)
+    x, iters, spent = _face_point(t, res, config, delta, fixed, value)
+    if x is not None and fixed.any() and _violation(t, x) > FEASIBLE:
+        # the fixed atoms' values (the first solve's, to its tolerance) leave a hard
+        # constraint short: the face solve over every atom instead (exact, slower)
+        none = np.zeros_like(fixed)
+        x, more, secs = _face_point(t, res, config, delta, none, value)
+        iters, spent = iters + more, spent + secs
+    return x, iters, spent
+
+
+def _violation(t: Terms, x: np.ndarray) -> float:
+    """The largest violation of the block's hard constraints at ``x``."""
+    if not t.con_rhs.shape[0]:
+        return 0.0
+    r = t.con_matrix @ x - t.con_rhs
+    return float(np.max(np.where(t.con_sense == EQ, np.abs(r), np.maximum(r, 0.0))))
+
+
+def _face_point(t: Terms, res, config, delta: float, fixed: np.ndarray,
+                value: np.ndarray) -> tuple[np.ndarray | None, int, float]:
+    """The second solve over the atoms not ``fixed`` (the others at ``value``)."""
     from pslc.backend.clarabel_backend import solve_conic
 
     n = t.n
-    fixed, value = face_fixed(t, res)
     if fixed.all():
         return value, 0, 0.0  # the optimum is unique
     cand = np.flatnonzero(t.hinge_id >= 0)
