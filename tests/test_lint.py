@@ -80,7 +80,7 @@ def test_every_lint_code_has_a_fixture():
     lint_codes = [c.code for c in codes.registry().values() if c.code.startswith("PSL2")]
     have = {_fixture_code(p) for p in FIXTURE_FILES}
     assert sorted(set(lint_codes) - have) == []
-    assert {c.code for c in all_checks()} == {f"PSL2{i:02d}" for i in range(1, 14)}
+    assert {c.code for c in all_checks()} == {f"PSL2{i:02d}" for i in range(1, 15)}
     for c in CHECKS:  # PSL213 (a spaced operator) is a note on a rule that means what it says
         assert codes.lookup(c).severity is (Severity.INFO if c == "PSL213" else Severity.WARNING)
 

@@ -1,6 +1,6 @@
 """PSL2xx: lints. The reference accepts all of these rules; each is likely a mistake.
 
-PSL201-PSL213 are checks on a resolved model (``pslc/lint/checks/``);
+PSL201-PSL214 are checks on a resolved model (``pslc/lint/checks/``);
 PSL280-PSL291 report problems with the linter's own input: unreadable files and
 configuration.
 """
@@ -107,6 +107,17 @@ CODES = (
              "suggested fix when only spaces stand inside).",
          example="1: A(X) & & B(X, Y) & (X ! = Y) >> C(Y)",
          instead="1: A(X) && B(X, Y) && (X != Y) >> C(Y)"),
+    Code("PSL214", "breaks-partition", W, "a rule that breaks the schema's `partition_by`",
+         what="The schema's top-level `partition_by = \"ARG\"` says that every atom of every rule has the "
+              "argument ARG, one plain variable there per rule (the image of the paper's model). This "
+              "reports the first atom of each rule that breaks it, where `pslc infer --stream` reports it "
+              "(PSL462): an atom without that argument, a constant or a summed variable there, or a "
+              "second variable.",
+         why="`pslc infer --stream` refuses the rules (PSL462): a ground rule that links two partitions "
+             "would be cut. `pslc infer` without `--stream` solves them as they are.",
+         example='partition_by = "image"   # the schema\n'
+                 "1: Near(A, B, I) & Type(B, 'ped', I) >> Type(A, 'ped', J)",
+         instead="1: Near(A, B, I) & Type(B, 'ped', I) >> Type(A, 'ped', I)"),
     Code("PSL280", "unreadable-file", E, "a rule file that cannot be read",
          what="The path does not exist, is a directory, or cannot be opened.",
          example="pslc lint rules/", instead="pslc lint rules/*.psl"),

@@ -2,6 +2,7 @@
 
 from pslc.lint.checks import (  # noqa: F401
     asymmetric_percent,
+    breaks_partition,
     constant_outside_domain,
     duplicate_rule,
     greedy_coefficient,
