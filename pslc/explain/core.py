@@ -128,7 +128,53 @@ def potential_factors(compiled, sol) -> np.ndarray:
     hp = inv.hinge_potentials
     if len(hp):  # the solver's multipliers of t >= ℓ: y = 2 w t (squared), y in [0, w] (linear)
         f[hp] = np.asarray(sol.hinge_duals, dtype=float)
+        shared_among_duplicates(prog, np.asarray(hp), f, w)
     return f
+
+
+def _sorted_sums(values: np.ndarray, group: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Per group (``group`` sorted, ``starts`` its first positions), the sum of its values
+    added in increasing order: the same bits whatever order the rows came in."""
+    order = np.lexsort((values, group))
+    return np.add.reduceat(values[order], starts)
+
+
+def shared_among_duplicates(prog, rows: np.ndarray, f: np.ndarray, w: np.ndarray) -> None:
+    """Among exact duplicate hinge rows (the same atoms, coefficients, constant and power:
+    identical ground rules, of one rule or of several) any split of their multipliers with
+    the same total is optimal, and which row the solver gives which share depends on the
+    order of the rows. Give each row of such a group its weight's share of the group's
+    total (for squared hinges this is the split ``y = 2 w t`` the gradients give anyway),
+    so an explanation is a function of the program. ``f`` is changed in place."""
+    m = prog.pot_matrix[rows].tocsr()
+    m.sum_duplicates()  # sorted column indices
+    lengths = np.diff(m.indptr)
+    const = np.ascontiguousarray(prog.pot_constant[rows], dtype=float).view(np.int64)
+    power = np.asarray(prog.pot_power[rows], dtype=np.int64)
+    for n in np.unique(lengths):
+        sel = np.flatnonzero(lengths == n)
+        if len(sel) < 2:
+            continue
+        pos = m.indptr[sel][:, None] + np.arange(n)
+        key = np.column_stack([m.indices[pos].astype(np.int64),
+                               np.ascontiguousarray(m.data[pos], dtype=float).view(np.int64),
+                               const[sel], power[sel]])
+        _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        inverse = inverse.ravel()
+        dup = counts[inverse] > 1
+        if not dup.any():
+            continue
+        sel, inverse = sel[dup], inverse[dup]
+        order = np.argsort(inverse, kind="stable")
+        sel, inverse = sel[order], inverse[order]
+        starts = np.flatnonzero(np.r_[True, inverse[1:] != inverse[:-1]])
+        r = rows[sel]
+        total = _sorted_sums(f[r], inverse, starts)
+        weight = _sorted_sums(w[r], inverse, starts)
+        group = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(sel)]))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            share = np.where(weight[group] > 0, w[r] / weight[group], 1.0 / np.diff(np.r_[starts, len(sel)])[group])
+        f[r] = total[group] * share
 
 
 def stationarity(compiled, sol) -> np.ndarray:
