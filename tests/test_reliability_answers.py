@@ -148,3 +148,32 @@ def test_diverged_weights_check():
     for bad in (np.where(soft, 4e299, np.nan), np.where(soft, np.nan, np.nan),
                 np.where(soft, 1e-12, np.nan)):
         assert diverged_weights(model, bad, 1e300).code == "PSL719"
+
+
+def test_the_objective_has_the_same_bits_under_row_orders(tmp_path):
+    """summary.json's objective was summed in the rows' order (a bincount): with the same
+    bit-identical values, one of four row orders of this instance changed its last bit. The
+    sums are exact now (math.fsum), so the objective is a function of the program too."""
+    import json
+    import random
+
+    from pslc.data.synthetic import generate_paper_data as make
+
+    base = make(tmp_path / "base", 20, 8, seed=0)
+    objectives, files = set(), set()
+    for seed in [None, 0, 1, 2, 3]:
+        folder = base
+        if seed is not None:
+            folder = tmp_path / f"s{seed}"
+            folder.mkdir()
+            rng = random.Random(seed)
+            for f in sorted(base.iterdir()):
+                lines = f.read_text().splitlines()
+                rng.shuffle(lines)
+                (folder / f.name).write_text("\n".join(lines) + "\n")
+        out = tmp_path / f"out{seed}"
+        assert main(["infer", str(PAPER), "--data", str(folder), "-o", str(out), "-q"]) == 0
+        objectives.add(json.loads((out / "summary.json").read_text())["objective"])
+        files.add((out / "ISTYPE.tsv").read_bytes())
+    assert len(files) == 1  # the canonical optimum: the same values
+    assert len(objectives) == 1, objectives

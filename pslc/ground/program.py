@@ -148,11 +148,24 @@ class GroundProgram:
         return self.objective_of(self.potential_values(x), weights)
 
     def objective_of(self, distances: np.ndarray, weights: np.ndarray | None = None) -> float:
-        """Σ w·φ^p from the distances φ of every potential row (summed per rule, then weighted)."""
+        """Σ w·φ^p from the distances φ of every potential row (summed per rule, then weighted).
+
+        The sums are exact (``math.fsum``, then rounded once), so the objective has the same
+        bits whatever the order of the rows: the canonical optimum's values are bit-identical
+        under any row order, and so is the objective ``summary.json`` reports."""
+        import math
+
         w = np.nan_to_num(self.weights if weights is None else weights)
         v = distances.copy()
         np.multiply(v, distances, out=v, where=self.pot_power == 2)
-        return float(w @ np.bincount(self.pot_rule, weights=v, minlength=len(w)))
+        rule = np.asarray(self.pot_rule)
+        if len(rule) > 1 and (np.diff(rule) < 0).any():
+            order = np.argsort(rule, kind="stable")
+            rule, v = rule[order], v[order]
+        bounds = np.searchsorted(rule, np.arange(len(w) + 1))
+        per_rule = [math.fsum(v[a:b].tolist()) if b > a else 0.0 for a, b in zip(bounds[:-1], bounds[1:])]
+        terms = w * np.asarray(per_rule, dtype=float)
+        return math.fsum(terms.tolist()) if np.isfinite(terms).all() else float(terms.sum())
 
     def rule_incompatibility(self, x: np.ndarray) -> np.ndarray:
         """Σ φ^p per rule (unweighted), the quantity weight learning uses."""
