@@ -141,6 +141,11 @@ def config_from_file(path: Path | str) -> PslcConfig:
         ConfigError: a PSL290 diagnostic for unreadable TOML or invalid values.
     """
     path = Path(path)
+    from pslc.textio import not_a_regular_file
+
+    kind = not_a_regular_file(path)
+    if kind not in (None, "missing"):  # a FIFO would block, /dev/zero never end
+        raise _error(path, "", f"cannot read config file: `{path}` is {kind}, not a file")
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:

@@ -37,6 +37,7 @@ from pslc.model import ir
 from pslc.model.policy import Policy, apply_duplicate_policy
 from pslc.model.schema import PredicateDecl, Schema, find_schema, load_schema_file
 from pslc.source import SourceFile
+from pslc.textio import not_a_regular_file
 
 SchemaArg = Schema | str | os.PathLike | None
 #: data sources that carry declarations of their own
@@ -67,6 +68,10 @@ def read_rule_file(path: str | os.PathLike) -> tuple[SourceFile | None, list[Dia
     if p.is_dir():
         return None, [_unreadable(name, f"`{name}` is a directory",
                                   f"pass the rule files in it, such as `{name.rstrip('/')}/*.psl`")]
+    kind = not_a_regular_file(name)
+    if kind not in (None, "missing"):  # a FIFO would block, /dev/zero never end
+        return None, [_unreadable(name, f"`{name}` is {kind}, not a rule file",
+                                  "name a regular file (`-` reads the rules from standard input)")]
     try:
         data = p.read_bytes()
     except FileNotFoundError:

@@ -21,10 +21,13 @@ and ``+``) is rewritten as strict JSON first (:func:`loads_lenient_json`, failur
 
 from __future__ import annotations
 
+import errno
 import json
 import json.decoder
 import json.scanner
+import os
 import re
+import stat
 from typing import Any
 
 MAX_DEPTH = 64  # configs nest 4-5 levels
@@ -249,3 +252,29 @@ def loads_lenient_json(text: str) -> Any:
         return loads_json(to_strict_json(text))
     except StructuredError as e:
         raise LenientJSONError(e.msg, e.line, e.column) from None
+
+
+# -- paths ------------------------------------------------------------------------------
+def not_a_regular_file(path: str | os.PathLike) -> str | None:
+    """``None`` for a regular file (through symlinks); else what it is: "missing",
+    "a folder", "a FIFO", "a device", "a socket", "a dangling symlink", "a symlink loop"."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return "a dangling symlink" if os.path.islink(path) else "missing"
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            return "a symlink loop"
+        return f"unreadable ({e.strerror or e})"
+    except ValueError:  # a NUL byte in the name (from a config file: a command line has none)
+        return "unreadable (its name holds a NUL byte)"
+    m = st.st_mode
+    if stat.S_ISREG(m):
+        return None
+    if stat.S_ISDIR(m):
+        return "a folder"
+    if stat.S_ISFIFO(m):
+        return "a FIFO"
+    if stat.S_ISCHR(m) or stat.S_ISBLK(m):
+        return "a device"
+    return "a socket" if stat.S_ISSOCK(m) else "not a regular file"

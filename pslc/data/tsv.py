@@ -14,7 +14,6 @@ rows is never a million Python lists. Problems are collected as diagnostics with
 
 from __future__ import annotations
 
-import errno
 import os
 import re
 from collections.abc import Sequence
@@ -23,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pslc.diagnostics import Diagnostic, Severity
+from pslc.textio import not_a_regular_file
 
 MAX_ERRORS = 20
 _TRIM = bytes(range(33))  # Java's String.trim(): every char <= U+0020
@@ -108,31 +108,7 @@ class ErrorList:
 
 
 # -- reading bytes --------------------------------------------------------------------
-def not_a_regular_file(path: str | os.PathLike) -> str | None:
-    """``None`` for a regular file (through symlinks); else what it is: "missing",
-    "a folder", "a FIFO", "a device", "a socket", "a dangling symlink", "a symlink loop"."""
-    import stat
-
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        return "a dangling symlink" if os.path.islink(path) else "missing"
-    except OSError as e:
-        if e.errno == errno.ELOOP:
-            return "a symlink loop"
-        return f"unreadable ({e.strerror or e})"
-    m = st.st_mode
-    if stat.S_ISREG(m):
-        return None
-    if stat.S_ISDIR(m):
-        return "a folder"
-    if stat.S_ISFIFO(m):
-        return "a FIFO"
-    if stat.S_ISCHR(m) or stat.S_ISBLK(m):
-        return "a device"
-    return "a socket" if stat.S_ISSOCK(m) else "not a regular file"
-
-
+# not_a_regular_file lives in pslc.textio (the rule and schema readers, below this layer, use it)
 def read_text_bytes(path: str | os.PathLike, what: str = "data file") -> tuple[bytes | None, Diagnostic | None]:
     """The bytes of a UTF-8 text file, or a PSL403/PSL404 diagnostic.
 

@@ -436,10 +436,17 @@ def load_config(path: str | Path | None = None, quick: bool = False) -> Experime
     if path is None:
         return base
     p = Path(path)
+    from pslc.textio import not_a_regular_file
+
+    kind = not_a_regular_file(p)
+    if kind not in (None, "missing"):  # a FIFO would block, /dev/zero never end
+        raise _error(f"cannot read configuration: `{p}` is {kind}, not a file", str(p))
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as e:
         raise _error(f"cannot read configuration: {e.strerror or e}", str(p)) from None
+    except UnicodeDecodeError as e:
+        raise _error(f"cannot read configuration: not UTF-8 text (byte {e.start})", str(p)) from None
     import yaml
 
     from pslc.textio import StructuredError, load_yaml

@@ -252,6 +252,17 @@ def evaluate_solution(sol, category: str | Iterable[str] | None = None, threshol
     return out
 
 
+def _prediction_text(f: Path) -> str:
+    """A predictions file's text, or the PSL403/PSL404 saying why it cannot be read (a
+    folder, FIFO or device, binary, not UTF-8)."""
+    from pslc.data.tsv import read_text_bytes
+
+    data, diag = read_text_bytes(f, "predictions file")
+    if diag is not None:
+        raise DataError(diag)
+    return data.decode("utf-8")
+
+
 def read_predictions(path: str | Path) -> dict[str, tuple[list[tuple[str, ...]], np.ndarray]]:
     """Predictions from a folder of ``<PRED>.tsv``/``.txt`` files (``pslc infer`` and
     the reference's ``--output`` folders: arguments then the value), or one file whose
@@ -264,7 +275,7 @@ def read_predictions(path: str | Path) -> dict[str, tuple[list[tuple[str, ...]],
     out: dict[str, tuple[list, list]] = {}
     for f in files:
         multi = f.stem.lower() in ("inferred", "predictions") or not p.is_dir()
-        for ln, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1):
+        for ln, line in enumerate(_prediction_text(f).splitlines(), 1):
             line = line.strip()
             if not line:
                 continue

@@ -117,12 +117,37 @@ def predicate_decl(key: str, body: dict | None) -> PredicateDecl | str:
         return f"predicate `{key}`: {first['msg']}" + (f" (at `{loc}`)" if loc else "")
 
 
+def _decl_line(text: str | None, key: str) -> int | None:
+    """The line of ``[predicates.KEY]`` (TOML) or of a ``KEY:`` / ``"KEY":`` key (JSON, YAML)."""
+    k = re.escape(key)
+    pat = re.compile(rf"""^\s*(\[\s*predicates\s*\.\s*["']?{k}["']?\s*\]|["']?{k}["']?\s*[=:])""")
+    for i, line in enumerate((text or "").splitlines(), 1):
+        if pat.match(line):
+            return i
+    return None
+
+
+def _declarations(raw: dict, origin: str, text: str | None) -> dict:
+    """The ``predicates`` table: a mapping of names to tables (or nothing)."""
+    table = raw.get("predicates")
+    if table is None:
+        return {}
+    if not isinstance(table, dict):
+        raise _error(origin, "`predicates` must be a table of declarations, one per predicate",
+                     help=DECL_HELP, line=_key_line(text, "predicates"))
+    for key, body in table.items():
+        if body is not None and not isinstance(body, dict):
+            raise _error(origin, f"predicate `{str(key)[:60]}`: its declaration must be a table, "
+                                 f"not {type(body).__name__}", help=DECL_HELP, line=_decl_line(text, str(key)))
+    return table
+
+
 def _from_mapping(raw: dict, origin: str, text: str | None = None) -> Schema:
     preds = {}
-    for key, body in (raw.get("predicates") or {}).items():
-        decl = predicate_decl(key, body)
+    for key, body in _declarations(raw, origin, text).items():
+        decl = predicate_decl(str(key), body)
         if isinstance(decl, str):
-            raise _error(origin, decl, help=DECL_HELP)
+            raise _error(origin, decl, help=DECL_HELP, line=_decl_line(text, str(key)))
         preds[decl.name.upper()] = decl
     return Schema(predicates=preds, origin=origin, partition_by=_partition_by(raw, preds, origin, text))
 
@@ -130,6 +155,11 @@ def _from_mapping(raw: dict, origin: str, text: str | None = None) -> Schema:
 def load_schema_file(path: Path) -> Schema:
     """Load a ``.toml``/``.json``/``.yaml`` schema file, a PSL 2.4 runtime config or a ``.data`` file."""
     path = Path(path)
+    from pslc.textio import not_a_regular_file
+
+    kind = not_a_regular_file(path)
+    if kind not in (None, "missing"):  # a FIFO would block, /dev/zero never end
+        raise _error(path, f"cannot read schema: `{path}` is {kind}, not a file", help="name a schema file")
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:
@@ -145,7 +175,8 @@ def load_schema_file(path: Path) -> Schema:
     raw = _load_json_or_yaml(path, text)
     if suffix == ".data":
         return schema_from_data_file(raw, path)
-    if isinstance(raw, dict) and any("/" in k for k in (raw.get("predicates") or {})):
+    if isinstance(raw, dict) and isinstance(raw.get("predicates"), dict) and any(
+            "/" in str(k) for k in raw["predicates"]):
         return schema_from_runtime_config(raw, path)
     if not isinstance(raw, dict):
         raise _error(path, "schema must be a mapping with a `predicates` table")
@@ -181,25 +212,34 @@ def _check_arity(path, key, arity) -> None:
                      help="write it as `Name/2`")
 
 
+def _checked_decl(path, key, name: str, arity: int, is_open: bool) -> PredicateDecl:
+    try:
+        return PredicateDecl(name=name, arity=arity, open=is_open)
+    except ValidationError:
+        raise _error(path, f"predicate `{str(key)[:60]}`: a predicate name is ASCII letters, digits and `_`",
+                     help="write it as `Name/2`") from None
+
+
 def schema_from_runtime_config(raw: dict, path: Path | str) -> Schema:
     """PSL 2.4 runtime config: ``{"predicates": {"Name/2": {"targets": [...], ...}}}``.
 
     A predicate is open when it has targets or ``force-open``, as in the reference.
     """
     preds = {}
-    for key, body in (raw.get("predicates") or {}).items():
+    for key, body in _declarations(raw, str(path), None).items():
         body = body or {}
+        key = str(key)
         m = _NAME_ARITY.match(key.strip())
         name = m.group(1) if m else key.strip()
         arity = int(m.group(2)) if m else body.get("arity")
-        if arity is None and body.get("types"):
+        if arity is None and isinstance(body.get("types"), list) and body["types"]:
             arity = len(body["types"])
         if arity is None:
             raise _error(path, f"predicate `{key}` has no arity", help="write it as `Name/2` or give `arity`")
         _check_arity(path, key, arity)
         targets = body.get("targets")
         is_open = bool(targets) or bool(body.get("force-open", False))
-        preds[name.upper()] = PredicateDecl(name=name, arity=int(arity), open=is_open)
+        preds[name.upper()] = _checked_decl(path, key, name, int(arity), is_open)
     return Schema(predicates=preds, origin=str(path))
 
 
@@ -208,7 +248,11 @@ def schema_from_data_file(raw: dict, path: Path | str) -> Schema:
     if not isinstance(raw, dict) or "predicates" not in raw:
         raise _error(path, "a .data file needs a `predicates` section")
     preds = {}
-    for key, body in (raw.get("predicates") or {}).items():
+    table = raw.get("predicates") or {}
+    if not isinstance(table, dict):
+        raise _error(path, "the `predicates` section must map `Name/arity` to `open` or `closed`",
+                     help="write it as `Name/2: open`")
+    for key, body in table.items():
         m = _NAME_ARITY.match(str(key).strip())
         props = body if isinstance(body, list) else [body]
         props = [str(p).lower() for p in props if not isinstance(p, dict)]
@@ -216,14 +260,14 @@ def schema_from_data_file(raw: dict, path: Path | str) -> Schema:
                       and "types" in p), None)
         if m:
             name, arity = m.group(1), int(m.group(2))
-        elif types:
+        elif isinstance(types, list) and types:
             name, arity = str(key), len(types)
         else:
             raise _error(path, f"predicate `{key}` has no arity", help="write it as `Name/2: open`")
         _check_arity(path, key, arity)
         if "open" not in props and "closed" not in props:
             raise _error(path, f"predicate `{key}` must be declared `open` or `closed`")
-        preds[name.upper()] = PredicateDecl(name=name, arity=arity, open="open" in props)
+        preds[name.upper()] = _checked_decl(path, key, name, arity, "open" in props)
     return Schema(predicates=preds, origin=str(path))
 
 

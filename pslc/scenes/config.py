@@ -182,11 +182,20 @@ def load_config(path: str | Path | None, model: type[BaseModel] = SceneConfig) -
     if path is None:
         return model()
     p = Path(path)
+    from pslc.textio import not_a_regular_file
+
+    kind = not_a_regular_file(p)
+    if kind not in (None, "missing"):  # a FIFO would block, /dev/zero never end
+        raise ConfigError(Diagnostic("PSL607", f"cannot read configuration: `{p}` is {kind}, not a file",
+                                     path=str(p)))
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as e:
-        raise ConfigError(Diagnostic("PSL607", f"cannot read configuration: {e.strerror}",
+        raise ConfigError(Diagnostic("PSL607", f"cannot read configuration: {e.strerror or e}",
                                      path=str(p))) from None
+    except UnicodeDecodeError as e:
+        raise ConfigError(Diagnostic("PSL607", f"cannot read configuration: not UTF-8 text (byte {e.start})",
+                                     path=str(p), help="save it as UTF-8")) from None
     from pslc.textio import load_yaml, loads_json
 
     try:  # strict: duplicate keys, deep nesting and unreadable numbers are errors too
