@@ -20,6 +20,7 @@ Example:
 from __future__ import annotations
 
 import functools
+import os
 import re
 import tomllib
 from pathlib import Path
@@ -110,7 +111,7 @@ def _display(path: Path) -> str:
     """``path`` relative to the working directory when it lies below it."""
     try:
         return Path(path).resolve().relative_to(Path.cwd().resolve()).as_posix()
-    except (ValueError, OSError):
+    except (ValueError, OSError, RuntimeError):  # RuntimeError: a symlink loop (Python 3.11)
         return str(path)
 
 
@@ -181,7 +182,7 @@ def config_from_file(path: Path | str) -> PslcConfig:
 
 def find_config(start: Path | str) -> Path | None:
     """The nearest ``pslc.toml``, or ``pyproject.toml`` with ``[tool.pslc]``, at or above ``start``."""
-    here = Path(start).resolve()
+    here = Path(os.path.realpath(start))  # (Path.resolve raises on a symlink loop in Python 3.11)
     if here.is_file() or not here.exists():
         here = here.parent
     for folder in (here, *here.parents):

@@ -55,10 +55,28 @@ def run_cli(group: click.Group, argv: list[str] | None) -> int:
         return EXIT_INTERRUPTED
     except BrokenPipeError:
         return EXIT_OK
+    except OSError as e:  # a path the operating system refused (name too long, /sys, a loop...)
+        if e.filename is None:
+            return _internal(e, argv)
+        echo_diagnostics([path_refused(e)])
+        return EXIT_INPUT
     except Exception as e:  # the tool failed: say so briefly, exit 2
-        click.echo(f"pslc: internal error: {type(e).__name__}: {e}", err=True)
-        click.echo("please report this with the input that caused it", err=True)
-        if "--debug" in (argv or sys.argv):
-            raise
-        return EXIT_TOOL
+        return _internal(e, argv)
     return rv if isinstance(rv, int) and not isinstance(rv, bool) else EXIT_OK
+
+
+def _internal(e: BaseException, argv) -> int:
+    click.echo(f"pslc: internal error: {type(e).__name__}: {e}", err=True)
+    click.echo("please report this with the input that caused it", err=True)
+    if "--debug" in (argv or sys.argv):
+        raise e
+    return EXIT_TOOL
+
+
+def path_refused(e: OSError) -> Diagnostic:
+    """PSL463 for an ``OSError`` about a path that no check before it caught."""
+    path = str(e.filename)
+    shown = path if len(path) <= 120 else path[:60] + "…" + path[-40:]
+    other = f" (and `{e.filename2}`)" if getattr(e, "filename2", None) else ""
+    return Diagnostic("PSL463", f"cannot use `{shown}`{other}: {e.strerror or e}", path=shown,
+                      help="choose another path (shorter, on a writable file system, not a loop of symlinks)")

@@ -56,3 +56,33 @@ def _json_default(o):
 def stage(quiet: bool, text: str) -> None:
     if not quiet:
         click.echo(text, err=True)
+
+
+def refuse_overwriting_inputs(output: str | Path, inputs, what: str = "output") -> None:
+    """PSL460 (before any work) when ``output`` names one of the command's own inputs: the
+    model, its schema, a data file, a file of a data or predictions folder (``audit -o
+    MODEL`` used to replace the rule file with the report)."""
+    import os
+
+    out = Path(output)
+    if not (out.exists() and out.is_file()):
+        return
+    for given in inputs:
+        if not given:
+            continue
+        p = Path(given)
+        try:
+            if p.is_dir():
+                hit = out.parent.exists() and os.path.samefile(out.parent, p) and out.suffix.lower() in (
+                    ".tsv", ".txt", ".csv", ".json", ".yaml", ".yml", ".psl", ".toml")
+            else:
+                hit = p.exists() and os.path.samefile(out, p)
+        except OSError:
+            continue
+        if hit:
+            from pslc.diagnostics import Diagnostic
+
+            raise ConfigError(Diagnostic("PSL460", f"cannot write {what} `{output}`: it is one of this command's "
+                                                   f"inputs ({given})", path=str(output),
+                                         help="choose another file for -o"))
+

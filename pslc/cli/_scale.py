@@ -18,7 +18,9 @@ def executor_options(f):
 
 
 def stream_options(f):
-    f = click.option("--batch-mb", type=click.FloatRange(min=0.01), default=1.0, show_default=True,
+    from pslc.cli._params import Finite
+
+    f = click.option("--batch-mb", type=Finite(min=0.01, max=1e6), default=1.0, show_default=True,
                      help="with --stream: input MiB per batch (memory grows with it)")(f)
     f = click.option("--partition-by", "partition_by", default=None, metavar="VAR",
                      help="with --stream: the variable that partitions the rules (default: found)")(f)

@@ -49,7 +49,13 @@ def command(model, data, schema, fmt, output, strict, no_lint, no_solve, max_con
     from pslc.ground.grounder import GroundConfig
 
     if output:
+        from pslc.cli._inputs import refuse_overwriting_inputs
+
         check_creatable(output)  # before the audit: a folder that is a file, or read-only, is PSL460
+        from pslc.model.schema import find_schema
+
+        beside = find_schema(Path(model)) if schema is None else None
+        refuse_overwriting_inputs(output, [model, data, schema, beside], "the report")
     report = audit(model, data, schema, lint=not no_lint, solve=not no_solve, max_conflicts=max_conflicts,
                    ground_config=GroundConfig(max_ground_rules=max_ground_rules, missing_targets=missing_targets),
                    duplicates=duplicates)

@@ -20,12 +20,17 @@ import click
 @click.option("-q", "--quiet", is_flag=True, help="print nothing on success")
 def command(image, corruption, severity, seed, frost_dir, output, quiet):
     """Corrupt IMAGE as Michaelis et al. (imagecorruptions), deterministically for a seed."""
+    from pslc.outputs import check_creatable, make_parents, resolve_target, write_atomic
     from pslc.scenes.corruptions import corrupt
-    from pslc.scenes.imageio import read_image, write_png
+    from pslc.scenes.imageio import encode_png, read_image
 
+    check_creatable(output, "corrupted image")  # before any work: under a file, or read-only: PSL460
+    if output.exists() or output.is_symlink() or output.is_dir():
+        resolve_target(output, "corrupted image")  # a folder, FIFO, device or symlink loop: PSL460
     rgb = read_image(image)
-    write_png(output, corrupt(rgb, corruption, severity, seed=seed, frost_dir=frost_dir,
-                              path=str(image)))
+    data = encode_png(corrupt(rgb, corruption, severity, seed=seed, frost_dir=frost_dir, path=str(image)))
+    make_parents(output, lambda t: click.echo(t, err=True))
+    write_atomic(output, data, what="corrupted image")  # in one step, the mode kept
     if not quiet:
         h, w = rgb.shape[:2]
         click.echo(f"wrote {output} ({w}x{h}, {corruption} severity {severity}, seed {seed})", err=True)

@@ -47,6 +47,12 @@ def command(predictions, truth, category, threshold, as_json, output):
     accuracy/F1/precision/recall, MAE/MSE/RMSE, AUROC/AUPRC."""
     from pslc.learn.evaluate import evaluate_predictions
 
+    if output:
+        from pslc.cli._inputs import refuse_overwriting_inputs
+        from pslc.outputs import check_creatable
+
+        check_creatable(output, "metrics")  # before any work: under a file, or read-only: PSL460
+        refuse_overwriting_inputs(output, [predictions, truth], "the metrics")
     doc = evaluate_predictions(predictions, truth, category=list(category) or None, threshold=threshold)
     doc["predictions"] = str(predictions)
     doc["truth"] = str(truth)

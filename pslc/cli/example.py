@@ -9,9 +9,9 @@ from pslc.cli._inputs import prepare_output_dir, stage
 
 @click.command("example")
 @click.option("-o", "--output", required=True, help="output folder for the data files")
-@click.option("--images", type=click.IntRange(1), default=50, show_default=True)
-@click.option("--objects", type=click.IntRange(1), default=10, show_default=True, help="objects per image")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--images", type=click.IntRange(1, 100_000), default=50, show_default=True)
+@click.option("--objects", type=click.IntRange(1, 1000), default=10, show_default=True, help="objects per image")
+@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True)
 @click.option("--force", is_flag=True, help="write into a non-empty folder")
 @click.option("-q", "--quiet", is_flag=True)
 def command(output, images, objects, seed, force, quiet):

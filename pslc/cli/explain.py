@@ -50,6 +50,8 @@ def command(model, data, atom, all_classes, obj, image, top, fmt, schema, duplic
         raise click.UsageError("give --data and --atom (or --object), or a diagnostic code such as PSL308")
     if atom is None and obj is None:
         raise click.UsageError("give --atom ATOM or --object OBJECT")
+    if atom is not None and obj is not None:
+        raise click.UsageError("give --atom ATOM or --object OBJECT, not both")
     if image is not None and obj is None:
         raise click.UsageError("--image needs --object")
     from pslc.backend.clarabel_backend import SolverConfig

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import difflib
 import fnmatch
+import os
 import sys
 from pathlib import Path
 
@@ -55,11 +56,11 @@ def _excluded_by(f: str) -> str | None:
     """The config file whose ``[fmt] exclude`` matches ``f``, or None."""
     from pslc.config import load_config
 
-    cfg = load_config(start=Path(f).resolve().parent)
+    cfg = load_config(start=Path(os.path.realpath(f)).parent)  # realpath: no error on a symlink loop
     if not cfg.fmt.exclude or cfg.root is None:
         return None
     try:
-        rel = Path(f).resolve().relative_to(cfg.root.resolve()).as_posix()
+        rel = Path(os.path.realpath(f)).relative_to(os.path.realpath(cfg.root)).as_posix()
     except ValueError:
         return None
     if any(fnmatch.fnmatchcase(rel, pat) for pat in cfg.fmt.exclude):

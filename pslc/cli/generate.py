@@ -8,7 +8,7 @@ import click
 
 
 @click.command("generate")
-@click.option("-n", "count", type=click.IntRange(1), default=50, show_default=True,
+@click.option("-n", "count", type=click.IntRange(1, 1_000_000), default=50, show_default=True,
               help="number of scenes")
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("-o", "--output", type=click.Path(file_okay=False, path_type=Path), required=True)
@@ -29,8 +29,13 @@ def command(count, seed, output, size, config, force, quiet):
 
     cfg = load_config(config, GeneratorConfig)
     if size is not None:
-        cfg = GeneratorConfig.model_validate({**cfg.model_dump(), "height": size[0],
-                                              "width": size[1]})
+        from pydantic import ValidationError
+
+        try:
+            cfg = GeneratorConfig.model_validate({**cfg.model_dump(), "height": size[0], "width": size[1]})
+        except ValidationError as e:
+            first = e.errors()[0]
+            raise click.BadParameter(f"{first['loc'][-1]}: {first['msg']}", param_hint="--size") from None
     check_outdir(output, force)
     from pslc.outputs import check_creatable
 

@@ -20,18 +20,23 @@ from pslc.outputs import check_creatable, make_parents
 METHOD_CHOICES = ["bilevel-mse", "bilevel-bce", "mle", "mple", "perceptron"]
 
 
+def _real(p: Path) -> str:
+    """The path with its symlinks followed (``Path.resolve`` raises on a loop in Python 3.11)."""
+    return os.path.realpath(p)
+
+
 def _same_file(a: Path, b: Path) -> bool:
     try:
         return a.exists() and b.exists() and os.path.samefile(a, b)
     except OSError:
-        return a.resolve() == b.resolve()
+        return _real(a) == _real(b)
 
 
 def check_output(model: str, output: str | None, in_place: bool, force: bool) -> Path:
     """Where the learned rule file goes; refuse to overwrite by accident."""
     src = Path(model)
     if in_place:
-        if output is not None and not _same_file(Path(output), src) and Path(output).resolve() != src.resolve():
+        if output is not None and not _same_file(Path(output), src) and _real(Path(output)) != _real(src):
             raise ConfigError(Diagnostic("PSL713", "--in-place writes the input rule file; do not also give -o",
                                          path=output, help="drop -o, or drop --in-place"))
         if src.suffix.lower() in (".json", ".yaml", ".yml"):
@@ -42,7 +47,7 @@ def check_output(model: str, output: str | None, in_place: bool, force: bool) ->
         raise ConfigError(Diagnostic("PSL712", "no output rule file given", path=model,
                                      help="pass -o LEARNED.psl (or --in-place to rewrite the input)"))
     out = Path(output)
-    if _same_file(out, src) or out.resolve() == src.resolve():
+    if _same_file(out, src) or _real(out) == _real(src):
         raise ConfigError(Diagnostic("PSL713", f"-o `{output}` is the input rule file", path=output,
                                      help="choose another file, or pass --in-place to rewrite the input"))
     if out.is_dir():
@@ -133,7 +138,7 @@ def _weights_changed(result) -> str:
 @click.option("--method", type=click.Choice(METHOD_CHOICES), default="bilevel-mse", show_default=True,
               help="bilevel-mse/-bce: fit the MAP state to the truth (implicit gradients); mle: the "
                    "reference 2.x MaxLikelihoodMPE; mple: pseudo-likelihood; perceptron: the 3.x default")
-@click.option("--steps", type=click.IntRange(min=1), default=None,
+@click.option("--steps", type=click.IntRange(1, 100_000), default=None,
               help="most learning steps (default: the method's)")
 @click.option("--step-size", type=Finite(min=0, min_open=True), default=None,
               help="base step size (default: the method's)")

@@ -196,4 +196,14 @@ CODES = (
              "file or a read-only folder fails halfway.",
          example="pslc learn model.psl --data d -o /dev/null",
          instead="pslc learn model.psl --data d -o learned.psl"),
+    Code("PSL463", "file-system-error", E, "the operating system refused a path the command was given",
+         what="A path on the command line (or in a config) that the operating system will not use: "
+              "a name too long, a symlink loop, a read-only or virtual file system (`/sys`, `/proc`), "
+              "a full disk, a folder where a file is needed. The message names the path and the "
+              "system's reason; the checks before any work catch the common cases with their own "
+              "codes (PSL403/PSL404 for inputs, PSL460 for outputs), this one catches the rest.",
+         why="Such a failure says nothing about pslc or the rules: it is reported as the input "
+             "problem it is (exit 1), not as an internal error.",
+         example="pslc infer model.psl --data d -o /sys/out",
+         instead="pslc infer model.psl --data d -o out"),
 )

@@ -34,7 +34,7 @@ DATA_EXTS = (".tsv", ".txt", ".csv")
 DIR_SUFFIXES = {"obs": "observations", "observations": "observations", "observed": "observations",
                 "targets": "targets", "target": "targets", "truth": "truth"}
 
-NAME = re.compile(r"^\w+$")
+NAME = re.compile(r"^\w+$", re.ASCII)  # ASCII letters, digits and `_`, as the reference's lexer
 ARITY_DIGITS = re.compile(r"[+-]?[0-9]+\Z")  # ASCII digits only, as the lexer reads numbers
 MAX_ARITY = 1000  # a predicate's arguments; more is a typo (and would not fit a ground row)
 
@@ -230,7 +230,7 @@ def parse_name_key(spec: DataSpec, key: Any, line: int | None) -> tuple[str, int
     name = parts[0].strip()
     if not NAME.match(name):
         spec.error("PSL401", f"invalid predicate name `{name}`", line=line,
-                   help="predicate names use letters, digits and `_` only")
+                   help="predicate names use ASCII letters, digits and `_` only")
         return None
     arity = None
     if len(parts) == 2:

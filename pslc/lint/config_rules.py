@@ -331,10 +331,18 @@ def format_config(path: str, text: str) -> tuple[str | None, list[Diagnostic]]:
     """The config's text with every inline rule string in the canonical form (one line each);
     everything else byte for byte as it was. ``None`` and the diagnostics when a rule has
     syntax errors or the config has no inline rules."""
+    import yaml
+
     from pslc.errors import ParseError
     from pslc.syntax.unparse import format_text
 
-    found = config_rules(text, path)
+    try:
+        found = config_rules(text, path)
+    except yaml.YAMLError as e:  # a damaged YAML config: where it breaks
+        mark = getattr(e, "problem_mark", None)
+        return None, [Diagnostic("PSL401", f"invalid YAML: {getattr(e, 'problem', None) or e}", path=path,
+                                 line=mark.line + 1 if mark is not None else None,
+                                 column=mark.column + 1 if mark is not None else None)]
     if found.strings is None:
         where = "names a rule file: format that file" if found.path is not None else "has no inline `rules`"
         return None, [Diagnostic("PSL401", f"`{path}` {where}; `pslc fmt` formats .psl files and the "

@@ -100,16 +100,21 @@ def check_size(shape: tuple[int, ...], ref: tuple[int, ...], path: str | Path, w
                          help="labels, depth and predictions must have the image's size")
 
 
-def write_png(path: str | Path, arr: np.ndarray) -> None:
-    """Write an RGB (H, W, 3) uint8 or a grey uint8/uint16 array as PNG."""
+def encode_png(arr: np.ndarray) -> bytes:
+    """The PNG bytes of an RGB (H, W, 3) uint8 or a grey uint8/uint16 array."""
     cv2 = _cv2()
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
     out = arr[:, :, ::-1] if arr.ndim == 3 else arr
     ok, buf = cv2.imencode(".png", np.ascontiguousarray(out), [cv2.IMWRITE_PNG_COMPRESSION, 3])
     if not ok:  # pragma: no cover - OpenCV failure
-        raise OSError(f"cannot encode {p}")
-    buf.tofile(str(p))
+        raise ValueError("OpenCV could not encode the image as PNG")
+    return buf.tobytes()
+
+
+def write_png(path: str | Path, arr: np.ndarray) -> None:
+    """Write an RGB (H, W, 3) uint8 or a grey uint8/uint16 array as PNG."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    np.frombuffer(encode_png(arr), dtype=np.uint8).tofile(str(p))
 
 
 def decode_colours(rgb_label: np.ndarray, colour_map: dict[int, int], path: str | Path,

@@ -197,6 +197,22 @@ def _fail(errors: list[Diagnostic], kinds: set[str]):
     return (SolverError if kinds == {"SolverError"} else DataError)(out)
 
 
+_SPILLED_KEYS = ("rows", "bytes", "arities", "batches")
+_BATCH_KEYS = ("batch", "buckets", "status", "objective", "ground_rules_per_rule", "counts",
+               "max_constraint_violation", "atoms", "potentials", "constraints", "blocks", "iterations",
+               "rounds", "hinges_solved", "hinge_candidates", "partitions", "files", "timings")
+
+
+def _state_doc(path: Path, keys: tuple[str, ...]) -> dict | None:
+    """A JSON document of the resume state with these keys, or ``None`` when it is
+    damaged: cut, edited, not an object, not a file (the part it records is done again)."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if isinstance(doc, dict) and all(k in doc for k in keys) else None
+
+
 def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_config=None, solver=None,
                  config: StreamConfig | None = None, progress: Callable[[str], None] | None = None) -> dict:
     """Streaming MAP inference of ``model`` over ``data`` (a config, ``.data`` file or folder)
@@ -227,13 +243,12 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
     state = Path(out) / STATE
     manifest = state / "manifest.json"
     resumed = False
-    if manifest.exists():
-        try:
-            resumed = json.loads(manifest.read_text()).get("fingerprint") == fp
-        except (OSError, ValueError):
-            resumed = False
+    if manifest.exists() or manifest.is_dir():
+        doc = _state_doc(manifest, ("fingerprint",))
+        resumed = doc is not None and doc["fingerprint"] == fp
         if not resumed:
-            say("the rules, settings or data changed since the interrupted run: starting over")
+            say("the rules, settings or data changed since the interrupted run (or its state is damaged): "
+                "starting over")
             shutil.rmtree(state)
     store, batches = state / "spill", state / "batches"
     batches.mkdir(parents=True, exist_ok=True)
@@ -241,10 +256,17 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
         _write_atomic(manifest, json.dumps({"fingerprint": fp, "buckets": n_buckets, "version": VERSION}))
     spilled = state / "spilled.json"
     t0 = time.perf_counter()
-    if spilled.exists():
-        info = json.loads(spilled.read_text())
+    info = _state_doc(spilled, _SPILLED_KEYS) if spilled.exists() else None
+    if info is not None and not (isinstance(info["batches"], list) and isinstance(info["arities"], dict)):
+        info = None
+    if info is not None:
         say(f"resuming: {info['rows']:,} rows already spilled into {len(info['batches'])} batches")
     else:
+        if spilled.exists():  # damaged (cut, edited, not a file): the spill and its batches again
+            say("the interrupted run's spill record is damaged: reading the data again")
+            shutil.rmtree(spilled) if spilled.is_dir() else spilled.unlink()
+            shutil.rmtree(batches)
+            batches.mkdir()
         shutil.rmtree(store, ignore_errors=True)
         arities = {p.name: p.arity for p in model.predicates}
         say(f"reading {total / 2**20:.1f} MiB of data into about {n_batches} batches "
@@ -272,8 +294,10 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
     docs: dict[int, dict] = {}
     for b in range(n_batches):
         p = batches / f"b{b:05d}.json"
-        if p.exists():
-            docs[b] = json.loads(p.read_text())
+        doc = _state_doc(p, _BATCH_KEYS) if p.exists() else None  # a damaged one is solved again
+        if doc is not None and doc["batch"] == b and isinstance(doc["files"], list) and all(
+                (batches / f"b{b:05d}" / f"{name}.tsv").is_file() for name in doc["files"]):
+            docs[b] = doc
     todo = [(b, groups[b]) for b in range(n_batches) if b not in docs]
     done_before = len(docs)
     errors, kinds = [], set()
