@@ -322,3 +322,23 @@ def test_a_damaged_resume_state_is_done_again(tmp_path, paper, capsys, rel, cont
     rc, _ = run(argv + ["-o", out], capsys)
     assert rc == 0
     assert (out / "ISTYPE.tsv").read_bytes() == (clean / "ISTYPE.tsv").read_bytes()
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["audit", "M", "--data", "D", "-o", ""], "--output"),
+    (["eval", "P", "--truth", "D", "-o", ""], "--output"),
+    (["learn", "M", "--data", "D", "-o", "L", "--report", "", "--steps", "1", "-q"], "--report"),
+    (["learn", "M", "--data", "D", "-o", "", "--steps", "1", "-q"], "--output"),
+    (["infer", "M", "--data", "D", "-o", "O", "-q", "--batch-mb", "2"], "--batch-mb goes with --stream"),
+    (["infer", "M", "--data", "D", "-o", "O", "-q", "--partition-by", "I"], "--partition-by goes with --stream"),
+])
+def test_options_that_would_be_ignored_are_usage_errors(tmp_path, knows, capsys, argv, option):
+    """`-o ""` (an unset shell variable) used to mean "no -o": the report went to the terminal
+    and the metrics nowhere; --batch-mb and --partition-by without --stream did nothing."""
+    pred = _predictions(knows, tmp_path / "pred")
+    names = {"M": knows / "knows.psl", "D": knows / "data", "O": tmp_path / "o", "L": tmp_path / "l.psl",
+             "P": pred}
+    capsys.readouterr()
+    rc, out = run([names.get(a, a) for a in argv], capsys)
+    assert rc == 2 and "Error:" in out and option in out, out
+    assert not (tmp_path / "o").exists() and not (tmp_path / "l.psl").exists()

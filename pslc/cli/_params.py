@@ -36,3 +36,12 @@ class Size(click.ParamType):
             return parse_size(value)
         except ValueError as e:
             self.fail(str(e), param, ctx)
+
+
+def not_empty(ctx, param, value):
+    """A click callback: a path option given as ``""`` (an unset shell variable, say) is a
+    usage error, not the option left out."""
+    if isinstance(value, str) and value == "":
+        raise click.BadParameter("an empty path; leave the option out, or give a path", ctx, param)
+    return value
+

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import click
 
+from pslc.cli._params import not_empty
+
 from pslc.cli._options import (
     DATA_HELP,
     data_option,
@@ -28,7 +30,8 @@ from pslc.outputs import check_creatable, make_parents
 @click.option("--format", "fmt", type=click.Choice(["text", "concise", "json", "html"]), default="text",
               show_default=True, help="lint-style text with a per-rule table (concise: one line per "
                                       "diagnostic), JSON, or a self-contained HTML page")
-@click.option("-o", "--output", "output", default=None, help="write the report to this file (default: stdout)")
+@click.option("-o", "--output", "output", default=None, callback=not_empty,
+              help="write the report to this file (default: stdout)")
 @click.option("--strict", is_flag=True, help="exit 1 on warnings too")
 @click.option("--no-lint", "no_lint", is_flag=True, help="leave out the lint checks (PSL2xx)")
 @click.option("--no-solve", "no_solve", is_flag=True, help="skip the MAP state (no objective shares)")

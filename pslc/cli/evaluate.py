@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from pslc.cli._inputs import write_json
-from pslc.cli._params import Finite
+from pslc.cli._params import Finite, not_empty
 
 _ORDER = ["atoms", "categorical_accuracy", "categorical_groups", "accuracy", "f1", "precision", "recall",
           "negative_precision", "negative_recall", "mae", "mse", "rmse", "auroc", "auprc", "negative_auprc"]
@@ -40,7 +40,8 @@ def format_metrics(doc: dict) -> str:
 @click.option("--threshold", type=Finite(min=0, max=1), default=0.5, show_default=True,
               help="discrete and ranking metrics: an atom is true when its value is >= this")
 @click.option("--json", "as_json", is_flag=True, help="print the metrics as JSON")
-@click.option("-o", "--output", default=None, help="also write the metrics as JSON to this file")
+@click.option("-o", "--output", default=None, callback=not_empty,
+              help="also write the metrics as JSON to this file")
 def command(predictions, truth, category, threshold, as_json, output):
     """Evaluate PREDICTIONS (a `pslc infer` output folder, a reference output folder,
     or an inferred.tsv) against the truth in DATA: categorical accuracy,

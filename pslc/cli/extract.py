@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from pslc.cli._common import echo_diagnostics
+from pslc.cli._params import not_empty
 
 DATASETS = ("a2d2", "cityscapes", "camvid", "generic", "generated")
 CORRUPTIONS = ("brightness", "fog", "frost", "snow")
@@ -27,7 +28,7 @@ CORRUPTIONS = ("brightness", "fog", "frost", "snow")
 @click.option("--seed", type=int, default=0, show_default=True, help="corruption seed")
 @click.option("--frost-dir", type=click.Path(exists=True, file_okay=False), default=None,
               help="ice photos for frost (default: procedural textures)")
-@click.option("--overlay", "overlay", type=click.Path(path_type=Path), default=None,
+@click.option("--overlay", "overlay", default=None, callback=lambda c, p, v: None if v is None else Path(not_empty(c, p, v)),
               help="write one PNG per frame with the objects outlined and labelled")
 @click.option("--config", "config", type=click.Path(exists=True, dir_okay=False), default=None,
               help="scene configuration (YAML or JSON; see `pslc docs scenes`)")

@@ -137,6 +137,12 @@ def command(model, data, schema, duplicates, missing_targets, blocks, accept_ina
     that names its rules. Writes OUTPUT/<PRED>.tsv and OUTPUT/summary.json.
     """
     t_start = time.perf_counter()
+    if not stream:  # the streaming options alone would be ignored without a word
+        src = click.get_current_context().get_parameter_source
+        given = [o for o, name in (("--partition-by", "partition_by"), ("--batch-mb", "batch_mb"))
+                 if src(name) is click.core.ParameterSource.COMMANDLINE]
+        if given:
+            raise click.UsageError(f"{' and '.join(given)} go{'es' if len(given) == 1 else ''} with --stream")
     if stream:
         from pslc.stream.run import STATE
 

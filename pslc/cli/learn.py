@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from pslc.cli._inputs import stage, write_atomic, write_json
-from pslc.cli._params import Finite
+from pslc.cli._params import Finite, not_empty
 from pslc.cli._scale import executor_options
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic, Severity, render
@@ -132,7 +132,7 @@ def _weights_changed(result) -> str:
 @click.command("learn")
 @click.argument("model", metavar="MODEL.psl|CONFIG")
 @solver_options
-@click.option("-o", "--output", "output", default=None, help="the learned rule file to write")
+@click.option("-o", "--output", "output", default=None, callback=not_empty, help="the learned rule file to write")
 @click.option("--in-place", is_flag=True, help="rewrite MODEL.psl itself")
 @click.option("--force", is_flag=True, help="overwrite an existing -o file")
 @click.option("--method", type=click.Choice(METHOD_CHOICES), default="bilevel-mse", show_default=True,
@@ -146,7 +146,8 @@ def _weights_changed(result) -> str:
 @click.option("--seed", type=int, default=0, show_default=True, help="random seed (learning is deterministic)")
 @click.option("--solver", "map_solver", type=click.Choice(["auto", "fast", "clarabel"]), default="auto",
               show_default=True, help="MAP solver during learning")
-@click.option("--report", "report_path", default=None, help="write the weights and the losses as JSON")
+@click.option("--report", "report_path", default=None, callback=not_empty,
+              help="write the weights and the losses as JSON")
 @click.option("--category", default=None, help="also report the training categorical accuracy over PRED:ARG")
 @click.option("-q", "--quiet", is_flag=True, help="no progress messages")
 @executor_options
