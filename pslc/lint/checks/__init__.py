@@ -6,6 +6,7 @@ server's large-file path (``pslc.lint.incremental``), which keeps them per rule.
 
 from pslc.lint.checks import (  # noqa: F401
     asymmetric_percent,
+    breaks_partition,
     constant_outside_domain,
     duplicate_rule,
     greedy_coefficient,
