@@ -65,8 +65,7 @@ def test_same_answer_under_row_orders_and_block_layouts(folders):
         for blocks in ("whole", "split", "auto"):
             vals, o = _solve(folder, blocks=blocks)
             assert _max_diff(ref, vals) == 0.0  # bit-identical, not close
-            # the objective is summed over the rows in the program's own order: last bits only
-            assert o == pytest.approx(obj, rel=1e-13)
+            assert o == obj  # summed exactly (math.fsum): the same bits under any row order
     # another block_size groups other components together: the same optimum, not the same bits
     vals, o = _solve(folders[3], blocks="split", block_size=300)
     assert _max_diff(ref, vals) < 1e-5
