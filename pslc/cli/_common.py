@@ -60,7 +60,7 @@ def run_cli(group: click.Group, argv: list[str] | None) -> int:
             return _internal(e, argv)
         echo_diagnostics([path_refused(e)])
         return EXIT_INPUT
-    except Exception as e:  # the tool failed: say so briefly, exit 2
+    except Exception as e:  # noqa: BLE001 - the tool failed: say so briefly, exit 2
         return _internal(e, argv)
     return rv if isinstance(rv, int) and not isinstance(rv, bool) else EXIT_OK
 

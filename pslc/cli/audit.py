@@ -10,8 +10,6 @@ from pathlib import Path
 
 import click
 
-from pslc.cli._params import not_empty
-
 from pslc.cli._options import (
     DATA_HELP,
     data_option,
@@ -20,6 +18,7 @@ from pslc.cli._options import (
     missing_targets_option,
     schema_option,
 )
+from pslc.cli._params import not_empty
 from pslc.outputs import check_creatable, make_parents
 
 

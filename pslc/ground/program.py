@@ -153,6 +153,7 @@ class GroundProgram:
         The sums are exact (``math.fsum``, then rounded once), so the objective has the same
         bits whatever the order of the rows: the canonical optimum's values are bit-identical
         under any row order, and so is the objective ``summary.json`` reports."""
+        import itertools
         import math
 
         w = np.nan_to_num(self.weights if weights is None else weights)
@@ -163,7 +164,7 @@ class GroundProgram:
             order = np.argsort(rule, kind="stable")
             rule, v = rule[order], v[order]
         bounds = np.searchsorted(rule, np.arange(len(w) + 1))
-        per_rule = [math.fsum(v[a:b].tolist()) if b > a else 0.0 for a, b in zip(bounds[:-1], bounds[1:])]
+        per_rule = [math.fsum(v[a:b].tolist()) if b > a else 0.0 for a, b in itertools.pairwise(bounds)]
         terms = w * np.asarray(per_rule, dtype=float)
         return math.fsum(terms.tolist()) if np.isfinite(terms).all() else float(terms.sum())
 
