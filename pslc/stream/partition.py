@@ -21,6 +21,7 @@ from itertools import product
 
 from pslc.diagnostics import Diagnostic
 from pslc.model import ir
+from pslc.model.partition import first_break, rule_atoms
 
 MAX_TRIES = 100_000  # position assignments tried before giving up
 
@@ -34,16 +35,6 @@ class Partitioning:
 
     def position(self, predicate: str) -> int | None:
         return self.positions.get(predicate.upper())
-
-
-def rule_atoms(rule: ir.Rule) -> list[ir.RAtom]:
-    """Every predicate atom of a rule (comparisons left out), filters included."""
-    if isinstance(rule, ir.LogicalRule):
-        atoms = list(rule.positive) + list(rule.negative)
-    else:
-        atoms = [t.atom for t in rule.terms]
-        atoms += [lit.atom for _, clause in rule.filters for lit in clause]
-    return [a for a in atoms if not a.is_special]
 
 
 def _var_at(atom: ir.RAtom, pos: int) -> int | None:
@@ -114,28 +105,17 @@ def by_argument(model: ir.Model, arg: str) -> tuple[Partitioning | None, Diagnos
     if not model.rules:
         return None, Diagnostic("PSL462", "the model has no rules to partition", path=model.source.name)
     for rule in model.rules:
-        atoms = rule_atoms(rule)
-        if not atoms:
-            return bad(rule, "this rule has no predicate atoms", "no atoms")
-        var: int | None = None
-        for a in atoms:
-            p = model.predicates[a.predicate]
-            if arg not in p.arg_names:
-                return bad(a, f"{p.name} has no argument `{arg}` (its arguments: {', '.join(p.arg_names)})",
-                           f"no `{arg}` here")
-            i = p.arg_names.index(arg)
-            x = a.args[i]
-            if x.kind != ir.ArgKind.VAR:
-                what = "a constant" if x.kind == ir.ArgKind.CONST else "a summed variable"
-                return bad(a, f"`{arg}` of {p.name} is {what} here, not a variable", f"{what} at `{arg}`")
-            if var is not None and x.var != var:
-                return bad(a, f"this rule has two different variables at `{arg}` "
-                              f"({rule.variables[var]} and {rule.variables[x.var]}): a ground rule would link "
-                              "two partitions", f"{rule.variables[x.var]}, not {rule.variables[var]}")
-            var = x.var
-            pos[a.predicate] = i
-        first = first or rule.variables[var]
+        found = first_break(model, rule, arg, pos)
+        if found is not None:
+            return bad(*found)
+        first = first or _var_of(rule, arg, model)
     return Partitioning({model.predicates[p].name: i for p, i in pos.items()}, first), None
+
+
+def _var_of(rule: ir.Rule, arg: str, model: ir.Model) -> str:
+    """The name of the variable a rule that keeps to the partitioning puts at ``arg``."""
+    a = rule_atoms(rule)[0]
+    return rule.variables[a.args[model.predicates[a.predicate].arg_names.index(arg)].var]
 
 
 def _result(model: ir.Model, rules, pos: dict[int, int]) -> Partitioning:
