@@ -72,6 +72,13 @@ def test_tasks_run_on_both_nodes_and_read_the_shared_array(cluster):
     assert len({n for _, _, n in out}) == 2
 
 
+def _first_quick(shared, k):
+    import time
+
+    time.sleep(0.05 if k == 0 else 3.0)
+    return k
+
+
 def test_a_map_stopped_after_its_last_result_cancels_nothing(cluster, monkeypatch):
     """``zip(items, run_map(...))`` stops after the last result without asking the generator
     for more; closing it then must not cancel that finished task (Ray 2.60's core worker can
@@ -90,9 +97,9 @@ def test_a_map_stopped_after_its_last_result_cancels_nothing(cluster, monkeypatc
     del gen
     gc.collect()
     assert cancelled == []
-    gen = run_map(_node_of, range(4), np.ones(3), Executor("ray"))
-    assert next(gen)[0] == 0
-    gen.close()  # three tasks had not been collected: at most those are cancelled
+    gen = run_map(_first_quick, range(4), np.ones(3), Executor("ray"))
+    assert next(gen) == 0
+    gen.close()  # tasks 1-3 take 3 s: still running or queued, so cancelled; never task 0
     assert 1 <= len(cancelled) <= 3
 
 
