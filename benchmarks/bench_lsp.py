@@ -100,40 +100,60 @@ def in_process(path: Path, edits: int) -> dict:
             "incremental": uri in state.incremental}
 
 
+class _Session:
+    """A `pslc lsp` server over stdio with ``path`` open: the client, the time each
+    version's diagnostics arrived (``got``) and how many there were (``counts``)."""
+
+    def __init__(self, path: Path):
+        from pygls.lsp.client import LanguageClient
+
+        self.path, self.uri = path, path.as_uri()
+        self.client = LanguageClient("bench", "1")
+        self.got: dict[int, float] = {}
+        self.counts: dict[int, int] = {}
+        self.text = path.read_text(encoding="utf-8")
+        self.t_start = 0.0
+
+    async def open(self, options: dict | None = None) -> None:
+        from lsprotocol import types as lsp
+
+        @self.client.feature(lsp.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+        def _published(params: lsp.PublishDiagnosticsParams):
+            if params.uri == self.uri and params.version is not None:
+                self.got.setdefault(params.version, time.perf_counter())
+                self.counts[params.version] = len(params.diagnostics)
+
+        env = dict(os.environ)
+        env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+        self.t_start = time.perf_counter()
+        await self.client.start_io(sys.executable, "-m", "pslc", "lsp", env=env)
+        await self.client.initialize_async(lsp.InitializeParams(
+            capabilities=lsp.ClientCapabilities(), root_uri=self.path.parent.as_uri(),
+            initialization_options=options or {}))
+        self.client.initialized(lsp.InitializedParams())
+        self.client.text_document_did_open(lsp.DidOpenTextDocumentParams(
+            lsp.TextDocumentItem(uri=self.uri, language_id="psl-rules", version=1, text=self.text)))
+
+    async def wait(self, version: int) -> float:
+        """When the diagnostics of ``version`` arrived."""
+        while version not in self.got:
+            await asyncio.sleep(0.0005)
+        return self.got[version]
+
+    @property
+    def pid(self) -> int | None:
+        server = getattr(self.client, "_server", None)
+        return server.pid if server is not None else None
+
+
 async def _end_to_end(path: Path, edits: int, debounce: int | None) -> dict:
     from lsprotocol import types as lsp
-    from pygls.lsp.client import LanguageClient
 
-    client = LanguageClient("bench", "1")
-    got: dict[int, float] = {}
-    counts: dict[int, int] = {}
-
-    @client.feature(lsp.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
-    def _published(params: lsp.PublishDiagnosticsParams):
-        if params.uri == path.as_uri() and params.version is not None:
-            got.setdefault(params.version, time.perf_counter())
-            counts[params.version] = len(params.diagnostics)
-
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    t_start = time.perf_counter()
-    await client.start_io(sys.executable, "-m", "pslc", "lsp", env=env)
-    options = {} if debounce is None else {"debounceMs": debounce}
-    await client.initialize_async(lsp.InitializeParams(
-        capabilities=lsp.ClientCapabilities(), root_uri=path.parent.as_uri(),
-        initialization_options=options))
-    client.initialized(lsp.InitializedParams())
-    uri = path.as_uri()
-    text = path.read_text(encoding="utf-8")
-    client.text_document_did_open(lsp.DidOpenTextDocumentParams(
-        lsp.TextDocumentItem(uri=uri, language_id="psl-rules", version=1, text=text)))
-
-    async def wait(version: int) -> float:
-        while version not in got:
-            await asyncio.sleep(0.0005)
-        return got[version]
-    first = await wait(1) - t_start
-    pid = client._server.pid if getattr(client, "_server", None) is not None else None
+    session = _Session(path)
+    await session.open(None if debounce is None else {"debounceMs": debounce})
+    client, uri, text, wait, counts = session.client, session.uri, session.text, session.wait, session.counts
+    first = await wait(1) - session.t_start
+    pid = session.pid
     times, cpu = [], []
     for i in range(edits):
         version = i + 2
@@ -161,33 +181,13 @@ async def _end_to_end(path: Path, edits: int, debounce: int | None) -> dict:
 async def _requests(path: Path, edits: int) -> dict:
     """Over stdio: per change, once its diagnostics are in, hover / tokens / definition."""
     from lsprotocol import types as lsp
-    from pygls.lsp.client import LanguageClient
 
-    client = LanguageClient("bench", "1")
-    got: dict[int, float] = {}
-
-    @client.feature(lsp.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
-    def _published(params: lsp.PublishDiagnosticsParams):
-        if params.uri == path.as_uri() and params.version is not None:
-            got.setdefault(params.version, time.perf_counter())
-
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    await client.start_io(sys.executable, "-m", "pslc", "lsp", env=env)
-    await client.initialize_async(lsp.InitializeParams(
-        capabilities=lsp.ClientCapabilities(), root_uri=path.parent.as_uri()))
-    client.initialized(lsp.InitializedParams())
-    uri = path.as_uri()
+    session = _Session(path)
+    await session.open()
+    client, uri, text, wait = session.client, session.uri, session.text, session.wait
     doc = lsp.TextDocumentIdentifier(uri=uri)
-    text = path.read_text(encoding="utf-8")
-    client.text_document_did_open(lsp.DidOpenTextDocumentParams(
-        lsp.TextDocumentItem(uri=uri, language_id="psl-rules", version=1, text=text)))
-
-    async def wait(version: int) -> None:
-        while version not in got:
-            await asyncio.sleep(0.0005)
     await wait(1)
-    pid = client._server.pid if getattr(client, "_server", None) is not None else None
+    pid = session.pid
     out: dict[str, list[float]] = {"hover": [], "tokens": [], "definition": [], "cpu": []}
     for i in range(edits):
         version = i + 2

@@ -15,11 +15,11 @@ from dataclasses import dataclass, field
 from pslc.config import LintConfig
 from pslc.diagnostics import Diagnostic, Label, make_diagnostic
 from pslc.model import ir
+from pslc.model.partition import every_atom as rule_atoms
 from pslc.model.schema import Schema
 from pslc.source import Span
 from pslc.syntax import ast
 
-_LogicalIR = ir.LogicalRule
 _LogicalAST = ast.LogicalRule
 _Variable = ast.Variable
 _SpecialAtom = ast.SpecialAtom
@@ -239,16 +239,6 @@ def _counts(rule: ir.Rule) -> dict[int, int]:
                 if v not in sums:
                     counts[v] = get(v, 0) + 1
     return counts
-
-
-def rule_atoms(rule: ir.Rule) -> list[ir.RAtom]:
-    """Every atom of a rule: literals, or terms and filter atoms."""
-    if type(rule) is _LogicalIR or isinstance(rule, ir.LogicalRule):
-        return list(rule.positive) + list(rule.negative)
-    atoms = [t.atom for t in rule.terms]
-    for _, lits in rule.filters:
-        atoms += [lit.atom for lit in lits]
-    return atoms
 
 
 def ast_atoms(node: ast.Rule) -> list[ast.AnyAtom]:

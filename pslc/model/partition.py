@@ -10,15 +10,22 @@ from __future__ import annotations
 
 from pslc.model import ir
 
+_Logical = ir.LogicalRule
+
+
+def every_atom(rule: ir.Rule) -> list[ir.RAtom]:
+    """Every atom of a rule: literals, or terms and filter atoms (the linter's per-rule walk)."""
+    if type(rule) is _Logical or isinstance(rule, ir.LogicalRule):
+        return list(rule.positive) + list(rule.negative)
+    atoms = [t.atom for t in rule.terms]
+    for _, lits in rule.filters:
+        atoms += [lit.atom for lit in lits]
+    return atoms
+
 
 def rule_atoms(rule: ir.Rule) -> list[ir.RAtom]:
     """Every predicate atom of a rule (comparisons left out), filters included."""
-    if isinstance(rule, ir.LogicalRule):
-        atoms = list(rule.positive) + list(rule.negative)
-    else:
-        atoms = [t.atom for t in rule.terms]
-        atoms += [lit.atom for _, clause in rule.filters for lit in clause]
-    return [a for a in atoms if not a.is_special]
+    return [a for a in every_atom(rule) if not a.is_special]
 
 
 def first_break(model: ir.Model, rule: ir.Rule, arg: str, positions: dict[int, int] | None = None):
