@@ -27,8 +27,11 @@ equality whose other atoms are all fixed fixes its last one (found by peeling, a
 exact and combinatorial test). The second solve is over the other atoms only, with
 the fixed ones' values moved into the right-hand sides; it is skipped where every
 atom is fixed (the optimum is unique). A multiplier counts as positive above
-:data:`POSITIVE`, ten thousand times the first solve's tolerance; anything below
-leaves the row an inequality and the atom free, which is always exact (only slower).
+:data:`POSITIVE`, a million times the first solve's tolerance, and a bound fixes its atom
+only when the first solve has the atom within :data:`AT_BOUND` of it; anything else
+leaves the row an inequality and the atom free, which is always exact (only slower). A
+point whose fixed atoms leave a hard constraint short by more than :data:`FEASIBLE` is
+solved again over every atom.
 
 Hinges that screening left out are checked at the new point, and added if the move
 activated any. The first solve's multipliers stay valid (any primal optimum pairs
