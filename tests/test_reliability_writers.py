@@ -128,7 +128,8 @@ KNOWN_RAW_WRITES = {
     "pslc/vision/resumable.py": "camvid (training state, own tmp + os.replace)",
     "pslc/vision/predictions.py": "inside a cache entry's staging folder",
     "pslc/stream/run.py": "scale (own tmp + os.replace per batch)",
-    "pslc/stream/spill.py": "scale (spill buckets, own tmp + os.replace)",
+    "pslc/stream/records.py": "scale (spill records appended inside the run's own state folder; a spill "
+                              "not recorded as finished is read again whole)",
     "pslc/scenes/writer.py": "a scene folder being generated (the command's own new folder)",
     "pslc/scenes/frame.py": "a scene folder being generated",
     "pslc/scenes/generator/store.py": "a scene folder being generated",

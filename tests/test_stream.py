@@ -305,4 +305,112 @@ def test_the_spill_keeps_every_row_once_in_file_order(data, tmp_path):
         tb = load_buckets(tmp_path / "s", [b], ref, 3)
         assert tb.lines.tolist() == sorted(tb.lines.tolist())
         assert (bucket_of(tb.columns[2], 7) == b).all()
-    assert len(list((tmp_path / "s").rglob("*.npz"))) > 7  # flushed as the budget filled
+    assert len(list((tmp_path / "s").rglob("*.rec"))) > 7  # flushed as the budget filled
+
+
+def _spilled(spec, model, part, store, **kw):
+    from pslc.stream.spill import load_buckets, spill
+
+    res = spill(spec, {p.name: p.arity for p in model.predicates}, part.positions, store, 5, **kw)
+    tables = {}
+    for ref in res.sources:
+        for b in range(5):
+            if ref.position is not None:
+                t = load_buckets(store, [b], ref, 3 if ref.predicate != "DISTANCE" else 3)
+                tables[ref.index, b] = ([c.tolist() for c in t.columns], t.lines.tolist(),
+                                        None if t.values is None else t.values.tolist())
+    return res, tables
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_the_spill_is_the_same_whatever_the_ranges_and_workers(data, tmp_path, workers):
+    """Files cut into many small ranges (spilled in two processes or one) give every bucket
+    the rows one reader gives it, in file order, with the same row count and sizes; line
+    breaks of every kind and a byte-order mark at the start keep their line numbers."""
+    import shutil
+
+    from pslc.api import load
+    from pslc.data.config import load_spec
+
+    d = tmp_path / "d"
+    shutil.copytree(data, d)
+    f = d / "distance_obs.tsv"
+    rows = f.read_bytes().split(b"\n")
+    mixed = b"\xef\xbb\xbf" + b"".join(r + (b"\r\n", b"\n", b"\r")[k % 3] for k, r in enumerate(rows[:-1]))
+    f.write_bytes(mixed + b"\n\n")
+    model = load(PAPER)
+    part, _ = detect(model)
+    spec = load_spec(str(d))
+    one, t_one = _spilled(spec, model, part, tmp_path / "one", range_bytes=10**9)
+    many, t_many = _spilled(spec, model, part, tmp_path / "many", range_bytes=500, chunk_bytes=128,
+                            executor=Executor(workers=workers))
+    assert len(list((tmp_path / "many").rglob("*.rec"))) > 2 * len(list((tmp_path / "one").rglob("*.rec")))
+    assert not one.errors and not many.errors
+    assert (one.rows, one.sizes, one.bytes_read) == (many.rows, many.sizes, many.bytes_read)
+    assert t_one == t_many
+    dist = next(r for r in one.sources if r.predicate == "DISTANCE")
+    lines = sorted(x for b in range(5) for x in t_one[dist.index, b][1])
+    assert lines == list(range(1, len(rows)))  # one row per line, each line numbered as written
+
+
+def test_errors_found_in_ranges_are_those_of_one_reader(data, tmp_path):
+    import shutil
+
+    from pslc.api import load
+    from pslc.data.config import load_spec
+
+    d = tmp_path / "d"
+    shutil.copytree(data, d)
+    f = d / "hascolor_obs.tsv"
+    rows = f.read_text().splitlines()
+    for k in range(3, len(rows), 7):
+        rows[k] = rows[k].replace("\t", " ", 1)  # PSL4xx: not tab-separated
+    f.write_text("\n".join(rows) + "\n")
+    model = load(PAPER)
+    part, _ = detect(model)
+    spec = load_spec(str(d))
+    one, _ = _spilled(spec, model, part, tmp_path / "one", range_bytes=10**9, max_errors=6)
+    many, _ = _spilled(spec, model, part, tmp_path / "many", range_bytes=400, chunk_bytes=128, max_errors=6,
+                       executor=Executor(workers=2))
+    key = [(d.code, d.path, d.line, d.column, d.message) for d in one.diagnostics]
+    assert key == [(d.code, d.path, d.line, d.column, d.message) for d in many.diagnostics]
+    assert [d.code for d in one.diagnostics].count("PSL422") == 1 and [d.code for d in one.errors] == ["PSL407"] * 6
+
+
+def test_a_damaged_spill_is_read_again(data, tmp_path, capsys):
+    """A spill record cut after an interrupted run (the state says the spill is done) is
+    noticed by the batch that reads it, and the run starts over: same files as a clean run."""
+    clean, out = tmp_path / "clean", tmp_path / "out"
+    assert main(["infer", PAPER, "--data", str(data), "-o", str(clean), "-q", "--stream"]) == 0
+    state = out / stream_run.STATE
+    calls = []
+    real = stream_run.run_batch
+
+    def stop_after_spill(job, batch):
+        if not calls:
+            calls.append(batch)
+            rec = sorted(job.store.rglob("*.rec"))[0]
+            rec.write_bytes(rec.read_bytes()[:-3])
+            raise KeyboardInterrupt
+        return real(job, batch)
+
+    stream_run.run_batch = stop_after_spill
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            stream_run.stream_infer(load_model(), str(data), out, detect(load_model())[0],
+                                    config=stream_run.StreamConfig(executor=Executor(workers=1)))
+    finally:
+        stream_run.run_batch = real
+    assert (state / "spilled.json").is_file()
+    said = []
+    stream_run.stream_infer(load_model(), str(data), out, detect(load_model())[0],
+                            config=stream_run.StreamConfig(executor=Executor(workers=1)), progress=said.append)
+    assert any("spill is damaged" in s for s in said)
+    for name in ("ISTYPE.tsv",):
+        assert (out / name).read_bytes() == (clean / name).read_bytes()
+
+
+def load_model():
+    from pslc.api import load
+
+    return load(PAPER)

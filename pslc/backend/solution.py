@@ -113,6 +113,9 @@ def prediction_texts(sol: Solution) -> dict[str, str]:
         # rows in the constants' string order: the file does not depend on the input rows' order
         r = rank[args] if args.ndim == 2 else np.zeros((len(args), 0), dtype=np.int64)
         order = np.lexsort(r.T[::-1]) if r.shape[1] else np.arange(len(args))
-        lines = ["\t".join([*(consts[j] for j in args[i].tolist()), f"{vals[i]:.6f}"]) for i in order.tolist()]
-        out[name] = "\n".join(lines) + "\n"
+        # column by column (one C-level map each), not a Python loop over rows
+        get = consts.__getitem__
+        cols = [list(map(get, args[order, j].tolist())) for j in range(args.shape[1] if args.ndim == 2 else 0)]
+        cols.append(list(map("{:.6f}".format, vals[order].tolist())))
+        out[name] = "\n".join(map("\t".join, zip(*cols))) + "\n"
     return out

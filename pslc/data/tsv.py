@@ -480,7 +480,11 @@ class _WordReader:
 def _parse_values(raw: np.ndarray) -> tuple[np.ndarray, list[int]]:
     """float64 values of a column of numbers, and the rows that are not numbers."""
     try:
-        vals = raw.astype(np.float64)
+        if raw.dtype.kind == "S" and len(raw) > 4096:  # few distinct numbers: convert each once
+            uniq, inv = _unique_bytes(raw)
+            vals = uniq.astype(np.float64)[inv.reshape(len(raw))]
+        else:
+            vals = raw.astype(np.float64)
         if raw.dtype.kind == "S" and b"_" in raw.tobytes():
             raise ValueError
         return vals, []

@@ -44,6 +44,7 @@ from pslc.diagnostics import Diagnostic
 from pslc.errors import DataError, PslcError, SolverError
 from pslc.executor import Executor, run_map
 from pslc.stream.partition import Partitioning
+from pslc.stream.records import RecordError
 from pslc.stream.spill import (
     CHUNK_BYTES,
     SourceRef,
@@ -55,7 +56,7 @@ from pslc.stream.spill import (
 )
 
 STATE = ".pslc-stream"
-VERSION = 1
+VERSION = 2  # 2: spill records instead of .npz
 BATCH_BYTES = 1 << 20  # input bytes per batch (about); see docs/scale.md
 # a batch's independent blocks are merged into solves of about this many variables: fewer,
 # larger interior-point solves cost less per ground rule up to here (docs/scale.md)
@@ -141,6 +142,8 @@ def run_batch(job: _Job, batch: tuple[int, list[int]]) -> dict:
         sol = compiled.solve()
     except PslcError as e:
         return {"batch": batch[0], "error": list(e.diagnostics), "kind": type(e).__name__}
+    except RecordError:  # the spill of an interrupted run was damaged after it was written
+        return {"batch": batch[0], "damaged": True}
     prog = compiled.program
     number = batch[0]
     out = job.batches / f"b{number:05d}"
@@ -214,7 +217,8 @@ def _state_doc(path: Path, keys: tuple[str, ...]) -> dict | None:
 
 
 def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_config=None, solver=None,
-                 config: StreamConfig | None = None, progress: Callable[[str], None] | None = None) -> dict:
+                 config: StreamConfig | None = None, progress: Callable[[str], None] | None = None,
+                 _again: bool = False) -> dict:
     """Streaming MAP inference of ``model`` over ``data`` (a config, ``.data`` file or folder)
     into ``out``; returns the summary (also written to ``out/summary.json``)."""
     from pslc.backend.clarabel_backend import SolverConfig
@@ -272,7 +276,7 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
         say(f"reading {total / 2**20:.1f} MiB of data into about {n_batches} batches "
             f"(partitioned by {partitioning.variable})")
         res = spill(spec, arities, partitioning.positions, store, n_buckets, max_errors=cfg.max_errors,
-                    chunk_bytes=cfg.chunk_bytes)
+                    chunk_bytes=cfg.chunk_bytes, executor=cfg.executor)
         if res.errors:
             shutil.rmtree(state, ignore_errors=True)
             raise DataError(res.diagnostics)
@@ -300,8 +304,11 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
             docs[b] = doc
     todo = [(b, groups[b]) for b in range(n_batches) if b not in docs]
     done_before = len(docs)
-    errors, kinds = [], set()
+    errors, kinds, damaged = [], set(), False
     for doc in run_map(run_batch, todo, job, cfg.executor):
+        if doc.get("damaged"):
+            damaged = True
+            continue
         if "error" in doc:
             errors.extend(doc["error"])
             kinds.add(doc["kind"])
@@ -309,6 +316,14 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
         docs[doc["batch"]] = doc
         say(f"batch {len(docs)}/{n_batches}: {sum(doc['ground_rules_per_rule']):,} ground rules, "
             f"{doc['partitions']:,} partitions, {doc['status']}")
+    if damaged and not _again:
+        say("the interrupted run's spill is damaged: starting over")
+        shutil.rmtree(state)
+        return stream_infer(model, data, out, partitioning, ground_config=ground_config, solver=solver,
+                            config=config, progress=progress, _again=True)
+    if damaged:
+        errors.append(Diagnostic("PSL463", f"the spill under `{state}` was changed while this run read it",
+                                 path=str(state), help="run the command again, alone"))
     if errors:
         raise _fail(errors, kinds)
     summary = _merge(model, out, docs, n_batches, batches)

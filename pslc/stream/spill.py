@@ -6,8 +6,15 @@ parsed and checked by the same reader as a whole file (:func:`pslc.data.tsv.pars
 with the file's first row put in front of it, so that the column count the first row
 decides applies to every chunk; line numbers are those of the file. A row goes to
 bucket ``hash(constant) mod n_buckets`` (a hash of its bytes, the same for every
-file and run), stored as numpy arrays (``.npz``, read back without pickle). Memory is
+file and run), stored as raw numpy arrays (records of :func:`write_record`: a JSON
+header naming each array's dtype and length, then the bytes; no pickle). Memory is
 one chunk, whatever the file's size.
+
+Large files are cut at newlines into ranges of about ``range_bytes`` (the line number
+each starts at counted first), and the ranges are spilled in the executor's workers,
+each to its own files; a bucket reads a source's ranges in order, so its rows are in
+file order and the spill is the same whatever the number of workers. Errors are
+gathered per file in range order and capped as one reader would cap them.
 
 Inline rows of a runtime config are read with the config (they are part of it).
 """
@@ -27,8 +34,11 @@ from pslc.data.config import PARTS, DataSpec, Item
 from pslc.data.rows import table_from_rows
 from pslc.data.tsv import MAX_ERRORS, Table, parse_table, read_text_bytes
 from pslc.diagnostics import Diagnostic, Severity
+from pslc.stream.records import append_record, read_records
 
 CHUNK_BYTES = 2 << 20
+RANGE_BYTES = 4 << 20  # a file's bytes per spill task, at least
+SUFFIX = ".rec"
 _HIDDEN = re.compile(r"and (\d+) more error")
 # odd multipliers, one per 8-byte word of a constant: trailing zero words add nothing,
 # so a constant hashes the same in a column of any width
@@ -127,16 +137,21 @@ def _n_lines(data: bytes) -> int:
     return data.count(b"\n")
 
 
-def read_chunks(path: str, chunk_bytes: int = CHUNK_BYTES) -> Iterator[tuple[bytes, int]]:
-    """(bytes, line number of its first line) of ``path``, each cut after a newline."""
-    line = 1
+def read_chunks(path: str, chunk_bytes: int = CHUNK_BYTES, start: int = 0, end: int | None = None,
+                line: int = 1) -> Iterator[tuple[bytes, int]]:
+    """(bytes, line number of its first line) of ``path`` (of its bytes ``start:end``, the
+    first of them on line ``line``), each cut after a newline."""
     rest = b""
     with open(path, "rb") as f:
-        first = True
+        first = start == 0
+        f.seek(start)
+        left = None if end is None else end - start
         while True:
-            block = f.read(chunk_bytes)
+            block = f.read(chunk_bytes if left is None else min(chunk_bytes, left))
             if not block:
                 break
+            if left is not None:
+                left -= len(block)
             data = rest + block
             cut = data.rfind(b"\n") + 1
             if cut == 0:  # no newline yet: keep reading
@@ -167,45 +182,61 @@ def _shift(d: Diagnostic, offset: int) -> Diagnostic:
 
 
 def iter_tables(path: str, arity: int | None, part: str, predicate: str, max_errors: int = MAX_ERRORS,
-                chunk_bytes: int = CHUNK_BYTES) -> Iterator[Table]:
+                chunk_bytes: int = CHUNK_BYTES, span: tuple[int, int, int, bytes] | None = None) -> Iterator[Table]:
     """The tables of ``path``'s chunks, with the file's line numbers and at most ``max_errors``
-    errors in all (then one PSL422 with the count)."""
+    errors in all (then one PSL422 with the count). With ``span`` (start byte, end byte, its
+    line, the file's first row), only those bytes, read as the rest of the file after its
+    first row."""
+    start, end, line, head = span if span is not None else (0, None, 1, None)
     try:
-        chunks = read_chunks(path, chunk_bytes)
+        chunks = read_chunks(path, chunk_bytes, start, end, line)
         first = next(chunks, None)
     except OSError:
         _, err = read_text_bytes(path)
         yield Table.empty(path, arity or 0, [err] if err else [])
         return
     if first is None:  # an empty file: the whole-file reader's message
-        yield parse_table(b"", path, arity, part, predicate=predicate, max_errors=max_errors)
+        if start == 0:
+            yield parse_table(b"", path, arity, part, predicate=predicate, max_errors=max_errors)
         return
-    head, shown, hidden = None, 0, 0
 
     def chunk_tables():
         yield first
         yield from chunks
 
-    for k, (data, line0) in enumerate(chunk_tables()):
-        bad = _check_chunk(data, path, line0)
-        if bad is not None:
-            yield Table.empty(path, arity or 0, [bad])
-            return
-        if head is None:
-            t = parse_table(data, path, arity, part, predicate=predicate, max_errors=max_errors)
-            head = _first_row(data)
-            arity = t.arity
-            offset = line0 - 1
-            diags = [_shift(d, offset) for d in t.diagnostics]
-        else:
-            t = parse_table(head + b"\n" + data, path, arity, part, predicate=predicate, max_errors=max_errors)
-            keep = t.lines != 1
-            offset = line0 - 2
-            diags = [_shift(d, offset) for d in t.diagnostics if d.line != 1]
-            t = Table(path, t.arity, [c[keep] for c in t.columns], None if t.values is None else t.values[keep],
-                      t.lines[keep], [], t.row_word)
+    def tables():
+        nonlocal head, arity
+        for data, line0 in chunk_tables():
+            bad = _check_chunk(data, path, line0)
+            if bad is not None:
+                yield Table.empty(path, arity or 0, [bad])
+                return
+            if head is None:
+                t = parse_table(data, path, arity, part, predicate=predicate, max_errors=max_errors)
+                head = _first_row(data)
+                arity = t.arity
+                offset = line0 - 1
+                t.diagnostics = [_shift(d, offset) for d in t.diagnostics]
+            else:
+                t = parse_table(head + b"\n" + data, path, arity, part, predicate=predicate, max_errors=max_errors)
+                keep = t.lines != 1
+                offset = line0 - 2
+                t = Table(path, t.arity, [c[keep] for c in t.columns], None if t.values is None else t.values[keep],
+                          t.lines[keep], [_shift(d, offset) for d in t.diagnostics if d.line != 1], t.row_word)
+            t.lines = (t.lines + offset).astype(np.int32)
+            yield t
+
+    yield from capped(tables(), path, max_errors)
+
+
+def capped(tables: Iterator[Table], path: str, max_errors: int) -> Iterator[Table]:
+    """``tables`` of one file with at most ``max_errors`` errors in all: the rest (and the
+    counts of earlier PSL422s) counted in one PSL422 after the last table."""
+    shown = hidden = 0
+    arity = 0
+    for t in tables:
         out = []
-        for d in diags:
+        for d in t.diagnostics:
             m = _HIDDEN.search(d.message) if d.code == "PSL422" else None
             if m:
                 hidden += int(m.group(1))
@@ -217,11 +248,11 @@ def iter_tables(path: str, arity: int | None, part: str, predicate: str, max_err
                     hidden += 1
             else:
                 out.append(d)
-        t.lines = (t.lines + offset).astype(np.int32)
         t.diagnostics = out
+        arity = t.arity
         yield t
     if hidden:
-        yield Table.empty(path, arity or 0, [Diagnostic(
+        yield Table.empty(path, arity, [Diagnostic(
             "PSL422", f"and {hidden} more error{'s' if hidden > 1 else ''} in this file "
             f"(the first {max_errors} are shown)", path=path,
             help="fix the errors above; they often share one cause")])
@@ -248,91 +279,217 @@ def _as_bytes(col: np.ndarray) -> np.ndarray:
 
 
 class _Buffers:
-    """Rows waiting to be written, per bucket and source; one ``.npz`` per flush, so that a
-    bucket gets a few files per source rather than one per chunk."""
+    """Rows waiting to be written, per bucket; each flush appends one record to the
+    bucket's file of this source (and range), so that a bucket gets a few records per
+    source rather than one per chunk."""
 
-    def __init__(self, store: Path, n_buckets: int, flush_bytes: int, budget: int):
-        self.store, self.flush_bytes, self.budget = store, flush_bytes, budget
+    def __init__(self, store: Path, n_buckets: int, flush_bytes: int, budget: int, name: str):
+        self.store, self.flush_bytes, self.budget, self.name = store, flush_bytes, budget, name
         self.parts: dict[int, list[Table]] = {}
         self.held: dict[int, int] = {}
         self.total = 0
-        self.seq: dict[tuple[int, int], int] = {}
         self.sizes = np.zeros(n_buckets, dtype=np.int64)
 
-    def add(self, b: int, t: Table, src: int) -> None:
+    def add(self, b: int, t: Table) -> None:
         self.parts.setdefault(b, []).append(t)
         n = sum(c.nbytes for c in t.columns) + t.lines.nbytes + (t.values.nbytes if t.values is not None else 0)
         self.held[b] = self.held.get(b, 0) + n
         self.sizes[b] += n
         self.total += n
         if self.held[b] >= self.flush_bytes:
-            self.flush(b, src)
+            self.flush(b)
         elif self.total > self.budget:  # all buffers together stay below the budget, whatever the buckets
-            self.flush_all(src)
+            self.flush_all()
 
-    def flush(self, b: int, src: int) -> None:
+    def flush(self, b: int) -> None:
         parts = self.parts.pop(b, [])
         self.total -= self.held.pop(b, 0)
         if not parts:
             return
-        k = self.seq.get((b, src), 0)
-        self.seq[b, src] = k + 1
         arrays = {f"c{j}": np.concatenate([_as_bytes(t.columns[j]) for t in parts]) for j in range(parts[0].arity)}
         arrays["lines"] = np.concatenate([t.lines for t in parts])
         if parts[0].values is not None:
             arrays["values"] = np.concatenate([t.values for t in parts])
-        path = self.store / f"b{b:05d}" / f"s{src:05d}-{k:06d}.npz"
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, path)
+        append_record(self.store / f"b{b:05d}" / self.name, arrays)
 
-    def flush_all(self, src: int) -> None:
+    def flush_all(self) -> None:
         for b in list(self.parts):
-            self.flush(b, src)
+            self.flush(b)
+
+    def spill(self, t: Table, position: int, n_buckets: int) -> None:
+        """The rows of ``t`` into their buckets (by the constant at ``position``)."""
+        bucket = bucket_of(t.columns[position], n_buckets)
+        order = np.argsort(bucket, kind="stable")
+        bounds = np.searchsorted(bucket[order], np.arange(n_buckets + 1))
+        for b in np.flatnonzero(np.diff(bounds)).tolist():
+            rows = order[bounds[b]:bounds[b + 1]]
+            self.add(b, Table(t.path, t.arity, [c[rows] for c in t.columns],
+                              None if t.values is None else t.values[rows], t.lines[rows], [], t.row_word))
+
+
+def _file_name(src: int, number: int) -> str:
+    return f"s{src:05d}-{number:05d}{SUFFIX}"
+
+
+@dataclass(frozen=True)
+class _Range:
+    """Bytes ``start:end`` of a source's file (on line ``line``); ``head``: the file's first
+    row when the range is not the file's start."""
+
+    src: int
+    number: int
+    start: int
+    end: int
+    line: int
+    head: bytes | None
+
+
+@dataclass
+class _SpillJob:
+    """What every range task needs (inherited by forked workers, or one object in Ray's store)."""
+
+    refs: list[SourceRef]
+    arities: dict[str, int]
+    store: Path
+    n_buckets: int
+    max_errors: int
+    chunk_bytes: int
+    flush_bytes: int
+    budget: int
+
+
+def _lines_in(data: bytes) -> int:
+    """Line breaks in ``data`` as :func:`read_chunks` counts them (``\r\n``, ``\n``, ``\r``)."""
+    n = data.count(b"\n")
+    return n + data.count(b"\r") - data.count(b"\r\n") if b"\r" in data else n
+
+
+def plan_ranges(path: str, src: int, range_bytes: int, chunk_bytes: int) -> list[_Range]:
+    """``path`` cut after newlines into ranges of about ``range_bytes`` (one range when it is
+    small, unreadable, or its first chunk has no row to put in front of the others)."""
+    try:
+        size = os.stat(path).st_size
+        if size <= range_bytes:
+            return [_Range(src, 0, 0, size, 1, None)]
+        with open(path, "rb") as f:
+            first = f.read(chunk_bytes)
+            head = _first_row(first[3:] if first.startswith(b"\xef\xbb\xbf") else first)
+            if head is None:
+                return [_Range(src, 0, 0, size, 1, None)]
+            out, start, line = [], 0, 1
+            while start < size:
+                f.seek(start)
+                data = f.read(range_bytes)
+                cut = len(data)
+                if start + len(data) < size:
+                    cut = data.rfind(b"\n") + 1
+                    while cut == 0:  # no newline in the range yet: read on to one
+                        more = f.read(range_bytes)
+                        data += more
+                        cut = data.rfind(b"\n") + 1 if more else len(data)
+                out.append(_Range(src, len(out), start, start + cut, line, head if out else None))
+                line += _lines_in(data[:cut])
+                start += cut
+            return out
+    except OSError:  # the reader reports it
+        return [_Range(src, 0, 0, 0, 1, None)]
+
+
+def spill_range(job: _SpillJob, r: _Range) -> dict:
+    """Spill one range of a file; its rows, bytes per bucket and (capped) diagnostics."""
+    ref = job.refs[r.src]
+    buf = _Buffers(job.store, job.n_buckets, job.flush_bytes, job.budget, _file_name(r.src, r.number))
+    span = (r.start, r.end, r.line, r.head)
+    diags, rows, arity = [], 0, None
+    for t in iter_tables(str(ref.item.path), job.arities.get(ref.predicate), ref.part, ref.predicate,
+                         job.max_errors, job.chunk_bytes, span):
+        diags.extend(t.diagnostics)
+        arity = arity or t.arity or None
+        if not len(t) or t.arity <= ref.position:
+            continue
+        rows += len(t)
+        buf.spill(t, ref.position, job.n_buckets)
+    buf.flush_all()
+    fatal = any(d.code == "PSL404" for d in diags)
+    return {"src": r.src, "number": r.number, "rows": rows, "sizes": buf.sizes, "diagnostics": diags,
+            "arity": arity, "fatal": fatal}
+
+
+def _size(ref: SourceRef) -> int | None:
+    try:
+        return os.stat(ref.item.path).st_size
+    except OSError:
+        return None
 
 
 def spill(spec: DataSpec, arities: dict[str, int], positions: dict[str, int], store: Path, n_buckets: int,
           split: str = "infer", max_errors: int = MAX_ERRORS, chunk_bytes: int = CHUNK_BYTES,
-          flush_bytes: int = 1 << 17, budget: int = 4 << 20) -> SpillResult:
+          flush_bytes: int = 1 << 18, budget: int = 16 << 20, range_bytes: int | None = None,
+          executor=None) -> SpillResult:
     """Read every source of ``spec`` once and write its rows to ``store/b<bucket>/``.
 
-    Sources of predicates the rules do not use are read only for their first chunk
-    (their arity, when nothing else gives it); the loader reports them.
+    Files the rules use are spilled by ranges (of ``range_bytes``; default: a few per
+    worker) in ``executor``'s workers (in this process without one); the spill is the same
+    whatever the ranges. Sources of predicates the rules do not use are read only for their
+    first chunk (their arity, when nothing else gives it); the loader reports them.
     """
+    from pslc.executor import Executor, capacity, run_map
+
+    executor = executor or Executor()
+    if range_bytes is None:  # a few ranges per worker: fewer ranges make fewer spill files
+        range_bytes = max(RANGE_BYTES, data_bytes(spec, split) // (3 * capacity(executor)) + 1)
     store = Path(store)
     for b in range(n_buckets):
         (store / f"b{b:05d}").mkdir(parents=True, exist_ok=True)
     refs = sources_of(spec, positions, split)
     res = SpillResult(n_buckets, refs, dict(arities))
-    buf = _Buffers(store, n_buckets, flush_bytes, budget)
+    job = _SpillJob(refs, dict(arities), store, n_buckets, max_errors, chunk_bytes, flush_bytes, budget)
+    ranges = [r for ref in refs if ref.item.path is not None and ref.position is not None
+              for r in plan_ranges(str(ref.item.path), ref.index, range_bytes, chunk_bytes)]
+    done: dict[int, list[dict]] = {}
+    for out in run_map(spill_range, ranges, job, executor):
+        done.setdefault(out["src"], []).append(out)
+    sizes = np.zeros(n_buckets, dtype=np.int64)
     for ref in refs:
-        arity = res.arities.get(ref.predicate)
-        for t in _tables(ref, arity, max_errors, chunk_bytes):
-            res.diagnostics.extend(t.diagnostics)
-            if t.arity and ref.predicate not in res.arities:
-                res.arities[ref.predicate] = t.arity
-            if ref.position is None:
-                break  # an unused predicate: its first rows only
-            if not len(t) or t.arity <= ref.position:
-                continue
-            res.rows += len(t)
-            bucket = bucket_of(t.columns[ref.position], n_buckets)
-            order = np.argsort(bucket, kind="stable")
-            bounds = np.searchsorted(bucket[order], np.arange(n_buckets + 1))
-            for b in np.flatnonzero(np.diff(bounds)).tolist():
-                rows = order[bounds[b]:bounds[b + 1]]
-                buf.add(b, Table(t.path, t.arity, [c[rows] for c in t.columns],
-                                 None if t.values is None else t.values[rows], t.lines[rows], [], t.row_word),
-                        ref.index)
-        buf.flush_all(ref.index)
+        if ref.item.path is not None and ref.position is not None:
+            parts = sorted(done.get(ref.index, []), key=lambda o: o["number"])
+            tables = []
+            for o in parts:
+                res.rows += o["rows"]
+                sizes += o["sizes"]
+                tables.append(Table.empty(str(ref.item.path), o["arity"] or 0, o["diagnostics"]))
+                if o["fatal"]:  # one reader stops at a binary / non-UTF-8 chunk
+                    break
+            for t in capped(iter(tables), str(ref.item.path), max_errors):
+                res.diagnostics.extend(t.diagnostics)
+            arity = next((o["arity"] for o in parts if o["arity"]), None)
+            if arity and ref.predicate not in res.arities:
+                res.arities[ref.predicate] = arity
+        else:
+            sizes += _spill_here(ref, res, job)
         if ref.item.path is not None:
-            try:
-                res.bytes_read += os.stat(ref.item.path).st_size
-            except OSError:
-                pass
-    res.sizes = buf.sizes.tolist()
+            size = _size(ref)
+            res.bytes_read += size or 0
+    res.sizes = sizes.tolist()
     return res
+
+
+def _spill_here(ref: SourceRef, res: SpillResult, job: _SpillJob) -> np.ndarray:
+    """A source spilled in this process: inline rows, a Python object, or the first chunk of
+    a file the rules do not use."""
+    buf = _Buffers(job.store, job.n_buckets, job.flush_bytes, job.budget, _file_name(ref.index, 0))
+    for t in _tables(ref, res.arities.get(ref.predicate), job.max_errors, job.chunk_bytes):
+        res.diagnostics.extend(t.diagnostics)
+        if t.arity and ref.predicate not in res.arities:
+            res.arities[ref.predicate] = t.arity
+        if ref.position is None:
+            break  # an unused predicate: its first rows only
+        if not len(t) or t.arity <= ref.position:
+            continue
+        res.rows += len(t)
+        buf.spill(t, ref.position, job.n_buckets)
+    buf.flush_all()
+    return buf.sizes
 
 
 def pack(sizes: list[int], n_batches: int) -> list[list[int]]:
@@ -364,19 +521,13 @@ def load_buckets(store: Path, buckets: list[int], ref: SourceRef, arity: int) ->
 
 def load_bucket(store: Path, bucket: int, ref: SourceRef, arity: int) -> Table:
     """The rows of one source that fell in ``bucket``, in file order (an empty table if none)."""
-    files = sorted((Path(store) / f"b{bucket:05d}").glob(f"s{ref.index:05d}-*.npz"))
+    files = sorted((Path(store) / f"b{bucket:05d}").glob(f"s{ref.index:05d}-*{SUFFIX}"))
     label = str(ref.item.path) if ref.item.path is not None else (ref.item.origin or "<config>")
     word = "line" if ref.item.path is not None else "inline row"
-    if not files:
+    records = [rec for f in files for rec in read_records(f)]
+    if not records:
         return Table.empty(label, arity, row_word=word)
-    cols: list[list[np.ndarray]] = [[] for _ in range(arity)]
-    lines, values = [], []
-    for f in files:
-        with np.load(f, allow_pickle=False) as z:
-            for j in range(arity):
-                cols[j].append(z[f"c{j}"])
-            lines.append(z["lines"])
-            if "values" in z.files:
-                values.append(z["values"])
-    cat = (lambda xs: xs[0]) if len(files) == 1 else np.concatenate
-    return Table(label, arity, [cat(c) for c in cols], cat(values) if values else None, cat(lines), [], word)
+    cat = (lambda xs: xs[0]) if len(records) == 1 else np.concatenate
+    values = [r["values"] for r in records if "values" in r]
+    return Table(label, arity, [cat([r[f"c{j}"] for r in records]) for j in range(arity)],
+                 cat(values) if values else None, cat([r["lines"] for r in records]), [], word)
