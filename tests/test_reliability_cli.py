@@ -186,6 +186,13 @@ def test_a_path_the_system_refuses_is_psl463_not_an_internal_error(tmp_path, kno
     (["generate", "-o", "O", "-n", "1", "--size", "100000", "100000"], "--size"),
     (["learn", "M", "--data", "D", "-o", "L", "--steps", "99999999999999999999"], "--steps"),
     (["explain", "M", "--data", "D", "--atom", "A('a')", "--object", "a"], "not both"),
+    # numbers Python reads but a shell script's user did not mean: other scripts' digits, `_`
+    (["example", "-o", "O", "--images", "\u0661\u0662"], "--images"),
+    (["example", "-o", "O", "--objects", "\uff13"], "--objects"),
+    (["generate", "-o", "O", "-n", "1_0"], "-n"),
+    (["infer", "M", "--data", "D", "-o", "O", "--tolerance", "\uff11e-6"], "--tolerance"),
+    (["infer", "M", "--data", "D", "-o", "O", "--stream", "--batch-mb", "\u0968"], "--batch-mb"),
+    (["learn", "M", "--data", "D", "-o", "L", "--steps", "\u0967\u0966"], "--steps"),
 ])
 def test_option_values_no_command_can_use_are_usage_errors(tmp_path, knows, capsys, argv, option):
     names = {"M": knows / "knows.psl", "D": knows / "data", "O": tmp_path / "o", "L": tmp_path / "l.psl"}

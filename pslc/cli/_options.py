@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from pslc.cli._params import Int
 from pslc.ground import DEFAULT_MAX_GROUND_RULES
 
 DATA_HELP = "a PSL 2.4 config, a PSL 2.3 .data file or a folder of TSV files"
@@ -28,7 +29,7 @@ def missing_targets_option():
 
 
 def max_ground_rules_option():
-    return click.option("--max-ground-rules", type=click.IntRange(min=1), default=DEFAULT_MAX_GROUND_RULES,
+    return click.option("--max-ground-rules", type=Int(min=1), default=DEFAULT_MAX_GROUND_RULES,
                         show_default=True,
                         help="refuse a rule estimated to ground to more than this")
 

@@ -1,7 +1,9 @@
-"""Click parameter types that refuse what ``float`` accepts but no command can use:
-``nan`` and infinities where a finite number is needed (``click.FloatRange`` lets
-``nan`` through, since every comparison with it is false). A refused value is a usage
-error naming the option (exit 2, as for any bad option)."""
+"""Click parameter types that refuse what ``int`` and ``float`` accept but no command can
+use: ``nan`` and infinities where a finite number is needed (``click.FloatRange`` lets
+``nan`` through, since every comparison with it is false), and numbers not written in
+ASCII digits (Python reads ``١٢``, full-width ``１２`` and ``1_000`` as numbers; a shell
+script's typo should not be). A refused value is a usage error naming the option (exit 2,
+as for any bad option)."""
 
 from __future__ import annotations
 
@@ -10,12 +12,27 @@ import math
 import click
 
 
+def _plain(kind: click.ParamType, value, param, ctx) -> None:
+    """Refuse a number written with anything but ASCII (digits, sign, point, exponent)."""
+    if isinstance(value, str) and (not value.isascii() or "_" in value):
+        kind.fail(f"{value!r} is not a number written in ASCII digits", param, ctx)
+
+
+class Int(click.IntRange):
+    """An integer (in a range, when given), written in ASCII digits."""
+
+    def convert(self, value, param, ctx):
+        _plain(self, value, param, ctx)
+        return super().convert(value, param, ctx)
+
+
 class Finite(click.FloatRange):
-    """A finite float in a range: ``nan``, ``inf`` and ``-inf`` are refused."""
+    """A finite float in a range, written in ASCII: ``nan``, ``inf`` and ``-inf`` are refused."""
 
     name = "finite number"
 
     def convert(self, value, param, ctx):
+        _plain(self, value, param, ctx)
         rv = super().convert(value, param, ctx)
         if not math.isfinite(rv):
             self.fail(f"{value} is not a finite number", param, ctx)

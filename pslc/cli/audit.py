@@ -18,7 +18,7 @@ from pslc.cli._options import (
     missing_targets_option,
     schema_option,
 )
-from pslc.cli._params import not_empty
+from pslc.cli._params import Int, not_empty
 from pslc.outputs import check_creatable, make_parents
 
 
@@ -34,7 +34,7 @@ from pslc.outputs import check_creatable, make_parents
 @click.option("--strict", is_flag=True, help="exit 1 on warnings too")
 @click.option("--no-lint", "no_lint", is_flag=True, help="leave out the lint checks (PSL2xx)")
 @click.option("--no-solve", "no_solve", is_flag=True, help="skip the MAP state (no objective shares)")
-@click.option("--max-conflicts", type=click.IntRange(min=0), default=5, show_default=True,
+@click.option("--max-conflicts", type=Int(min=0), default=5, show_default=True,
               help="minimal conflicting subsets to extract when the hard constraints are infeasible")
 @max_ground_rules_option()
 @missing_targets_option()

@@ -6,13 +6,15 @@ from pathlib import Path
 
 import click
 
+from pslc.cli._params import Int
+
 
 @click.command("corrupt")
 @click.argument("image", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option("--corruption", type=click.Choice(["brightness", "fog", "frost", "snow"]),
               required=True)
-@click.option("--severity", type=click.IntRange(1, 5), required=True, help="1 (weakest) to 5")
-@click.option("--seed", type=int, default=0, show_default=True, help="seed of the random draws")
+@click.option("--severity", type=Int(1, 5), required=True, help="1 (weakest) to 5")
+@click.option("--seed", type=Int(), default=0, show_default=True, help="seed of the random draws")
 @click.option("--frost-dir", type=click.Path(exists=True, file_okay=False), default=None,
               help="ice photos for frost (default: procedural textures)")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,

@@ -5,13 +5,14 @@ from __future__ import annotations
 import click
 
 from pslc.cli._inputs import prepare_output_dir, stage
+from pslc.cli._params import Int
 
 
 @click.command("example")
 @click.option("-o", "--output", required=True, help="output folder for the data files")
-@click.option("--images", type=click.IntRange(1, 100_000), default=50, show_default=True)
-@click.option("--objects", type=click.IntRange(1, 1000), default=10, show_default=True, help="objects per image")
-@click.option("--seed", type=click.IntRange(0, 2**63 - 1), default=0, show_default=True)
+@click.option("--images", type=Int(1, 100_000), default=50, show_default=True)
+@click.option("--objects", type=Int(1, 1000), default=10, show_default=True, help="objects per image")
+@click.option("--seed", type=Int(0, 2**63 - 1), default=0, show_default=True)
 @click.option("--force", is_flag=True, help="write into a non-empty folder")
 @click.option("-q", "--quiet", is_flag=True)
 def command(output, images, objects, seed, force, quiet):

@@ -16,6 +16,7 @@ from pslc.cli._options import (
     missing_targets_option,
     schema_option,
 )
+from pslc.cli._params import Int
 
 
 @click.command("explain")
@@ -27,7 +28,7 @@ from pslc.cli._options import (
                    "declared domain), side by side")
 @click.option("--object", "obj", default=None, help="explain every target atom of this object, side by side")
 @click.option("--image", "image", default=None, help="with --object: only the atoms of this image")
-@click.option("--top", type=click.IntRange(min=1), default=None, help="show only the N largest pulls")
+@click.option("--top", type=Int(min=1), default=None, help="show only the N largest pulls")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True)
 @schema_option()
 @duplicates_option()
@@ -55,11 +56,11 @@ def command(model, data, atom, all_classes, obj, image, top, fmt, schema, duplic
     if image is not None and obj is None:
         raise click.UsageError("--image needs --object")
     from pslc.backend.clarabel_backend import SolverConfig
-    from pslc.pipeline import load_inputs
     from pslc.explain import atom_var, explain_many, object_atoms, parse_atom, related_atoms
     from pslc.explain.render import render_json, render_side_by_side, render_text
     from pslc.ground.grounder import GroundConfig
     from pslc.pipeline import compile as compile_program
+    from pslc.pipeline import load_inputs
 
     inputs = load_inputs(model, data, schema, duplicates=duplicates)
     compiled = compile_program(inputs.model, inputs.dataset.infer,

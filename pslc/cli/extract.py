@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from pslc.cli._common import echo_diagnostics
-from pslc.cli._params import not_empty
+from pslc.cli._params import Int, not_empty
 
 DATASETS = ("a2d2", "cityscapes", "camvid", "generic", "generated")
 CORRUPTIONS = ("brightness", "fog", "frost", "snow")
@@ -24,8 +24,8 @@ CORRUPTIONS = ("brightness", "fog", "frost", "snow")
                    "(<id>.png labels, <id>.npy/.npz probabilities)")
 @click.option("--corruption", type=click.Choice(CORRUPTIONS), default=None,
               help="corrupt every image before measuring colours")
-@click.option("--severity", type=click.IntRange(1, 5), default=None, help="corruption severity")
-@click.option("--seed", type=int, default=0, show_default=True, help="corruption seed")
+@click.option("--severity", type=Int(1, 5), default=None, help="corruption severity")
+@click.option("--seed", type=Int(), default=0, show_default=True, help="corruption seed")
 @click.option("--frost-dir", type=click.Path(exists=True, file_okay=False), default=None,
               help="ice photos for frost (default: procedural textures)")
 @click.option("--overlay", "overlay", default=None, callback=lambda c, p, v: None if v is None else Path(not_empty(c, p, v)),
@@ -34,7 +34,7 @@ CORRUPTIONS = ("brightness", "fog", "frost", "snow")
               help="scene configuration (YAML or JSON; see `pslc docs scenes`)")
 @click.option("--classmap", type=click.Path(exists=True, dir_okay=False), default=None,
               help="class map JSON of the generic data set (default: PATH/classmap.json)")
-@click.option("--limit", type=click.IntRange(1), default=None, help="only the first N frames")
+@click.option("--limit", type=Int(1), default=None, help="only the first N frames")
 @click.option("--keep-going", is_flag=True, help="skip frames that fail and report them at the end")
 @click.option("--force", is_flag=True, help="overwrite the PSL files of a non-empty output folder")
 @click.option("-q", "--quiet", is_flag=True, help="no progress bar")

@@ -18,6 +18,7 @@ from pathlib import Path
 import click
 
 from pslc.cli._common import EXIT_INPUT, EXIT_OK, echo_diagnostics
+from pslc.cli._params import Int
 from pslc.errors import PslcError
 
 
@@ -86,7 +87,7 @@ def _format(name: str, text: str, width: int):
 @click.argument("files", nargs=-1, required=True)
 @click.option("--check", is_flag=True, help="write nothing; exit 1 if a file would change")
 @click.option("--diff", "show_diff", is_flag=True, help="print a unified diff instead of writing")
-@click.option("--line-width", "width", type=click.IntRange(40, 1000), default=100, show_default=True,
+@click.option("--line-width", "width", type=Int(40, 1000), default=100, show_default=True,
               help="wrap rules longer than this")
 @click.option("--no-exclude", is_flag=True, help="format files that `[tool.pslc.fmt] exclude` keeps verbatim too")
 def command(files, check, show_diff, width, no_exclude):

@@ -6,11 +6,13 @@ from pathlib import Path
 
 import click
 
+from pslc.cli._params import Int
+
 
 @click.command("generate")
-@click.option("-n", "count", type=click.IntRange(1, 1_000_000), default=50, show_default=True,
+@click.option("-n", "count", type=Int(1, 1_000_000), default=50, show_default=True,
               help="number of scenes")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=Int(), default=0, show_default=True)
 @click.option("-o", "--output", type=click.Path(file_okay=False, path_type=Path), required=True)
 @click.option("--size", type=(int, int), default=None, metavar="H W",
               help="image height and width (default 256 512)")

@@ -10,7 +10,7 @@ from pathlib import Path
 import click
 
 from pslc.cli._inputs import stage, write_atomic, write_json
-from pslc.cli._params import Finite, not_empty
+from pslc.cli._params import Finite, Int, not_empty
 from pslc.cli._scale import executor_options
 from pslc.cli.infer import compile_from_options, solver_options
 from pslc.diagnostics import Diagnostic, Severity, render
@@ -62,8 +62,8 @@ def check_output(model: str, output: str | None, in_place: bool, force: bool) ->
 def learned_text(model, weights) -> str:
     """The rule file's own text (BOM and line ends kept) with the learned weights,
     checked by parsing it again."""
-    from pslc.learn.rewrite import format_weight, rewrite_file_text, rewrite_text
     from pslc.front import model_from_text
+    from pslc.learn.rewrite import format_weight, rewrite_file_text, rewrite_text
 
     src = model.source
     path = Path(src.name)
@@ -138,12 +138,12 @@ def _weights_changed(result) -> str:
 @click.option("--method", type=click.Choice(METHOD_CHOICES), default="bilevel-mse", show_default=True,
               help="bilevel-mse/-bce: fit the MAP state to the truth (implicit gradients); mle: the "
                    "reference 2.x MaxLikelihoodMPE; mple: pseudo-likelihood; perceptron: the 3.x default")
-@click.option("--steps", type=click.IntRange(1, 100_000), default=None,
+@click.option("--steps", type=Int(1, 100_000), default=None,
               help="most learning steps (default: the method's)")
 @click.option("--step-size", type=Finite(min=0, min_open=True), default=None,
               help="base step size (default: the method's)")
 @click.option("--l2", type=Finite(min=0), default=0.0, show_default=True, help="L2 regularisation")
-@click.option("--seed", type=int, default=0, show_default=True, help="random seed (learning is deterministic)")
+@click.option("--seed", type=Int(), default=0, show_default=True, help="random seed (learning is deterministic)")
 @click.option("--solver", "map_solver", type=click.Choice(["auto", "fast", "clarabel"]), default="auto",
               show_default=True, help="MAP solver during learning")
 @click.option("--report", "report_path", default=None, callback=not_empty,

@@ -17,4 +17,6 @@ def command(stdio):
         click.echo(f"error: `pslc lsp` needs the `lsp` extra ({e.name} is missing)", err=True)
         click.echo('help: pip install "pslc[lsp]"', err=True)
         raise click.exceptions.Exit(EXIT_TOOL)
-    main()
+    rc = main()
+    if rc:
+        raise click.exceptions.Exit(rc)

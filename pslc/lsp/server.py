@@ -286,10 +286,78 @@ def build_server() -> PslServer:
     return server
 
 
-def main() -> None:
-    """``pslc lsp``: serve on standard input and output until the client says exit."""
+MAX_MESSAGE = 256 << 20  # bytes a message may announce (a document of the largest files we test is ~5 MiB)
+_LENGTH = re.compile(rb"^Content-Length:\s*(\S*)\s*$", re.IGNORECASE)
+
+
+class GuardedInput:
+    """Standard input as pygls reads it (``readline``, ``read``), with the framing checked
+    first: a ``Content-Length`` that is not a number of bytes up to :data:`MAX_MESSAGE`
+    ends the stream (with one line saying why) instead of an internal error or a read of
+    a huge buffer."""
+
+    def __init__(self, raw):
+        self.raw = raw
+        self.broken: str | None = None
+
+    def readline(self) -> bytes:
+        line = self.raw.readline()
+        m = _LENGTH.match(line)
+        if m:
+            value = m.group(1)
+            if not value.isdigit() or not value.isascii():
+                return self._stop(f"the client sent `Content-Length: {value.decode('latin-1')[:40]}`, not a length")
+            if int(value) > MAX_MESSAGE:
+                return self._stop(f"the client announced a message of {int(value):,} bytes, more than the "
+                                  f"{MAX_MESSAGE >> 20} MiB pslc accepts")
+        return line
+
+    def read(self, n: int) -> bytes:
+        return self.raw.read(n)
+
+    def _stop(self, why: str) -> bytes:
+        self.broken = why
+        log.error("%s: the input is not a Language Server Protocol stream; stopping", why)
+        return b""
+
+
+_ERROR_LINE = re.compile(r"^[\s|+-]*((?:\w+\.)*\w*(?:Error|Exception)\w*: .*)$")
+
+
+class _OneLine(logging.Filter):
+    """pygls logs a message it cannot read (not JSON, not JSON-RPC, parameters of the wrong
+    shape) with a traceback: one line instead, naming the reason; the server goes on with
+    the next message."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if not record.name.startswith("pygls"):
+            return True
+        text = record.getMessage()
+        head, _, rest = text.partition("\n")
+        if record.exc_info:
+            err = record.exc_info[1]
+            why = f"{type(err).__name__}: {err}".splitlines()[0]
+        elif rest:
+            found = [m.group(1) for m in map(_ERROR_LINE.match, rest.splitlines()) if m]
+            why = found[-1] if found else rest.strip().splitlines()[-1]
+        else:
+            return True
+        record.msg, record.args = "%s (ignored): %s", (head, why[:300])
+        record.exc_info = record.exc_text = None
+        return True
+
+
+def main() -> int:
+    """``pslc lsp``: serve on standard input and output until the client says exit (1 when
+    the input stopped being an LSP stream)."""
+    import sys
+
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
+    for handler in logging.getLogger().handlers:
+        handler.addFilter(_OneLine())
     # The server's own process: cyclic collections run when the client is idle
     # (PslServer._collect_when_idle), not whenever the allocation count says so.
     gc.disable()
-    build_server().start_io()
+    stdin = GuardedInput(sys.stdin.buffer)
+    build_server().start_io(stdin=stdin)
+    return 1 if stdin.broken else 0
