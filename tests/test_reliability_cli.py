@@ -175,6 +175,23 @@ def test_a_path_the_system_refuses_is_psl463_not_an_internal_error(tmp_path, kno
 
 
 @pytest.mark.parametrize("argv, option", [
+    (["extract", "--dataset", "camvid", "P", "-o", "O", "--classmap", "F"], "--classmap"),
+    (["extract", "--dataset", "generic", "P", "-o", "O", "--frost-dir", "P"], "--frost-dir"),
+    (["extract", "--dataset", "generic", "P", "-o", "O", "--corruption", "fog", "--severity", "1",
+      "--frost-dir", "P"], "--frost-dir"),
+    (["experiment", "--quick", "--print-config", "-o", "O"], "--output"),
+    (["experiment", "--quick", "--print-config", "--resume"], "--resume"),
+])
+def test_options_of_another_mode_are_usage_errors(tmp_path, capsys, argv, option):
+    f = tmp_path / "f.json"
+    f.write_text("{}")
+    names = {"P": tmp_path, "O": tmp_path / "o", "F": f}
+    rc, out = run([str(names.get(a, a)) for a in argv], capsys)
+    assert rc == 2 and "Error:" in out and option in out, out
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("argv, option", [
     (["infer", "M", "--data", "D", "-o", "O", "--stream", "--batch-mb", "nan"], "--batch-mb"),
     (["infer", "M", "--data", "D", "-o", "O", "--stream", "--batch-mb", "inf"], "--batch-mb"),
     (["infer", "M", "--data", "D", "-o", "O", "--stream", "--batch-mb", "1e308"], "--batch-mb"),

@@ -38,6 +38,12 @@ def command(config, quick, output, resume, force, print_config, allow_weak_netwo
     """
     from pslc.experiment.config import dump_yaml, load_config
 
+    if print_config:  # it only prints: options that would run something are usage errors
+        given = [name for name, v in (("--output", output), ("--resume", resume), ("--force", force),
+                                      ("--allow-weak-network", allow_weak_network)) if v]
+        if given:
+            raise click.UsageError(f"--print-config only prints the configuration; {', '.join(given)} "
+                                   f"would be ignored")
     cfg = load_config(config, quick=quick)
     if print_config:
         click.echo(dump_yaml(cfg), nl=False)

@@ -55,6 +55,11 @@ def command(dataset, path, output, segmentation, corruption, severity, seed, fro
     if (corruption is None) != (severity is None):
         raise ConfigError(Diagnostic("PSL610", "--corruption and --severity go together",
                                      help="e.g. --corruption fog --severity 3"))
+    # an option that would be ignored is a usage error, as everywhere in the CLI
+    if classmap is not None and dataset != "generic":
+        raise click.UsageError(f"--classmap is for --dataset generic (the {dataset} format has its own classes)")
+    if frost_dir is not None and corruption != "frost":
+        raise click.UsageError("--frost-dir is for --corruption frost")
     from pslc.outputs import check_creatable
 
     for folder in (output, overlay):
