@@ -194,6 +194,24 @@ def report(rows: list[dict], args) -> None:
             print(f"| {r['size']} | {r['data_mb']:.1f} | {m['ground_rules']:,} | {path} | {m['wall']:.2f} | "
                   f"{m['rate']:,.0f} | {m['cpu']:.2f} | {m['cpu_rate']:,.0f} | {m['pss'] / mib:.0f} | {m['rss'] / mib:.0f} | {m['procs']} | "
                   f"{m['batches'] or '-'} | {m['load'][0]:.1f} / {m['load'][1]:.1f} | {m['objective']:.10g} | {diff} |")
+    print()
+    print("Where the time goes (seconds; the batches' stages summed over the workers, so they add up to more "
+          "than the wall time when two run at once):")
+    print()
+    print("| size | path | spill (driver + workers, wall) | load | ground | compile | solve | total (wall) |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        for path in ("memory", "stream"):
+            t = r.get(path, {}).get("timings")
+            if not t:
+                continue
+            if path == "stream":
+                cells = [t.get("spill_s"), t.get("batches_load_s"), t.get("batches_ground_s"),
+                         t.get("batches_compile_s"), t.get("batches_solve_s"), t.get("total_s")]
+            else:
+                cells = [None, t.get("load_s"), t.get("ground_s"), t.get("compile_s"), t.get("solve_s"),
+                         t.get("total_s")]
+            print(f"| {r['size']} | {path} | " + " | ".join("-" if c is None else f"{c:.2f}" for c in cells) + " |")
     if args.plot:
         plot(rows, Path(args.plot))
 
