@@ -133,7 +133,7 @@ def run_batch(job: _Job, batch: tuple[int, list[int]]) -> dict:
     from pslc.pipeline import compile as compile_program
     from pslc.pipeline import release_memory
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         ds = load_from_spec(job.spec, model=job.model, partition="infer", max_errors=job.max_errors,
                             reader=_BucketReader(job, batch[1]))
@@ -164,7 +164,7 @@ def run_batch(job: _Job, batch: tuple[int, list[int]]) -> dict:
         "partitions": _partitions(ds.infer, job.positions), "files": files,
         "timings": {"load_s": t1 - t0, "ground_s": compiled.timings["ground_s"],
                     "compile_s": compiled.timings["compile_s"], "solve_s": compiled.timings["solve_s"],
-                    "total_s": time.perf_counter() - t0},
+                    "total_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0},
     }
     _write_atomic(job.batches / f"b{number:05d}.json", json.dumps(doc))
     del compiled, sol, prog, ds
@@ -386,8 +386,8 @@ def _stream_info(partitioning: Partitioning, n_batches: int, done_before: int, c
 
 
 def _sum_timings(docs: dict) -> dict:
-    keys = ("load_s", "ground_s", "compile_s", "solve_s")
-    return {f"batches_{k}": float(sum(d["timings"][k] for d in docs.values())) for k in keys}
+    keys = ("load_s", "ground_s", "compile_s", "solve_s", "cpu_s")  # cpu_s: the workers' CPU time in batches
+    return {f"batches_{k}": float(sum(d["timings"].get(k, 0.0) for d in docs.values())) for k in keys}
 
 
 __all__ = ("StreamConfig", "fingerprint", "run_batch", "stream_infer")
