@@ -78,6 +78,16 @@ class RawResult:
     raw_status: str
 
 
+class _Csc:
+    """A CSC matrix as Clarabel's wrapper reads it (the attributes it asks for), with lists."""
+
+    __slots__ = ("data", "indices", "indptr", "shape", "has_canonical_format")
+
+    def __init__(self, m):
+        self.data, self.indices, self.indptr = m.data.tolist(), m.indices.tolist(), m.indptr.tolist()
+        self.shape, self.has_canonical_format = m.shape, m.has_canonical_format
+
+
 def solve_conic(cp: ConicProgram, config: SolverConfig | None = None) -> RawResult:
     """Solve one conic program with Clarabel."""
     import clarabel
@@ -99,7 +109,9 @@ def solve_conic(cp: ConicProgram, config: SolverConfig | None = None) -> RawResu
         cones.append(clarabel.NonnegativeConeT(cp.n_nonneg))
     t0 = time.perf_counter()
     A = cp.A if cp.A.format == "csc" else cp.A.tocsc()
-    solver = clarabel.DefaultSolver(cp.P, cp.q, A, cp.b, cones, settings)
+    # Python lists: Clarabel's wrapper reads its inputs as sequences, element by element,
+    # and a list's floats are read without making a numpy scalar of each (the same values)
+    solver = clarabel.DefaultSolver(_Csc(cp.P), cp.q.tolist(), _Csc(A), cp.b.tolist(), cones, settings)
     sol = solver.solve()
     raw = str(sol.status)
     status = STATUS_MAP.get(raw.split(".")[-1], Status.NUMERICAL_ERROR)
