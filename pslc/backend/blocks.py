@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from pslc.backend.conic import NEVER, Terms
-from pslc.ground.graph import components, gather_rows, star_edges
+from pslc.ground.graph import gather_rows, ranges
 
 
 class Blocks:
@@ -31,12 +31,7 @@ class Blocks:
             atom_grp = np.zeros(n, dtype=np.int32)
         else:
             linking = kept[(p_len[kept] > 1) & ((t.hinge_id[kept] >= 0) | (t.pot_power[kept] == 2))]
-
-            def edges():
-                yield from star_edges(M, linking)
-                yield from star_edges(C, np.flatnonzero(c_len > 1))
-
-            self.n_components, comp = components(n, edges=edges())
+            self.n_components, comp = linked_components(n, (M, linking), (C, np.flatnonzero(c_len > 1)))
             del linking
             hinge_rows = kept[t.hinge_id[kept] >= 0]
             first = M.indices[M.indptr[hinge_rows[p_len[hinge_rows] > 0]]]
@@ -89,6 +84,27 @@ class Blocks:
         indptr = np.zeros(len(rows) + 1, dtype=np.int32)
         np.cumsum(lengths, out=indptr[1:])
         return sp.csr_matrix((vals, self.local[cols], indptr), shape=(len(rows), n_cols))
+
+
+def linked_components(n: int, *parts) -> tuple[int, np.ndarray]:
+    """Connected components of the atoms, each row of the ``(matrix, rows)`` parts linking
+    the atoms it touches, labelled in order of each component's smallest atom (as
+    :func:`pslc.ground.graph.components` labels them; scipy's traversal, one graph)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    src, dst = [], []
+    for mat, rows in parts:  # a star from each row's first atom
+        starts = mat.indptr[rows]
+        lengths = mat.indptr[rows + 1] - starts - 1
+        src.append(np.repeat(mat.indices[starts], lengths))
+        dst.append(mat.indices[ranges(starts + 1, lengths)])
+    src = np.concatenate(src) if src else np.zeros(0, dtype=np.int32)
+    dst = np.concatenate(dst) if dst else np.zeros(0, dtype=np.int32)
+    graph = coo_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(n, n)).tocsr()
+    # labels follow the first unlabelled atom of an ascending scan: the smallest atom's order
+    k, labels = connected_components(graph, directed=False)
+    return int(k), labels.astype(np.int32 if n < 2**31 else np.int64)
 
 
 def _greedy_groups(size: np.ndarray, target: int) -> np.ndarray:

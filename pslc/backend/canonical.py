@@ -279,8 +279,7 @@ def _face_point(t: Terms, res, config, delta: float, fixed: np.ndarray,
     n = t.n
     if fixed.all():
         return value, 0, 0.0  # the optimum is unique
-    cand = np.flatnonzero(t.hinge_id >= 0)
-    H, c = t.pot_matrix[cand], t.pot_constant[cand]
+    cand, H, c = t.hinges
     work = res.selected.copy()
     slack = np.zeros(len(cand))
     slack[work] = res.z[n:]

@@ -20,6 +20,7 @@ objective for new weights without touching ``A`` or ``b``.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +79,13 @@ class Terms:
     con_matrix: sp.csr_matrix
     con_rhs: np.ndarray
     con_sense: np.ndarray
+
+    @functools.cached_property
+    def hinges(self) -> tuple[np.ndarray, sp.csr_matrix, np.ndarray]:
+        """The hinge candidates (rows with a hinge id), their rows of ``pot_matrix`` and
+        their constants: built once, read by every screening round and the canonical solve."""
+        cand = np.flatnonzero(self.hinge_id >= 0)
+        return cand, self.pot_matrix[cand], self.pot_constant[cand]
 
     @classmethod
     def of(cls, prog: GroundProgram, weights: np.ndarray, inv: "InverseData") -> "Terms":

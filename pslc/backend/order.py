@@ -44,10 +44,16 @@ def atom_ranks(prog) -> np.ndarray:
     return rank
 
 
-def _renumber(mat: sp.csr_matrix, rank: np.ndarray) -> sp.csr_matrix:
-    """``mat`` with column ``j`` moved to ``rank[j]``, entries sorted inside each row."""
+def _renumber(mat: sp.csr_matrix, rank: np.ndarray, rows: np.ndarray | None = None) -> sp.csr_matrix:
+    """``mat`` (or its ``rows``) with column ``j`` moved to ``rank[j]``, entries sorted inside each row."""
     # copies: sorting below works in place, and ``mat`` is the program's
-    out = sp.csr_matrix((mat.data.copy(), rank[mat.indices], mat.indptr.copy()), shape=mat.shape)
+    if rows is None:
+        out = sp.csr_matrix((mat.data.copy(), rank[mat.indices], mat.indptr.copy()), shape=mat.shape)
+    else:
+        lengths, cols, vals = gather_rows(mat, rows)
+        indptr = np.zeros(len(rows) + 1, dtype=mat.indptr.dtype)
+        np.cumsum(lengths, out=indptr[1:])
+        out = sp.csr_matrix((vals, rank[cols], indptr), shape=(len(rows), mat.shape[1]))
     out.has_sorted_indices = False
     out.sort_indices()
     return out
@@ -73,8 +79,12 @@ def row_order(mat: sp.csr_matrix, *keys: np.ndarray, last: np.ndarray | None = N
     rows share a hash, :func:`content_order` instead. The rows ``last`` marks come
     after all others, in their own order."""
     m = mat.shape[0]
-    sort = np.arange(m) if last is None else np.flatnonzero(~last)
-    lengths, cols, vals = gather_rows(mat, sort)  # only the rows sorted are hashed
+    if last is None:
+        sort = np.arange(m)
+        lengths, cols, vals = np.diff(mat.indptr), mat.indices, mat.data
+    else:
+        sort = np.flatnonzero(~last)
+        lengths, cols, vals = gather_rows(mat, sort)  # only the rows sorted are hashed
     h = _mix(lengths.astype(np.uint64) + np.uint64(0x9E3779B97F4A7C15))
     if len(cols):
         starts = np.cumsum(lengths) - lengths
@@ -134,12 +144,16 @@ def content_order(mat: sp.csr_matrix, *keys: np.ndarray, last: np.ndarray | None
 
 def canonical_terms(t: Terms, rank: np.ndarray) -> tuple[Terms, np.ndarray, np.ndarray]:
     """``t`` in the canonical order: atom ``j`` becomes ``rank[j]``, and the rows
-    are sorted. Returns the new terms and, for the potential and constraint rows,
-    which row of ``t`` each new row is (``hinge_id`` travels with its row)."""
-    pm, cm = _renumber(t.pot_matrix, rank), _renumber(t.con_matrix, rank)
-    kind = np.where(t.hinge_id >= 0, 1, t.hinge_id)  # hinge, LINEAR or NEVER; not the ordinal
-    # rows no point activates are never solved (:class:`pslc.backend.blocks.Blocks`): not sorted
-    p = row_order(pm, t.pot_constant, t.pot_power, t.pot_weight, kind, last=t.hinge_id == NEVER)
+    are sorted; the rows no point activates (``NEVER``) are left out, as the solver
+    never reads them (:class:`pslc.backend.blocks.Blocks`). Returns the new terms and,
+    for the potential and constraint rows, which row of ``t`` each new row is
+    (``hinge_id`` travels with its row)."""
+    keep = np.flatnonzero(t.hinge_id != NEVER)
+    pm, cm = _renumber(t.pot_matrix, rank, keep), _renumber(t.con_matrix, rank)
+    hid = t.hinge_id[keep]
+    kind = np.where(hid >= 0, 1, hid)  # hinge or LINEAR; not the ordinal
+    const, power, weight = t.pot_constant[keep], t.pot_power[keep], t.pot_weight[keep]
+    p = row_order(pm, const, power, weight, kind)
     c = row_order(cm, t.con_rhs, t.con_sense)
-    return Terms(t.n, pm[p], t.pot_constant[p], t.pot_power[p], t.pot_weight[p], t.hinge_id[p],
-                 cm[c], t.con_rhs[c], t.con_sense[c]), p, c
+    return Terms(t.n, pm[p], const[p], power[p], weight[p], hid[p],
+                 cm[c], t.con_rhs[c], t.con_sense[c]), keep[p], c

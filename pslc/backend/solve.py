@@ -22,11 +22,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pslc.backend.blocks import Blocks
+from pslc.backend.blocks import Blocks, linked_components
 from pslc.backend.clarabel_backend import SolverConfig, solve_conic
 from pslc.backend.conic import NEVER, InverseData, Terms, activity_bounds, assemble, atom_objective
 from pslc.backend.solution import Solution, Status
-from pslc.ground.graph import components, gather_rows, star_edges
+from pslc.ground.graph import gather_rows
 from pslc.ground.program import EQ, GroundProgram
 
 NEAR = 0.1  # when hinges are added, also add those within this of being active at the point
@@ -81,10 +81,10 @@ def solve_block(t: Terms, config: SolverConfig) -> BlockResult:
         from pslc.backend.canonical import solve_canonical
 
         return solve_canonical(t, config, solve_block)
-    cand = np.flatnonzero(t.hinge_id >= 0)
+    cand, H, c = t.hinges
     work = np.ones(len(cand), dtype=bool)
     if config.screening and len(cand):
-        work = t.pot_matrix[cand] @ start_point(t) + t.pot_constant[cand] > 0
+        work = H @ start_point(t) + c > 0
     # the first round only finds the hinges the optimum needs: a loose tolerance does that
     return _screened(t, config, work, config.screening and not work.all(), 0)
 
@@ -95,8 +95,7 @@ def _screened(t: Terms, config: SolverConfig, work: np.ndarray, scout: bool, don
     again: the others are optimal already (their left-out hinges are inactive)."""
     n = t.n
     obj = atom_objective(t)
-    cand = np.flatnonzero(t.hinge_id >= 0)
-    H, c = t.pot_matrix[cand], t.pot_constant[cand]
+    cand, H, c = t.hinges
     rounds, iters, spent = done, 0, 0.0
     round_config = config
     scout_config = _scout_config(config) if scout else None
@@ -163,12 +162,7 @@ def _affected(t: Terms, rows: np.ndarray) -> np.ndarray:
     M, C = t.pot_matrix, t.con_matrix
     p_len, c_len = np.diff(M.indptr), np.diff(C.indptr)
     linking = np.flatnonzero((t.hinge_id != NEVER) & (p_len > 1) & ((t.hinge_id >= 0) | (t.pot_power == 2)))
-
-    def edges():
-        yield from star_edges(M, linking)
-        yield from star_edges(C, np.flatnonzero(c_len > 1))
-
-    _, comp = components(t.n, edges=edges())
+    _, comp = linked_components(t.n, (M, linking), (C, np.flatnonzero(c_len > 1)))
     hit = np.zeros(int(comp.max()) + 1 if t.n else 0, dtype=bool)
     hit[comp[gather_rows(M, rows)[1]]] = True
     return hit[comp]
