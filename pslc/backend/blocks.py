@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from pslc.backend.conic import NEVER, Terms
-from pslc.ground.graph import gather_rows, ranges
+from pslc.ground.graph import components, gather_rows, star_edges
 
 
 class Blocks:
@@ -88,23 +88,14 @@ class Blocks:
 
 def linked_components(n: int, *parts) -> tuple[int, np.ndarray]:
     """Connected components of the atoms, each row of the ``(matrix, rows)`` parts linking
-    the atoms it touches, labelled in order of each component's smallest atom (as
-    :func:`pslc.ground.graph.components` labels them; scipy's traversal, one graph)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    the atoms it touches (a star from its first atom), labelled in order of each
+    component's smallest atom."""
 
-    src, dst = [], []
-    for mat, rows in parts:  # a star from each row's first atom
-        starts = mat.indptr[rows]
-        lengths = mat.indptr[rows + 1] - starts - 1
-        src.append(np.repeat(mat.indices[starts], lengths))
-        dst.append(mat.indices[ranges(starts + 1, lengths)])
-    src = np.concatenate(src) if src else np.zeros(0, dtype=np.int32)
-    dst = np.concatenate(dst) if dst else np.zeros(0, dtype=np.int32)
-    graph = coo_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(n, n)).tocsr()
-    # labels follow the first unlabelled atom of an ascending scan: the smallest atom's order
-    k, labels = connected_components(graph, directed=False)
-    return int(k), labels.astype(np.int32 if n < 2**31 else np.int64)
+    def edges():
+        for mat, rows in parts:
+            yield from star_edges(mat, rows)
+
+    return components(n, edges=edges())
 
 
 def _greedy_groups(size: np.ndarray, target: int) -> np.ndarray:
