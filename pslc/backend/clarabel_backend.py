@@ -81,7 +81,7 @@ class RawResult:
 class _Csc:
     """A CSC matrix as Clarabel's wrapper reads it (the attributes it asks for), with lists."""
 
-    __slots__ = ("data", "indices", "indptr", "shape", "has_canonical_format")
+    __slots__ = ("data", "has_canonical_format", "indices", "indptr", "shape")
 
     def __init__(self, m):
         self.data, self.indices, self.indptr = m.data.tolist(), m.indices.tolist(), m.indptr.tolist()

@@ -88,7 +88,7 @@ class Terms:
         return cand, self.pot_matrix[cand], self.pot_constant[cand]
 
     @classmethod
-    def of(cls, prog: GroundProgram, weights: np.ndarray, inv: "InverseData") -> "Terms":
+    def of(cls, prog: GroundProgram, weights: np.ndarray, inv: InverseData) -> Terms:
         """The whole of ``prog`` with ``weights`` (one per rule) and ``inv``'s classification."""
         s = inv.slack_of_potential
         return cls(prog.n_atoms, prog.pot_matrix, prog.pot_constant, prog.pot_power,

@@ -17,6 +17,7 @@ again (the others are optimal already), not the whole block.
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass
 
@@ -217,7 +218,7 @@ def _solve_blocks(blocks: Blocks, config: SolverConfig) -> list[BlockResult]:
     from pslc.executor import Executor, run_map
 
     edges = np.linspace(0, blocks.n, 4 * max(workers, 1) + 1).astype(int)
-    ranges = [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+    ranges = [(int(a), int(b)) for a, b in itertools.pairwise(edges) if b > a]
     ex = Executor(config.executor, workers=workers, address=config.address)
     return [r for chunk in run_map(_solve_range, ranges, (blocks, config), ex) for r in chunk]
 
