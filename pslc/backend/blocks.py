@@ -112,7 +112,8 @@ def _greedy_groups(size: np.ndarray, target: int) -> np.ndarray:
 
 def _bucket(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Indices sorted by label (stable) and the bounds of each label's run."""
-    order = np.argsort(labels, kind="stable")
+    # a stable order is unique; numpy sorts 16-bit keys by radix, a few times faster
+    order = np.argsort(labels.astype(np.int16) if n < 2**15 else labels, kind="stable")
     if len(order) < 2**31:
         order = order.astype(np.int32)
     return order, np.searchsorted(labels[order], np.arange(n + 1))

@@ -115,5 +115,8 @@ def solve_conic(cp: ConicProgram, config: SolverConfig | None = None) -> RawResu
     sol = solver.solve()
     raw = str(sol.status)
     status = STATUS_MAP.get(raw.split(".")[-1], Status.NUMERICAL_ERROR)
-    return RawResult(status, np.asarray(sol.x), np.asarray(sol.z), int(sol.iterations),
+    xs, zs = sol.x, sol.z  # lists (each read builds one): fromiter skips asarray's type discovery
+    x = np.fromiter(xs, dtype=np.float64, count=len(xs))
+    z = np.fromiter(zs, dtype=np.float64, count=len(zs))
+    return RawResult(status, x, z, int(sol.iterations),
                      time.perf_counter() - t0, raw)
