@@ -93,7 +93,8 @@ def row_order(mat: sp.csr_matrix, *keys: np.ndarray, last: np.ndarray | None = N
         full = np.flatnonzero(lengths > 0)
         h[full] ^= _mix(np.add.reduceat(e, starts[full]))
     for i, k in enumerate(keys):
-        h = _mix(h ^ (_bits(np.asarray(k)[sort]) + np.uint64(i + 1)))
+        k = np.asarray(k)
+        h = _mix(h ^ (_bits(k if last is None else k[sort]) + np.uint64(i + 1)))
     order = sort[np.argsort(h)]  # rows with one hash are identical: no need for a stable sort
     h_of = np.empty(m, dtype=np.uint64)
     h_of[sort] = h
