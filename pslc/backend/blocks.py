@@ -25,6 +25,7 @@ class Blocks:
         kept = np.flatnonzero(t.hinge_id != NEVER).astype(np.int32 if M.shape[0] < 2**31 else np.int64)
         p_len = np.diff(M.indptr)
         c_len = np.diff(C.indptr)
+        self.comp = None  # each atom's component (split layouts): the blocks' screening reads it
         if target is None:  # one group
             self.n = 1
             self.n_components = 1
@@ -42,6 +43,7 @@ class Blocks:
             group_of = _greedy_groups(size, target)
             self.n = int(group_of.max()) + 1 if len(group_of) else 1
             atom_grp = group_of[comp].astype(np.int32)
+            self.comp = comp
         # rows go to the group of their first atom; rows without atoms to group 0
         p_first = np.zeros(len(kept), dtype=np.int32)
         nz = p_len[kept] > 0
@@ -75,7 +77,8 @@ class Blocks:
         atoms, pots, cons = self.group_atoms(k), self.group_potentials(k), self.group_constraints(k)
         return Terms(len(atoms), self._rows(t.pot_matrix, pots, len(atoms)), t.pot_constant[pots],
                      t.pot_power[pots], t.pot_weight[pots], t.hinge_id[pots],
-                     self._rows(t.con_matrix, cons, len(atoms)), t.con_rhs[cons], t.con_sense[cons])
+                     self._rows(t.con_matrix, cons, len(atoms)), t.con_rhs[cons], t.con_sense[cons],
+                     None if self.comp is None else self.comp[atoms])
 
     def _rows(self, mat, rows: np.ndarray, n_cols: int):
         import scipy.sparse as sp

@@ -79,6 +79,7 @@ class Terms:
     con_matrix: sp.csr_matrix
     con_rhs: np.ndarray
     con_sense: np.ndarray
+    components: np.ndarray | None = None  # per atom, its component's label where known (Blocks)
 
     @functools.cached_property
     def hinges(self) -> tuple[np.ndarray, sp.csr_matrix, np.ndarray]:

@@ -159,11 +159,13 @@ def _result(t: Terms, res, cand, work, eq, le, sel, iters, rounds, spent) -> Blo
 
 def _affected(t: Terms, rows: np.ndarray) -> np.ndarray:
     """The atoms of the block's components (atoms linked as in :class:`Blocks`) that
-    ``rows`` touch."""
+    ``rows`` touch (``t.components`` where the blocks found them: a block is whole components)."""
     M, C = t.pot_matrix, t.con_matrix
-    p_len, c_len = np.diff(M.indptr), np.diff(C.indptr)
-    linking = np.flatnonzero((t.hinge_id != NEVER) & (p_len > 1) & ((t.hinge_id >= 0) | (t.pot_power == 2)))
-    _, comp = linked_components(t.n, (M, linking), (C, np.flatnonzero(c_len > 1)))
+    comp = t.components
+    if comp is None:
+        p_len, c_len = np.diff(M.indptr), np.diff(C.indptr)
+        linking = np.flatnonzero((t.hinge_id != NEVER) & (p_len > 1) & ((t.hinge_id >= 0) | (t.pot_power == 2)))
+        _, comp = linked_components(t.n, (M, linking), (C, np.flatnonzero(c_len > 1)))
     hit = np.zeros(int(comp.max()) + 1 if t.n else 0, dtype=bool)
     hit[comp[gather_rows(M, rows)[1]]] = True
     return hit[comp]
@@ -179,7 +181,7 @@ def _resolve_part(t: Terms, config: SolverConfig, res: BlockResult, part: np.nda
                                       weights=part[t.con_matrix.indices], minlength=t.con_matrix.shape[0]) > 0)
     sub = Terms(len(atoms), t.pot_matrix[pots][:, atoms], t.pot_constant[pots], t.pot_power[pots],
                 t.pot_weight[pots], t.hinge_id[pots], t.con_matrix[cons][:, atoms], t.con_rhs[cons],
-                t.con_sense[cons])
+                t.con_sense[cons], None if t.components is None else t.components[atoms])
     pos = np.searchsorted(cand, pots[t.hinge_id[pots] >= 0])  # the sub-block's hinges among cand
     if res.rounds + 1 >= MAX_ROUNDS:
         work = np.ones_like(work)
