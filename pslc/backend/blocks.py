@@ -25,18 +25,14 @@ class Blocks:
         kept = np.flatnonzero(t.hinge_id != NEVER).astype(np.int32 if M.shape[0] < 2**31 else np.int64)
         p_len = np.diff(M.indptr)
         c_len = np.diff(C.indptr)
+        self.comp = None  # each atom's component (split layouts): the blocks' screening reads it
         if target is None:  # one group
             self.n = 1
             self.n_components = 1
             atom_grp = np.zeros(n, dtype=np.int32)
         else:
             linking = kept[(p_len[kept] > 1) & ((t.hinge_id[kept] >= 0) | (t.pot_power[kept] == 2))]
-
-            def edges():
-                yield from star_edges(M, linking)
-                yield from star_edges(C, np.flatnonzero(c_len > 1))
-
-            self.n_components, comp = components(n, edges=edges())
+            self.n_components, comp = linked_components(n, (M, linking), (C, np.flatnonzero(c_len > 1)))
             del linking
             hinge_rows = kept[t.hinge_id[kept] >= 0]
             first = M.indices[M.indptr[hinge_rows[p_len[hinge_rows] > 0]]]
@@ -47,6 +43,7 @@ class Blocks:
             group_of = _greedy_groups(size, target)
             self.n = int(group_of.max()) + 1 if len(group_of) else 1
             atom_grp = group_of[comp].astype(np.int32)
+            self.comp = comp
         # rows go to the group of their first atom; rows without atoms to group 0
         p_first = np.zeros(len(kept), dtype=np.int32)
         nz = p_len[kept] > 0
@@ -80,7 +77,8 @@ class Blocks:
         atoms, pots, cons = self.group_atoms(k), self.group_potentials(k), self.group_constraints(k)
         return Terms(len(atoms), self._rows(t.pot_matrix, pots, len(atoms)), t.pot_constant[pots],
                      t.pot_power[pots], t.pot_weight[pots], t.hinge_id[pots],
-                     self._rows(t.con_matrix, cons, len(atoms)), t.con_rhs[cons], t.con_sense[cons])
+                     self._rows(t.con_matrix, cons, len(atoms)), t.con_rhs[cons], t.con_sense[cons],
+                     None if self.comp is None else self.comp[atoms])
 
     def _rows(self, mat, rows: np.ndarray, n_cols: int):
         import scipy.sparse as sp
@@ -89,6 +87,18 @@ class Blocks:
         indptr = np.zeros(len(rows) + 1, dtype=np.int32)
         np.cumsum(lengths, out=indptr[1:])
         return sp.csr_matrix((vals, self.local[cols], indptr), shape=(len(rows), n_cols))
+
+
+def linked_components(n: int, *parts) -> tuple[int, np.ndarray]:
+    """Connected components of the atoms, each row of the ``(matrix, rows)`` parts linking
+    the atoms it touches (a star from its first atom), labelled in order of each
+    component's smallest atom."""
+
+    def edges():
+        for mat, rows in parts:
+            yield from star_edges(mat, rows)
+
+    return components(n, edges=edges())
 
 
 def _greedy_groups(size: np.ndarray, target: int) -> np.ndarray:
@@ -105,7 +115,8 @@ def _greedy_groups(size: np.ndarray, target: int) -> np.ndarray:
 
 def _bucket(labels: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Indices sorted by label (stable) and the bounds of each label's run."""
-    order = np.argsort(labels, kind="stable")
+    # a stable order is unique; numpy sorts 16-bit keys by radix, a few times faster
+    order = np.argsort(labels.astype(np.int16) if n < 2**15 else labels, kind="stable")
     if len(order) < 2**31:
         order = order.astype(np.int32)
     return order, np.searchsorted(labels[order], np.arange(n + 1))
