@@ -30,7 +30,7 @@ from fractions import Fraction
 import numpy as np
 
 from pslc.ground.memory import join_bytes
-from pslc.ground.relations import Relation, join, match_counts, unique_rows
+from pslc.ground.relations import Matches, Relation, join_matches, matches
 
 DEFAULT_CHUNK_BYTES = 64 << 20  # a join step holds at most about this much per chunk
 
@@ -72,7 +72,7 @@ def join_plan(rels: list[Relation], n_specials: int, special_vars: list[set[int]
             return Fraction(0)  # the join is empty: do it first
         keys = tuple(v for v in rels[i].vars if v in bound)
         if (i, keys) not in distinct:
-            distinct[i, keys] = max(len(unique_rows(rels[i].project(keys).data, radix)), 1) if keys else 1
+            distinct[i, keys] = max(rels[i].n_distinct(keys), 1) if keys else 1
         return Fraction(len(rels[i]), distinct[i, keys])
 
     steps: list[Step] = []
@@ -118,7 +118,7 @@ def chunked_join(rels: list[Relation], specials: list, special_vars: list[set[in
     for s in first_specials:
         cur = apply_special(cur, specials[s])
     totals = [0] * len(steps)
-    stack: list[tuple[Relation, int, np.ndarray | None]] = [(cur, 0, None)]
+    stack: list[tuple[Relation, int, Matches | None]] = [(cur, 0, None)]
     while stack:
         cur, k, known = stack.pop()
         if len(cur) == 0:
@@ -128,18 +128,19 @@ def chunked_join(rels: list[Relation], specials: list, special_vars: list[set[in
             continue
         step = steps[k]
         nxt = rels[step.relation]
-        counts = match_counts(cur, nxt, radix) if known is None else known
+        found = matches(cur, nxt, radix) if known is None else known
+        counts = found.counts
         n_vars = len(set(cur.vars) | set(nxt.vars))
         limit = max(int(chunk_bytes) // join_bytes(1, n_vars), 1)
         pieces = _cuts(counts, limit)
         if len(pieces) > 1:
             if k == 0:
                 check(float(counts.sum()), "groundings")  # the first step's exact total, up front
-            stack.extend((Relation(cur.vars, cur.data[a:b]), k, counts[a:b]) for a, b in reversed(pieces))
+            stack.extend((Relation(cur.vars, cur.data[a:b]), k, found.slice(a, b)) for a, b in reversed(pieces))
             continue
         totals[k] += int(counts.sum())
         check(float(totals[k]), "groundings")
-        out = join(cur, nxt, radix)
+        out = join_matches(cur, nxt, found)
         for s in step.specials:
             out = apply_special(out, specials[s])
         stack.append((out, k + 1, None))

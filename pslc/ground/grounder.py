@@ -59,6 +59,7 @@ class _Context:
         names, args, sizes, truth, init = [], [], [], [], []
         self.indexes: dict[int, AtomIndex] = {}
         self.rows: dict[int, np.ndarray] = {}
+        self.relations: dict[tuple, tuple[np.ndarray, dict]] = {}
         self.closed: dict[int, bool] = {}
         offset = 0
         for p in model.predicates:
@@ -120,19 +121,49 @@ class _Context:
         return -1 if i is None else i
 
     def relation(self, atom: ir.RAtom) -> Relation:
-        """The bindings an atom's existing rows give its variables (and summation variables)."""
-        data = self.rows[atom.predicate]
-        mask = np.ones(len(data), dtype=bool)
+        """The bindings an atom's existing rows give its variables (and summation variables).
+
+        Kept per predicate and pattern of constants and repeated variables for the whole
+        grounding (rules share atoms), with what joins compute from them (:class:`Relation`'s
+        memo)."""
         first: dict[int, int] = {}
+        pattern = []
         for pos, a in enumerate(atom.args):
             if a.kind == ir.ArgKind.CONST:
-                mask &= data[:, pos] == self.const_id(a.value)
-            elif a.var in first:
-                mask &= data[:, pos] == data[:, first[a.var]]
+                pattern.append(("c", a.value))
             else:
-                first[a.var] = pos
-        sel = data[mask][:, list(first.values())] if first else np.zeros((int(mask.sum()), 0), np.int32)
-        return Relation(tuple(first), sel.astype(np.int32, copy=False)).distinct(self.radix)
+                pattern.append(("v", first.setdefault(a.var, pos)))
+        key = (atom.predicate, tuple(pattern))
+        kept = self.relations.get(key)
+        if kept is None:
+            kept = self.relations[key] = self._relation_rows(atom.predicate, pattern)
+        return Relation(tuple(first), *kept)
+
+    def _relation_rows(self, predicate: int, pattern: list) -> tuple[np.ndarray, dict]:
+        data = self.rows[predicate]
+        mask = None
+        cols = []
+        for pos, (what, x) in enumerate(pattern):
+            if what == "c":
+                m = data[:, pos] == self.const_id(x)
+            elif x != pos:
+                m = data[:, pos] == data[:, x]
+            else:
+                cols.append(pos)
+                continue
+            mask = m if mask is None else mask & m
+        sel = data if mask is None else data[mask]
+        sel = sel[:, cols] if cols else np.zeros((len(sel), 0), np.int32)
+        sel = np.ascontiguousarray(sel, dtype=np.int32)
+        if not self.indexes[predicate].unique:  # the rows hold an atom twice: bindings once
+            sel = Relation(tuple(cols), sel).distinct(self.radix).data
+        return sel, {}
+
+    def positions(self, atom: ir.RAtom, rel: Relation) -> np.ndarray:
+        """Positions in the atom's predicate index (:class:`AtomIndex` tables) of the atom
+        under each binding of ``rel``."""
+        cols = [self.const_id(a.value) if a.kind == ir.ArgKind.CONST else rel.column(a.var) for a in atom.args]
+        return self.indexes[atom.predicate].positions(cols, len(rel))
 
     def ground_args(self, atom: ir.RAtom, rel: Relation) -> tuple[np.ndarray, np.ndarray]:
         """Argument ids [n, arity] of an atom under each binding, and a mask of
@@ -175,9 +206,9 @@ class _Context:
 
     def lookup(self, atom: ir.RAtom, rel: Relation):
         args, ok = self.ground_args(atom, rel)
-        kind, var, value = self.indexes[atom.predicate].lookup(args)
-        kind = np.where(ok, kind, AtomIndex.MISSING).astype(np.int8)
-        return kind, var, value, args
+        index = self.indexes[atom.predicate]
+        pos = self.positions(atom, rel)
+        return index.kind_t[pos], index.var_t[pos], index.value_t[pos], args
 
     def check_memory(self, rule: ir.Rule, need: float, what: str) -> None:
         """PSL455 when ``need`` bytes would not fit the budget (before they are allocated)."""
@@ -273,7 +304,7 @@ def estimate(rels: list[Relation]) -> float:
         rest.remove(nxt)
         shared = [v for v in nxt.vars if v in bound]
         if shared and len(nxt):
-            distinct = len(unique_rows(nxt.project(tuple(shared)).data))
+            distinct = nxt.n_distinct(tuple(shared))
             est *= len(nxt) / max(distinct, 1)
         else:
             est *= len(nxt)
@@ -305,80 +336,116 @@ def _ground_logical(ctx: _Context, rule: ir.LogicalRule):
 CHUNK = 1 << 14
 
 
+def _keeps(positive: bool, closed: bool):
+    """The table of an index's atoms that leave a ground rule in: observed at 0 in the
+    body (``positive``) or at 1 in the head satisfy it, a missing closed atom in the body
+    (closed-world 0) too."""
+    def make(index: AtomIndex) -> np.ndarray:
+        obs = index.kind_t == AtomIndex.OBSERVED
+        if not positive:
+            return ~(obs & (index.value_t >= 1.0 - EPSILON))
+        out = ~(obs & (index.value_t <= EPSILON))
+        if closed:
+            out &= index.kind_t != AtomIndex.MISSING
+        return out
+    return make
+
+
+def _free_like(closed: bool):
+    """The table of an index's atoms that are random variables: targets, and for an open
+    predicate the atoms that are not listed (an error or a dropped ground rule later)."""
+    def make(index: AtomIndex) -> np.ndarray:
+        out = index.kind_t == AtomIndex.FREE
+        if not closed:
+            out |= index.kind_t == AtomIndex.MISSING
+        return out
+    return make
+
+
 def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relation):
-    """Ground rows of a logical rule for the bindings in ``rel``."""
-    nvars = len(rule.variables)
+    """Ground rows of a logical rule for the bindings in ``rel``: each atom is looked up
+    once (a position into its predicate's tables), the rest are gathers from small tables."""
     n = len(rel)
     keep = np.ones(n, dtype=bool)
     const = np.full(n, 1.0 - len(p_std))
-    entries = []  # (atom, sign, kind, var, args)
+    free_any = np.zeros(n, dtype=bool)
+    entries = []  # (atom, sign, index, position, closed)
     for sign, atoms in ((1.0, p_std), (-1.0, n_std)):
         for atom in atoms:
-            kind, var, value, args = ctx.lookup(atom, rel)
-            obs = kind == AtomIndex.OBSERVED
-            missing = kind == AtomIndex.MISSING
+            index = ctx.indexes[atom.predicate]
             closed = ctx.closed[atom.predicate]
+            pos = ctx.positions(atom, rel)
+            keep &= index.derived(("keep", sign > 0, closed), _keeps(sign > 0, closed))[pos]
             if sign > 0:
-                keep &= ~(obs & (value <= EPSILON))
-                if closed:
-                    keep &= ~missing  # closed-world 0 in P: the body is false
+                const += index.value_t[pos]
             else:
-                keep &= ~(obs & (value >= 1.0 - EPSILON))
-            const += np.where(obs, sign * value, 0.0)
-            entries.append((atom, sign, kind, var, args, closed))
-    free_any = np.zeros(n, dtype=bool)
-    for atom, sign, kind, var, args, closed in entries:
-        # an open atom that is not listed would be a random variable too
-        free_any |= (kind == AtomIndex.FREE) | ((kind == AtomIndex.MISSING) & (not closed))
+                const -= index.value_t[pos]
+            # an open atom that is not listed would be a random variable too
+            free_any |= index.derived(("free", closed), _free_like(closed))[pos]
+            entries.append((atom, sign, index, pos, closed))
     # a hard ground rule of observed atoms only that they violate: a row without atoms, which
     # no point satisfies (the reference drops ground rules without a target atom)
     violated = keep & ~free_any & (const > CONSTANT_TOLERANCE) if rule.is_hard else None
     keep &= free_any
     n_lit = len(p_std) + len(n_std)
     # open atoms that are not targets: the reference's PersistedAtomManagementException
-    unlisted = np.zeros(n, dtype=bool)
-    for atom, sign, kind, var, args, closed in entries:
+    unlisted = None
+    for atom, sign, index, pos, closed in entries:
         if not closed:
-            miss = keep & (kind == AtomIndex.MISSING)
+            miss = keep & (index.kind_t[pos] == AtomIndex.MISSING)
             if miss.any():
-                unlisted |= miss
+                unlisted = miss if unlisted is None else unlisted | miss
                 if ctx.config.missing_targets == "error":
                     for i in np.flatnonzero(miss)[:3]:
-                        ctx.missing_target(rule, atom, args[i])
-    keep &= ~unlisted
+                        args, _ = ctx.ground_args(atom, Relation(rel.vars, rel.data[i:i + 1]))
+                        ctx.missing_target(rule, atom, args[0])
+    if unlisted is not None:
+        keep &= ~unlisted
     counted = int(np.count_nonzero(keep))  # the reference keeps tautologies (and counts them)
     if n_lit >= 2:
-        # tautology: one free atom as a positive and a negative literal; only pairs of
-        # literals over the same predicate whose constants agree can be that atom
-        for atom_p, sign_p, kind_p, var_p, _, _ in entries:
-            if sign_p < 0:
-                continue
-            for atom_n, sign_n, kind_n, var_n, _, _ in entries:
-                if sign_n > 0 or not _may_be_same_atom(atom_p, atom_n):
-                    continue
-                keep &= ~((kind_p == AtomIndex.FREE) & (kind_n == AtomIndex.FREE) & (var_p == var_n))
+        _drop_tautologies(entries, keep)
     ctx.count(rule, counted, tautologies=counted - int(np.count_nonzero(keep)))
     if violated is not None:
         keep |= violated
     rows_idx = np.flatnonzero(keep)
     if len(rows_idx) == 0:
         return None
-    # COO of the free atoms of the kept rows (rows renumbered 0..)
+    mat, binding = _logical_matrix(ctx, rule, rel, entries, rows_idx)
+    return mat, const[rows_idx], binding, n_lit >= 2
+
+
+def _drop_tautologies(entries: list, keep: np.ndarray) -> None:
+    """Clear ``keep`` where one free atom is a positive and a negative literal; only pairs
+    of literals over the same predicate whose constants agree can be that atom."""
+    for atom_p, sign_p, index_p, pos_p, _ in entries:
+        if sign_p < 0:
+            continue
+        var_p = None
+        for atom_n, sign_n, index_n, pos_n, _ in entries:
+            if sign_n > 0 or not _may_be_same_atom(atom_p, atom_n):
+                continue
+            var_p = index_p.var_t[pos_p] if var_p is None else var_p
+            keep &= ~((var_p == index_n.var_t[pos_n]) & (var_p >= 0))  # var -1: not free
+
+
+def _logical_matrix(ctx: _Context, rule: ir.LogicalRule, rel: Relation, entries: list, rows_idx: np.ndarray):
+    """(matrix, binding) of the kept rows: the free atoms' coefficients (rows renumbered
+    0..) and the bindings."""
     r_list, c_list, v_list = [], [], []
     m_rows = np.arange(len(rows_idx), dtype=np.int32)
-    for atom, sign, kind, var, args, closed in entries:
-        f = kind[rows_idx] == AtomIndex.FREE
+    for atom, sign, index, pos, closed in entries:
+        var = index.var_t[pos[rows_idx]]
+        f = var >= 0
         r_list.append(m_rows[f])
-        c_list.append(var[rows_idx][f].astype(np.int32))
-        v_list.append(np.full(int(f.sum()), sign))
+        c_list.append(var[f].astype(np.int32))
+        v_list.append(np.full(len(c_list[-1]), sign))
     mat = sp.csr_matrix((np.concatenate(v_list), (np.concatenate(r_list), np.concatenate(c_list))),
                         shape=(len(rows_idx), ctx.atoms.n))
     del r_list, c_list, v_list
     mat.sum_duplicates()
-    binding = np.empty((len(rows_idx), nvars), dtype=np.int32)
-    for j, v in enumerate(rel.vars):
-        binding[:, v] = rel.data[rows_idx, j]
-    return mat, const[rows_idx], binding, n_lit >= 2
+    binding = np.empty((len(rows_idx), len(rule.variables)), dtype=np.int32)
+    binding[:, list(rel.vars)] = rel.data[rows_idx]
+    return mat, binding
 
 
 # ------------------------------------------------------------- arithmetic ----

@@ -7,7 +7,7 @@ sort/search based (numpy), never a Python loop per row.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -47,6 +47,9 @@ def encode_pair(left: list[np.ndarray], right: list[np.ndarray], radix: int) -> 
 class Relation:
     vars: tuple[int, ...]
     data: np.ndarray  # int32 [n, len(vars)]
+    # what was computed from ``data`` (distinct counts, probes), shared by the relations
+    # over the same rows (a base relation of a grounding); None: nothing kept
+    memo: dict | None = field(default=None, compare=False, repr=False)
 
     def __len__(self) -> int:
         return int(self.data.shape[0])
@@ -66,6 +69,148 @@ class Relation:
 
     def select(self, mask: np.ndarray) -> "Relation":
         return Relation(self.vars, self.data[mask])
+
+    def _kept(self, key, make):
+        if self.memo is None:
+            return make()
+        out = self.memo.get(key)
+        if out is None:
+            out = self.memo[key] = make()
+        return out
+
+    def n_distinct(self, keys: tuple[int, ...]) -> int:
+        """How many distinct bindings of the variables ``keys`` (1 for none, 0 when empty)."""
+        if not keys or not len(self):
+            return min(len(self), 1)
+        idx = tuple(self.vars.index(v) for v in keys)
+        return self._kept(("distinct", idx), lambda: count_distinct(self.data, idx))
+
+    def probe(self, keys: tuple[int, ...], radix: int) -> "Probe":
+        """The rows grouped by the variables ``keys`` (a join's right side)."""
+        idx = tuple(self.vars.index(v) for v in keys)
+        return self._kept(("probe", idx), lambda: Probe(self.data, idx, radix))
+
+    def columns(self, keys: tuple[int, ...]) -> np.ndarray:
+        """The data of the variables ``keys``, in that order (contiguous)."""
+        idx = tuple(self.vars.index(v) for v in keys)
+        return self._kept(("columns", idx), lambda: np.ascontiguousarray(self.data[:, list(idx)]))
+
+
+def count_distinct(data: np.ndarray, cols: tuple[int, ...]) -> int:
+    """How many distinct rows the columns ``cols`` of ``data`` hold."""
+    if not len(data):
+        return 0
+    sizes = [int(data[:, c].max()) + 1 for c in cols]
+    if np.prod(np.array(sizes, dtype=float)) < _INT64_LIMIT:
+        key = data[:, cols[0]].astype(np.int64)
+        for c, sz in zip(cols[1:], sizes[1:]):
+            key = key * sz + data[:, c]
+        return len(np.unique(key))
+    return len(unique_rows(data[:, list(cols)]))
+
+
+class Probe:
+    """The rows of a relation grouped by the values of some of its columns: a join's right
+    side, built once and probed by any number of left rows. Columns are coded by their
+    distinct values (in ascending order, and one more code for a value not there), so keys
+    sort as the rows' values do; the groups are in that order, rows in a group in row order."""
+
+    DENSE_FACTOR = 8
+
+    def __init__(self, data: np.ndarray, cols: tuple[int, ...], radix: int):
+        radix = max(int(radix), 1)
+        uniq = [np.unique(data[:, c]) for c in cols]
+        space = 1
+        for u in uniq:
+            space *= len(u) + 1
+        self.fallback = space >= _INT64_LIMIT
+        if self.fallback:  # keys from the joint encoding of each probe (rare: many wide columns)
+            self.data, self.cols, self.radix = data, cols, radix
+            return
+        self.codes = []
+        stride = space
+        for u in uniq:
+            stride //= len(u) + 1
+            code = np.full(radix, len(u) * stride, dtype=np.int64)
+            code[u] = np.arange(len(u), dtype=np.int64) * stride
+            self.codes.append(code)
+        rk = self.keys([data[:, c] for c in cols])
+        self.order = np.argsort(rk, kind="stable")
+        self.dense = space <= max(self.DENSE_FACTOR * len(data), 1 << 20)
+        if self.dense:
+            self.counts_t = np.bincount(rk, minlength=space)
+            self.starts_t = np.cumsum(self.counts_t) - self.counts_t
+        else:
+            self.sorted = rk[self.order]
+
+    def keys(self, cols: list[np.ndarray]) -> np.ndarray:
+        key = self.codes[0][cols[0]]
+        for code, col in zip(self.codes[1:], cols[1:]):
+            key += code[col]
+        return key
+
+    def ranges(self, cols: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For left rows with values ``cols``: the start of their group in :attr:`order`,
+        the group's size, and the order (positions into the right rows)."""
+        if self.fallback:
+            lk, rk = encode_pair(cols, [self.data[:, c] for c in self.cols], self.radix)
+            order = np.argsort(rk, kind="stable")
+            srt = rk[order]
+            lo = np.searchsorted(srt, lk, side="left")
+            return lo, np.searchsorted(srt, lk, side="right") - lo, order
+        lk = self.keys(cols)
+        if self.dense:
+            return self.starts_t[lk], self.counts_t[lk], self.order
+        lo = np.searchsorted(self.sorted, lk, side="left")
+        return lo, np.searchsorted(self.sorted, lk, side="right") - lo, self.order
+
+
+@dataclass
+class Matches:
+    """Where each left row's matches are among a join's right rows: ``order[lo[i] :
+    lo[i] + counts[i]]``."""
+
+    lo: np.ndarray
+    counts: np.ndarray
+    order: np.ndarray | None  # None: a cross product (every right row, in order)
+
+    def slice(self, a: int, b: int) -> "Matches":
+        return Matches(self.lo[a:b], self.counts[a:b], self.order)
+
+
+def matches(left: Relation, right: Relation, radix: int) -> Matches:
+    """The matches of each left row in ``right`` on their shared variables (nothing of the
+    join is allocated)."""
+    shared = tuple(v for v in left.vars if v in right.vars)
+    if not shared:
+        return Matches(np.zeros(len(left), np.int64), np.full(len(left), len(right), dtype=np.int64), None)
+    lo, counts, order = right.probe(shared, radix).ranges([left.column(v) for v in shared])
+    return Matches(lo, counts, order)
+
+
+def match_counts(left: Relation, right: Relation, radix: int) -> np.ndarray:
+    """How many rows of ``right`` each row of ``left`` joins with (int64, one per left
+    row; nothing of the join is allocated)."""
+    return matches(left, right, radix).counts.astype(np.int64, copy=False)
+
+
+def join_matches(left: Relation, right: Relation, m: Matches) -> Relation:
+    """The natural join of ``left`` and ``right`` from their :func:`matches`: pairs grouped
+    by left row in order, within a row in the right rows' key order (then row order)."""
+    extra = tuple(v for v in right.vars if v not in left.vars)
+    counts = m.counts
+    nl = len(left)
+    total = int(counts.sum())
+    li = np.repeat(np.arange(nl, dtype=np.int64), counts)
+    out = np.empty((total, len(left.vars) + len(extra)), dtype=np.int32)
+    out[:, :len(left.vars)] = left.data[li]
+    if extra and total:
+        ends = np.cumsum(counts)
+        rp = np.repeat(m.lo - (ends - counts), counts)
+        rp += np.arange(total, dtype=np.int64)
+        ri = rp if m.order is None else m.order[rp]
+        out[:, len(left.vars):] = right.columns(extra)[ri]
+    return Relation(left.vars + extra, out)
 
 
 def unique_rows(data: np.ndarray, radix: int | None = None) -> np.ndarray:
@@ -107,37 +252,13 @@ def expand_matches(left_key: np.ndarray, right_key: np.ndarray, space: int | Non
     return left_idx, order[right_pos]
 
 
-def match_counts(left: Relation, right: Relation, radix: int) -> np.ndarray:
-    """How many rows of ``right`` each row of ``left`` joins with (int64, one per left
-    row; nothing of the join is allocated)."""
-    shared = [v for v in left.vars if v in right.vars]
-    if not shared:
-        return np.full(len(left), len(right), dtype=np.int64)
-    lk, rk = encode_pair([left.column(v) for v in shared], [right.column(v) for v in shared], radix)
-    rs = np.sort(rk)
-    return (np.searchsorted(rs, lk, side="right") - np.searchsorted(rs, lk, side="left")).astype(np.int64)
-
-
 def join(left: Relation, right: Relation, radix: int, check=None) -> Relation:
     """Natural join on the shared variables (a cross product when there are none);
     ``check(rows)`` is called with the result's exact size before it is allocated."""
-    shared = [v for v in left.vars if v in right.vars]
-    extra = [v for v in right.vars if v not in left.vars]
-    if not shared:
-        nl, nr = len(left), len(right)
-        if check is not None:
-            check(nl * nr)
-        li = np.repeat(np.arange(nl), nr)
-        ri = np.tile(np.arange(nr), nl)
-    else:
-        lk, rk = encode_pair([left.column(v) for v in shared], [right.column(v) for v in shared], radix)
-        space = radix ** len(shared) if radix ** len(shared) < _INT64_LIMIT else None
-        li, ri = expand_matches(lk, rk, space, check)
-    cols = [left.data[li]]
-    if extra:
-        cols.append(right.data[ri][:, [right.vars.index(v) for v in extra]])
-    data = np.concatenate(cols, axis=1) if len(cols) > 1 else cols[0]
-    return Relation(left.vars + tuple(extra), data.astype(np.int32, copy=False))
+    m = matches(left, right, radix)
+    if check is not None:
+        check(int(m.counts.sum()))
+    return join_matches(left, right, m)
 
 
 class AtomIndex:
@@ -145,9 +266,11 @@ class AtomIndex:
 
     Rows are the predicate's targets (free) and observations (fixed); missing
     atoms come back as kind ``MISSING``. Each argument column is mapped to a
-    compact code (its distinct constants), so the key space is usually small
-    enough for a dense table (one array lookup per query); otherwise keys are
-    sorted and searched.
+    compact code (its distinct constants, and one more code for "not in this
+    column"), so the key space is usually small enough for a dense table (one
+    array lookup per query); otherwise keys are sorted and searched. A query
+    gives a position into the tables :attr:`kind_t`, :attr:`var_t`, :attr:`value_t`
+    (whose last entry is the missing atom), so that a caller gathers only what it needs.
     """
 
     MISSING, OBSERVED, FREE = 0, 1, 2
@@ -156,70 +279,124 @@ class AtomIndex:
     def __init__(self, arity: int, radix: int, target_args: np.ndarray, target_var: np.ndarray,
                  obs_args: np.ndarray, obs_values: np.ndarray):
         self.arity = arity
+        self.radix = max(int(radix), 1)
         args = np.concatenate([obs_args, target_args]) if len(target_args) else obs_args
         kind = np.concatenate([np.full(len(obs_args), self.OBSERVED, np.int8),
                                np.full(len(target_args), self.FREE, np.int8)])
         var = np.concatenate([np.full(len(obs_args), -1, np.int64), target_var.astype(np.int64)])
-        value = np.concatenate([obs_values, np.full(len(target_args), np.nan)])
-        # per-column codes
-        self.col_maps = []
-        self.sizes = []
-        for i in range(arity):
-            col = args[:, i]
-            uniq = np.unique(col)
-            cmap = np.full(max(radix, 1), -1, dtype=np.int64)
-            cmap[uniq] = np.arange(len(uniq))
-            self.col_maps.append(cmap)
-            self.sizes.append(max(len(uniq), 1))
+        value = np.concatenate([obs_values, np.zeros(len(target_args))])
+        # per-column codes, weighted by the column's stride: a key is their sum
+        sizes = [len(np.unique(args[:, i])) for i in range(arity)] if len(args) else [0] * arity
         space = 1
-        for sz in self.sizes:
-            space *= sz
+        for sz in sizes:
+            space *= sz + 1
+        self.wide = space >= _INT64_LIMIT
         self.dense = space <= self.DENSE_LIMIT
-        key, ok = self._key(args)
-        # later rows win (targets over observations: a target is the variable)
-        if self.dense:
-            self.slot = np.full(space, -1, dtype=np.int64)
-            self.slot[key] = np.arange(len(key))
-            sel = self.slot[self.slot >= 0]
-            remap = np.full(len(key), -1, dtype=np.int64)
-            remap[sel] = np.arange(len(sel))
-            self.slot[self.slot >= 0] = remap[self.slot[self.slot >= 0]]
-        else:
-            order = np.lexsort((np.arange(len(key)), key))
-            ks = key[order]
-            last = np.ones(len(ks), dtype=bool)
-            if len(ks) > 1:
-                last[:-1] = ks[1:] != ks[:-1]
-            sel = order[last]
-            self.keys = key[sel]
-        self.kind = kind[sel]
-        self.var = var[sel]
-        self.value = value[sel]
-
-    def _key(self, args: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self.codes: list[np.ndarray] = []
+        stride = space
+        for i in range(0 if self.wide else arity):
+            stride //= sizes[i] + 1
+            uniq = np.unique(args[:, i])
+            code = np.full(self.radix, sizes[i] * stride, dtype=np.int64)  # "not in this column"
+            code[uniq] = np.arange(len(uniq), dtype=np.int64) * stride
+            self.codes.append(code)
+        self.args = args
         n = len(args)
-        key = np.zeros(n, dtype=np.int64)
-        ok = np.ones(n, dtype=bool)
-        for i in range(self.arity):
-            code = self.col_maps[i][np.clip(args[:, i], 0, len(self.col_maps[i]) - 1)]
-            ok &= (code >= 0) & (args[:, i] >= 0) & (args[:, i] < len(self.col_maps[i]))
-            key = key * self.sizes[i] + np.maximum(code, 0)
-        return key, ok
+        if self.wide:
+            sel = self._wide_select(args)
+        else:
+            key = self._key([args[:, i] for i in range(arity)], n)
+            # later rows win (targets over observations: a target is the variable)
+            if self.dense:
+                slot = np.full(space, -1, dtype=np.int64 if n >= 2**31 else np.int32)
+                slot[key] = np.arange(n)
+                filled = slot >= 0
+                sel = slot[filled].astype(np.int64)
+                slot[filled] = np.arange(len(sel))
+                self.slot = slot
+            else:
+                order = np.lexsort((np.arange(n), key))
+                ks = key[order]
+                last = np.ones(n, dtype=bool)
+                if n > 1:
+                    last[:-1] = ks[1:] != ks[:-1]
+                sel = order[last]
+                self.keys = key[sel]
+        self.unique = len(sel) == n  # no atom twice among the rows
+        kind_s = kind[sel]
+        self.kind_t = np.append(kind_s, np.int8(self.MISSING))
+        self.var_t = np.append(var[sel], np.int64(-1))
+        self.value_t = np.append(np.where(kind_s == self.OBSERVED, value[sel], 0.0), 0.0)
+        self._derived: dict = {}
+
+    def _wide_select(self, args: np.ndarray) -> np.ndarray:
+        """The last row of each distinct atom, when the key space would overflow int64."""
+        n = len(args)
+        _, inv = np.unique(args, axis=0, return_inverse=True)
+        inv = inv.reshape(n)
+        last = np.full(int(inv.max()) + 1 if n else 0, -1, dtype=np.int64)
+        last[inv] = np.arange(n)
+        self._wide_rows = args[last]
+        return last
+
+    def _key(self, cols: list, n: int) -> np.ndarray:
+        """Keys of query columns (int arrays of ids in ``[0, radix)``, or one int each)."""
+        key = np.zeros(n, dtype=np.int64) if all(np.isscalar(c) for c in cols) else None
+        base = 0
+        for code, col in zip(self.codes, cols):
+            if np.isscalar(col):
+                base += int(code[col])
+            elif key is None:
+                key = code[col]
+            else:
+                key += code[col]
+        if base:
+            key += base
+        return key
+
+    def positions(self, cols: list, n: int) -> np.ndarray:
+        """Table positions of the ``n`` atoms whose argument ``i`` is ``cols[i]``: an int
+        array of ids in ``[0, radix)``, or one id (negative: a constant not in the
+        database, so every atom is missing); -1 (the missing entry) for atoms not here."""
+        if len(self.kind_t) == 1 or any(np.isscalar(c) and c < 0 for c in cols):
+            return np.full(n, -1, dtype=np.int64)
+        if self.wide:
+            return self._wide_positions(cols, n)
+        q = self._key(cols, n)
+        if self.dense:
+            return self.slot[q]
+        pos = np.searchsorted(self.keys, q)
+        np.minimum(pos, len(self.keys) - 1, out=pos)
+        return np.where(self.keys[pos] == q, pos, -1)
+
+    def _wide_positions(self, cols: list, n: int) -> np.ndarray:
+        rows = np.stack([np.full(n, c) if np.isscalar(c) else c for c in cols], axis=1).astype(np.int64)
+        both = np.concatenate([self._wide_rows.astype(np.int64), rows])
+        _, inv = np.unique(both, axis=0, return_inverse=True)
+        inv = inv.reshape(len(both))
+        slot = np.full(int(inv.max()) + 1, -1, dtype=np.int64)
+        slot[inv[:len(self._wide_rows)]] = np.arange(len(self._wide_rows))
+        return slot[inv[len(self._wide_rows):]]
+
+    def derived(self, name: str, make) -> np.ndarray:
+        """A table computed once from the others (``make(self)``), by name."""
+        t = self._derived.get(name)
+        if t is None:
+            t = self._derived[name] = make(self)
+        return t
 
     def lookup(self, args: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For query rows ``args`` [n, arity]: (kind, free var id, observed value)."""
+        args = np.asarray(args)
         n = len(args)
-        if len(self.kind) == 0:
+        if len(self.kind_t) == 1:
             return np.zeros(n, np.int8), np.full(n, -1, np.int64), np.zeros(n)
-        q, ok = self._key(args)
-        if self.dense:
-            pos = self.slot[q]
-            hit = ok & (pos >= 0)
-            pos = np.maximum(pos, 0)
-        else:
-            pos = np.minimum(np.searchsorted(self.keys, q), len(self.keys) - 1)
-            hit = ok & (self.keys[pos] == q)
-        kind = np.where(hit, self.kind[pos], self.MISSING).astype(np.int8)
-        var = np.where(hit, self.var[pos], -1)
-        value = np.where(hit & (kind == self.OBSERVED), self.value[pos], 0.0)
-        return kind, var, value
+        cols, ok = [], np.ones(n, dtype=bool)
+        for i in range(self.arity):
+            col = args[:, i]
+            inside = (col >= 0) & (col < self.radix)
+            ok &= inside
+            cols.append(np.where(inside, col, 0))
+        pos = self.positions(cols, n)
+        pos[~ok] = -1
+        return self.kind_t[pos], self.var_t[pos], self.value_t[pos]
