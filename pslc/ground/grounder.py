@@ -362,37 +362,64 @@ def _free_like(closed: bool):
     return make
 
 
+def _uniform(index: AtomIndex, name: tuple, make):
+    """A derived table of ``index``, or ``True``/``False`` when all its entries are."""
+    def build(ix: AtomIndex):
+        t = make(ix)
+        return bool(t[0]) if t.all() or not t.any() else t
+    return index.derived(("uniform",) + name, build)
+
+
 def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relation):
     """Ground rows of a logical rule for the bindings in ``rel``: each atom is looked up
-    once (a position into its predicate's tables), the rest are gathers from small tables."""
+    once (a position into its predicate's tables), the rest are gathers from small tables
+    (none where a table is uniform: a target-only or observed-only predicate)."""
     n = len(rel)
     keep = np.ones(n, dtype=bool)
     const = np.full(n, 1.0 - len(p_std))
-    free_any = np.zeros(n, dtype=bool)
+    free_any: np.ndarray | bool = False  # some atom is a random variable
     entries = []  # (atom, sign, index, position, closed)
     for sign, atoms in ((1.0, p_std), (-1.0, n_std)):
         for atom in atoms:
             index = ctx.indexes[atom.predicate]
             closed = ctx.closed[atom.predicate]
             pos = ctx.positions(atom, rel)
-            keep &= index.derived(("keep", sign > 0, closed), _keeps(sign > 0, closed))[pos]
-            if sign > 0:
-                const += index.value_t[pos]
-            else:
-                const -= index.value_t[pos]
+            ok = _uniform(index, ("keep", sign > 0, closed), _keeps(sign > 0, closed))
+            if ok is False:
+                keep[:] = False
+            elif ok is not True:
+                keep &= ok[pos]
+            if index.has_observed:
+                if sign > 0:
+                    const += index.value_t[pos]
+                else:
+                    const -= index.value_t[pos]
             # an open atom that is not listed would be a random variable too
-            free_any |= index.derived(("free", closed), _free_like(closed))[pos]
+            fr = _uniform(index, ("free", closed), _free_like(closed))
+            if fr is True:
+                free_any = True
+            elif fr is not False and free_any is not True:
+                free_any = fr[pos] if free_any is False else free_any | fr[pos]
             entries.append((atom, sign, index, pos, closed))
     # a hard ground rule of observed atoms only that they violate: a row without atoms, which
     # no point satisfies (the reference drops ground rules without a target atom)
-    violated = keep & ~free_any & (const > CONSTANT_TOLERANCE) if rule.is_hard else None
-    keep &= free_any
+    violated = None
+    if rule.is_hard and free_any is not True:
+        violated = keep & (const > CONSTANT_TOLERANCE)
+        if free_any is not False:
+            violated &= ~free_any
+    if free_any is False:
+        keep[:] = False
+    elif free_any is not True:
+        keep &= free_any
     n_lit = len(p_std) + len(n_std)
     # open atoms that are not targets: the reference's PersistedAtomManagementException
     unlisted = None
-    for atom, sign, index, pos, closed in entries:
+    for atom, _, _, pos, closed in entries:
         if not closed:
-            miss = keep & (index.kind_t[pos] == AtomIndex.MISSING)
+            miss = pos < 0  # the missing entry
+            if miss.any():
+                miss &= keep
             if miss.any():
                 unlisted = miss if unlisted is None else unlisted | miss
                 if ctx.config.missing_targets == "error":
@@ -410,8 +437,10 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
     rows_idx = np.flatnonzero(keep)
     if len(rows_idx) == 0:
         return None
+    if len(rows_idx) == n:
+        rows_idx = None  # every row
     mat, binding = _logical_matrix(ctx, rule, rel, entries, rows_idx)
-    return mat, const[rows_idx], binding, n_lit >= 2
+    return mat, const if rows_idx is None else const[rows_idx], binding, n_lit >= 2
 
 
 def _drop_tautologies(entries: list, keep: np.ndarray) -> None:
@@ -428,23 +457,38 @@ def _drop_tautologies(entries: list, keep: np.ndarray) -> None:
             keep &= ~((var_p == index_n.var_t[pos_n]) & (var_p >= 0))  # var -1: not free
 
 
-def _logical_matrix(ctx: _Context, rule: ir.LogicalRule, rel: Relation, entries: list, rows_idx: np.ndarray):
-    """(matrix, binding) of the kept rows: the free atoms' coefficients (rows renumbered
-    0..) and the bindings."""
-    r_list, c_list, v_list = [], [], []
-    m_rows = np.arange(len(rows_idx), dtype=np.int32)
-    for atom, sign, index, pos, closed in entries:
-        var = index.var_t[pos[rows_idx]]
-        f = var >= 0
-        r_list.append(m_rows[f])
-        c_list.append(var[f].astype(np.int32))
-        v_list.append(np.full(len(c_list[-1]), sign))
-    mat = sp.csr_matrix((np.concatenate(v_list), (np.concatenate(r_list), np.concatenate(c_list))),
-                        shape=(len(rows_idx), ctx.atoms.n))
-    del r_list, c_list, v_list
-    mat.sum_duplicates()
-    binding = np.empty((len(rows_idx), len(rule.variables)), dtype=np.int32)
-    binding[:, list(rel.vars)] = rel.data[rows_idx]
+def _logical_matrix(ctx: _Context, rule: ir.LogicalRule, rel: Relation, entries: list, rows_idx):
+    """(matrix, binding) of the kept rows (``None``: all): the free atoms' coefficients
+    (rows renumbered 0..) and the bindings."""
+    m = len(rel) if rows_idx is None else len(rows_idx)
+    entries = [e for e in entries if e[2].has_free]  # a predicate without targets has no variables
+    k = len(entries)
+    itype = np.int32 if m * k < 2**31 else np.int64
+    cols = np.empty((m, k), dtype=np.int32)  # free atoms' variables, -1 for the others
+    for j, (_, _, index, pos, _) in enumerate(entries):
+        cols[:, j] = index.var32[pos if rows_idx is None else pos[rows_idx]]
+    signs = np.tile(np.array([e[1] for e in entries]), m)
+    free = cols >= 0
+    if free.all():  # every atom free in every row (the common case): no masks
+        indptr = np.arange(0, m * k + 1, max(k, 1), dtype=itype) if k else np.zeros(m + 1, itype)
+        indices, data = cols.reshape(-1), signs
+    else:
+        indptr = np.zeros(m + 1, dtype=itype)
+        np.cumsum(free.sum(axis=1, dtype=itype), out=indptr[1:])
+        flat = free.reshape(-1)
+        indices, data = cols.reshape(-1)[flat], signs[flat]
+    mat = sp.csr_matrix((data, indices, indptr), shape=(m, ctx.atoms.n))
+    del cols, free, indices, data
+    mat.sum_duplicates()  # sorted columns; the same atom twice: its coefficients add up
+    rows = rel.data if rows_idx is None else rel.data[rows_idx]
+    nv = len(rule.variables)
+    if rel.vars == tuple(range(nv)):
+        binding = rows.copy() if rows_idx is None else rows
+    elif sorted(rel.vars) == list(range(nv)):
+        binding = rows[:, [rel.vars.index(v) for v in range(nv)]]
+    else:
+        binding = np.empty((m, nv), dtype=np.int32)
+        binding[:, list(rel.vars)] = rows
     return mat, binding
 
 

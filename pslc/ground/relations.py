@@ -43,6 +43,14 @@ def encode_pair(left: list[np.ndarray], right: list[np.ndarray], radix: int) -> 
     return key[:n_left], key[n_left:]
 
 
+def present(col: np.ndarray, radix: int) -> np.ndarray:
+    """The distinct values of a column of ids in ``[0, radix)``, ascending (``np.unique``
+    by a table of the ids seen: one pass, no sort)."""
+    seen = np.zeros(max(int(radix), 1), dtype=bool)
+    seen[col] = True
+    return np.flatnonzero(seen)
+
+
 @dataclass
 class Relation:
     vars: tuple[int, ...]
@@ -101,12 +109,19 @@ def count_distinct(data: np.ndarray, cols: tuple[int, ...]) -> int:
     if not len(data):
         return 0
     sizes = [int(data[:, c].max()) + 1 for c in cols]
-    if np.prod(np.array(sizes, dtype=float)) < _INT64_LIMIT:
-        key = data[:, cols[0]].astype(np.int64)
-        for c, sz in zip(cols[1:], sizes[1:]):
-            key = key * sz + data[:, c]
-        return len(np.unique(key))
-    return len(unique_rows(data[:, list(cols)]))
+    space = 1
+    for sz in sizes:
+        space *= sz
+    if space >= _INT64_LIMIT:
+        return len(unique_rows(data[:, list(cols)]))
+    key = data[:, cols[0]].astype(np.int64)
+    for c, sz in zip(cols[1:], sizes[1:]):
+        key = key * sz + data[:, c]
+    if space <= max(4 * len(data), 1 << 20):  # a table of the keys seen
+        seen = np.zeros(space, dtype=bool)
+        seen[key] = True
+        return int(np.count_nonzero(seen))
+    return len(np.unique(key))
 
 
 class Probe:
@@ -119,7 +134,7 @@ class Probe:
 
     def __init__(self, data: np.ndarray, cols: tuple[int, ...], radix: int):
         radix = max(int(radix), 1)
-        uniq = [np.unique(data[:, c]) for c in cols]
+        uniq = [present(data[:, c], radix) for c in cols]
         space = 1
         for u in uniq:
             space *= len(u) + 1
@@ -129,10 +144,11 @@ class Probe:
             return
         self.codes = []
         stride = space
+        ctype = np.int32 if space < 2**31 else np.int64
         for u in uniq:
             stride //= len(u) + 1
-            code = np.full(radix, len(u) * stride, dtype=np.int64)
-            code[u] = np.arange(len(u), dtype=np.int64) * stride
+            code = np.full(radix, len(u) * stride, dtype=ctype)
+            code[u] = np.arange(len(u), dtype=ctype) * stride
             self.codes.append(code)
         rk = self.keys([data[:, c] for c in cols])
         self.order = np.argsort(rk, kind="stable")
@@ -199,11 +215,10 @@ def join_matches(left: Relation, right: Relation, m: Matches) -> Relation:
     by left row in order, within a row in the right rows' key order (then row order)."""
     extra = tuple(v for v in right.vars if v not in left.vars)
     counts = m.counts
-    nl = len(left)
     total = int(counts.sum())
-    li = np.repeat(np.arange(nl, dtype=np.int64), counts)
     out = np.empty((total, len(left.vars) + len(extra)), dtype=np.int32)
-    out[:, :len(left.vars)] = left.data[li]
+    for j in range(len(left.vars)):  # a column's repeat is cheaper than a gather of rows
+        out[:, j] = np.repeat(left.data[:, j], counts)
     if extra and total:
         ends = np.cumsum(counts)
         rp = np.repeat(m.lo - (ends - counts), counts)
@@ -286,7 +301,8 @@ class AtomIndex:
         var = np.concatenate([np.full(len(obs_args), -1, np.int64), target_var.astype(np.int64)])
         value = np.concatenate([obs_values, np.zeros(len(target_args))])
         # per-column codes, weighted by the column's stride: a key is their sum
-        sizes = [len(np.unique(args[:, i])) for i in range(arity)] if len(args) else [0] * arity
+        uniq = [present(args[:, i], self.radix) for i in range(arity)]
+        sizes = [len(u) for u in uniq]
         space = 1
         for sz in sizes:
             space *= sz + 1
@@ -294,11 +310,11 @@ class AtomIndex:
         self.dense = space <= self.DENSE_LIMIT
         self.codes: list[np.ndarray] = []
         stride = space
+        ctype = np.int32 if space < 2**31 else np.int64
         for i in range(0 if self.wide else arity):
             stride //= sizes[i] + 1
-            uniq = np.unique(args[:, i])
-            code = np.full(self.radix, sizes[i] * stride, dtype=np.int64)  # "not in this column"
-            code[uniq] = np.arange(len(uniq), dtype=np.int64) * stride
+            code = np.full(self.radix, sizes[i] * stride, dtype=ctype)  # "not in this column"
+            code[uniq[i]] = np.arange(sizes[i], dtype=ctype) * stride
             self.codes.append(code)
         self.args = args
         n = len(args)
@@ -327,6 +343,9 @@ class AtomIndex:
         self.kind_t = np.append(kind_s, np.int8(self.MISSING))
         self.var_t = np.append(var[sel], np.int64(-1))
         self.value_t = np.append(np.where(kind_s == self.OBSERVED, value[sel], 0.0), 0.0)
+        self.has_free = bool((kind_s == self.FREE).any())
+        self.has_observed = bool((kind_s == self.OBSERVED).any())
+        self.var32 = self.var_t.astype(np.int32) if len(self.var_t) and self.var_t.max() < 2**31 else self.var_t
         self._derived: dict = {}
 
     def _wide_select(self, args: np.ndarray) -> np.ndarray:
@@ -341,7 +360,8 @@ class AtomIndex:
 
     def _key(self, cols: list, n: int) -> np.ndarray:
         """Keys of query columns (int arrays of ids in ``[0, radix)``, or one int each)."""
-        key = np.zeros(n, dtype=np.int64) if all(np.isscalar(c) for c in cols) else None
+        key = np.zeros(n, dtype=self.codes[0].dtype if self.codes else np.int64) \
+            if all(np.isscalar(c) for c in cols) else None
         base = 0
         for code, col in zip(self.codes, cols):
             if np.isscalar(col):
