@@ -388,18 +388,18 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
             if ok is False:
                 keep[:] = False
             elif ok is not True:
-                keep &= ok[pos]
+                keep &= np.take(ok, pos)
             if index.has_observed:
                 if sign > 0:
-                    const += index.value_t[pos]
+                    const += np.take(index.value_t, pos)
                 else:
-                    const -= index.value_t[pos]
+                    const -= np.take(index.value_t, pos)
             # an open atom that is not listed would be a random variable too
             fr = _uniform(index, ("free", closed), _free_like(closed))
             if fr is True:
                 free_any = True
             elif fr is not False and free_any is not True:
-                free_any = fr[pos] if free_any is False else free_any | fr[pos]
+                free_any = np.take(fr, pos) if free_any is False else free_any | np.take(fr, pos)
             entries.append((atom, sign, index, pos, closed))
     # a hard ground rule of observed atoms only that they violate: a row without atoms, which
     # no point satisfies (the reference drops ground rules without a target atom)
@@ -466,7 +466,7 @@ def _logical_matrix(ctx: _Context, rule: ir.LogicalRule, rel: Relation, entries:
     itype = np.int32 if m * k < 2**31 else np.int64
     cols = np.empty((m, k), dtype=np.int32)  # free atoms' variables, -1 for the others
     for j, (_, _, index, pos, _) in enumerate(entries):
-        cols[:, j] = index.var32[pos if rows_idx is None else pos[rows_idx]]
+        cols[:, j] = np.take(index.var32, pos if rows_idx is None else pos[rows_idx])
     signs = np.tile(np.array([e[1] for e in entries]), m)
     free = cols >= 0
     if free.all():  # every atom free in every row (the common case): no masks

@@ -308,14 +308,16 @@ class AtomIndex:
             space *= sz + 1
         self.wide = space >= _INT64_LIMIT
         self.dense = space <= self.DENSE_LIMIT
-        self.codes: list[np.ndarray] = []
+        self.codes: list[np.ndarray] = [np.zeros(0, np.int64)] * arity
         stride = space
         ctype = np.int32 if space < 2**31 else np.int64
-        for i in range(0 if self.wide else arity):
+        # the column with the most values varies slowest: rows that share it (a batch's
+        # images) look up nearby entries
+        for i in sorted(range(arity), key=lambda i: -sizes[i]) if not self.wide else ():
             stride //= sizes[i] + 1
             code = np.full(self.radix, sizes[i] * stride, dtype=ctype)  # "not in this column"
             code[uniq[i]] = np.arange(sizes[i], dtype=ctype) * stride
-            self.codes.append(code)
+            self.codes[i] = code
         self.args = args
         n = len(args)
         if self.wide:
@@ -367,9 +369,9 @@ class AtomIndex:
             if np.isscalar(col):
                 base += int(code[col])
             elif key is None:
-                key = code[col]
+                key = np.take(code, col)
             else:
-                key += code[col]
+                key += np.take(code, col)
         if base:
             key += base
         return key
@@ -384,7 +386,7 @@ class AtomIndex:
             return self._wide_positions(cols, n)
         q = self._key(cols, n)
         if self.dense:
-            return self.slot[q]
+            return np.take(self.slot, q)
         pos = np.searchsorted(self.keys, q)
         np.minimum(pos, len(self.keys) - 1, out=pos)
         return np.where(self.keys[pos] == q, pos, -1)
