@@ -96,8 +96,8 @@ class _Context:
             init.append(tinit)
             t = np.full(len(tgt), np.nan)
             if truth_rows is not None and len(truth_rows) and len(tgt):
-                kind, tv, _ = AtomIndex(p.arity, self.radix, tgt, var, np.zeros((0, p.arity), np.int32),
-                                        np.zeros(0)).lookup(truth_rows.args)
+                # a truth row labels a target (an atom that is also observed is a target here)
+                kind, tv, _ = self.indexes[p.id].lookup(truth_rows.args)
                 ok = kind == AtomIndex.FREE
                 t[tv[ok] - offset] = truth_rows.values[ok]
             truth.append(t)
