@@ -205,7 +205,7 @@ class _Context:
         return self.rank[left] < self.rank[right]
 
     def lookup(self, atom: ir.RAtom, rel: Relation):
-        args, ok = self.ground_args(atom, rel)
+        args, _ = self.ground_args(atom, rel)
         index = self.indexes[atom.predicate]
         pos = self.positions(atom, rel)
         return index.kind_t[pos], index.var_t[pos], index.value_t[pos], args
@@ -500,7 +500,7 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
     rel = _distinct_bindings(ctx, ctx.join_all(rule, [t.atom for t in std_terms], []), sumv)
     if rel is None:
         return None
-    rel, rest = ctx._apply_specials(rel, specials)
+    rel, _ = ctx._apply_specials(rel, specials)
     n = len(rel)
     if n == 0:
         return None
@@ -516,7 +516,7 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
             term_parts.append((t, np.arange(n), kind, var, value, args))
             continue
         b_idx, kind, var, value, cand_vals = _summation_candidates(ctx, rule, a, rel)
-        for sv, vals in cand_vals.items():
+        for sv in cand_vals:
             card[sv] = np.bincount(b_idx, minlength=n)
         term_parts.append((t, b_idx, kind, var, value, None))
     coef_cache = _CoefficientEvaluator(rule, card, n)
@@ -614,7 +614,7 @@ def _filter_literal(ctx, rule, lit: ir.FilterLiteral, rel: Relation, b_idx, sv: 
                    np.zeros((len(b_idx), 0), np.int32))
     if lit.atom.is_special:
         return ctx.special_true(lit.atom, sub)
-    kind, var, value, _ = ctx.lookup(lit.atom, sub)
+    kind, _, value, _ = ctx.lookup(lit.atom, sub)
     return (kind == AtomIndex.OBSERVED) & (value > 0.0)
 
 

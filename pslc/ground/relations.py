@@ -65,17 +65,17 @@ class Relation:
     def column(self, var: int) -> np.ndarray:
         return self.data[:, self.vars.index(var)]
 
-    def distinct(self, radix: int | None = None) -> "Relation":
+    def distinct(self, radix: int | None = None) -> Relation:
         """Drop repeated bindings (keeps the first occurrence order-independent: sorted)."""
         if len(self) <= 1 or not self.vars:
             return self
         return Relation(self.vars, self.data[unique_rows(self.data, radix)])
 
-    def project(self, keep: tuple[int, ...]) -> "Relation":
+    def project(self, keep: tuple[int, ...]) -> Relation:
         idx = [self.vars.index(v) for v in keep]
         return Relation(keep, self.data[:, idx])
 
-    def select(self, mask: np.ndarray) -> "Relation":
+    def select(self, mask: np.ndarray) -> Relation:
         return Relation(self.vars, self.data[mask])
 
     def _kept(self, key, make):
@@ -93,7 +93,7 @@ class Relation:
         idx = tuple(self.vars.index(v) for v in keys)
         return self._kept(("distinct", idx), lambda: count_distinct(self.data, idx))
 
-    def probe(self, keys: tuple[int, ...], radix: int) -> "Probe":
+    def probe(self, keys: tuple[int, ...], radix: int) -> Probe:
         """The rows grouped by the variables ``keys`` (a join's right side)."""
         idx = tuple(self.vars.index(v) for v in keys)
         return self._kept(("probe", idx), lambda: Probe(self.data, idx, radix))
@@ -190,7 +190,7 @@ class Matches:
     counts: np.ndarray
     order: np.ndarray | None  # None: a cross product (every right row, in order)
 
-    def slice(self, a: int, b: int) -> "Matches":
+    def slice(self, a: int, b: int) -> Matches:
         return Matches(self.lo[a:b], self.counts[a:b], self.order)
 
 
@@ -202,12 +202,6 @@ def matches(left: Relation, right: Relation, radix: int) -> Matches:
         return Matches(np.zeros(len(left), np.int64), np.full(len(left), len(right), dtype=np.int64), None)
     lo, counts, order = right.probe(shared, radix).ranges([left.column(v) for v in shared])
     return Matches(lo, counts, order)
-
-
-def match_counts(left: Relation, right: Relation, radix: int) -> np.ndarray:
-    """How many rows of ``right`` each row of ``left`` joins with (int64, one per left
-    row; nothing of the join is allocated)."""
-    return matches(left, right, radix).counts.astype(np.int64, copy=False)
 
 
 def join_matches(left: Relation, right: Relation, m: Matches) -> Relation:
@@ -265,15 +259,6 @@ def expand_matches(left_key: np.ndarray, right_key: np.ndarray, space: int | Non
     starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
     right_pos = starts + np.arange(total, dtype=np.int64)
     return left_idx, order[right_pos]
-
-
-def join(left: Relation, right: Relation, radix: int, check=None) -> Relation:
-    """Natural join on the shared variables (a cross product when there are none);
-    ``check(rows)`` is called with the result's exact size before it is allocated."""
-    m = matches(left, right, radix)
-    if check is not None:
-        check(int(m.counts.sum()))
-    return join_matches(left, right, m)
 
 
 class AtomIndex:
