@@ -11,27 +11,25 @@ import numpy as np
 
 
 def ranges(starts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Concatenated ``arange(s, s + l)`` for each pair, without a Python loop."""
+    """Concatenated ``arange(s, s + l)`` for each pair, without a Python loop: each
+    range's offset repeated over it, plus the position in the whole."""
     total = int(lengths.sum())
     if total == 0:
         return np.zeros(0, dtype=np.int64)
     dtype = np.int32 if int(starts.max()) + int(lengths.max()) < 2**31 and total < 2**31 else np.int64
-    ends = np.cumsum(lengths, dtype=dtype)
-    out = np.ones(total, dtype=dtype)
-    nz = lengths > 0
-    s, e, ln = starts[nz], ends[nz], lengths[nz]
-    out[0] = s[0]
-    out[e[:-1]] = s[1:] - (s[:-1] + ln[:-1] - 1)
-    return np.cumsum(out, out=out)
+    ends = np.cumsum(lengths)
+    out = np.repeat((starts - (ends - lengths)).astype(dtype, copy=False), lengths)
+    out += np.arange(total, dtype=dtype)
+    return out
 
 
 def gather_rows(mat, rows: np.ndarray):
     """``(lengths, indices, data)`` of some rows of a CSR matrix, in the given order."""
     rows = np.asarray(rows)
-    starts = mat.indptr[rows]
-    lengths = mat.indptr[rows + 1] - starts  # not np.diff of the whole indptr: rows may be few
+    starts = mat.indptr.take(rows)
+    lengths = mat.indptr.take(rows + 1) - starts  # not np.diff of the whole indptr: rows may be few
     idx = ranges(starts, lengths)
-    return lengths, mat.indices[idx], mat.data[idx]
+    return lengths, mat.indices.take(idx), mat.data.take(idx)
 
 
 def components(n: int, src: np.ndarray | None = None, dst: np.ndarray | None = None, *,
@@ -70,6 +68,6 @@ def star_edges(mat, rows: np.ndarray):
     """Edges from each row's first column to its other columns, in chunks of rows."""
     for i in range(0, len(rows), EDGE_CHUNK):
         r = rows[i:i + EDGE_CHUNK]
-        starts = mat.indptr[r]
-        lengths = mat.indptr[r + 1] - starts - 1
-        yield np.repeat(mat.indices[starts], lengths), mat.indices[ranges(starts + 1, lengths)]
+        starts = mat.indptr.take(r)
+        lengths = mat.indptr.take(r + 1) - starts - 1
+        yield np.repeat(mat.indices.take(starts), lengths), mat.indices.take(ranges(starts + 1, lengths))

@@ -159,11 +159,12 @@ class _Context:
             sel = Relation(tuple(cols), sel).distinct(self.radix).data
         return sel, {}
 
-    def positions(self, atom: ir.RAtom, rel: Relation) -> np.ndarray:
+    def positions(self, atom: ir.RAtom, rel: Relation, memo: dict | None = None) -> np.ndarray:
         """Positions in the atom's predicate index (:class:`AtomIndex` tables) of the atom
-        under each binding of ``rel``."""
+        under each binding of ``rel`` (``memo``: one dict per ``rel``, shared by its atoms)."""
         cols = [self.const_id(a.value) if a.kind == ir.ArgKind.CONST else rel.column(a.var) for a in atom.args]
-        return self.indexes[atom.predicate].positions(cols, len(rel))
+        names = [None if a.kind == ir.ArgKind.CONST else a.var for a in atom.args]
+        return self.indexes[atom.predicate].positions(cols, len(rel), names, memo)
 
     def ground_args(self, atom: ir.RAtom, rel: Relation) -> tuple[np.ndarray, np.ndarray]:
         """Argument ids [n, arity] of an atom under each binding, and a mask of
@@ -379,27 +380,28 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
     const = np.full(n, 1.0 - len(p_std))
     free_any: np.ndarray | bool = False  # some atom is a random variable
     entries = []  # (atom, sign, index, position, closed)
+    memo: dict = {}  # the codes of the columns, shared by atoms of one predicate
     for sign, atoms in ((1.0, p_std), (-1.0, n_std)):
         for atom in atoms:
             index = ctx.indexes[atom.predicate]
             closed = ctx.closed[atom.predicate]
-            pos = ctx.positions(atom, rel)
+            pos = ctx.positions(atom, rel, memo)
             ok = _uniform(index, ("keep", sign > 0, closed), _keeps(sign > 0, closed))
             if ok is False:
                 keep[:] = False
             elif ok is not True:
-                keep &= np.take(ok, pos)
+                keep &= ok.take(pos)
             if index.has_observed:
                 if sign > 0:
-                    const += np.take(index.value_t, pos)
+                    const += index.value_t.take(pos)
                 else:
-                    const -= np.take(index.value_t, pos)
+                    const -= index.value_t.take(pos)
             # an open atom that is not listed would be a random variable too
             fr = _uniform(index, ("free", closed), _free_like(closed))
             if fr is True:
                 free_any = True
             elif fr is not False and free_any is not True:
-                free_any = np.take(fr, pos) if free_any is False else free_any | np.take(fr, pos)
+                free_any = fr.take(pos) if free_any is False else free_any | fr.take(pos)
             entries.append((atom, sign, index, pos, closed))
     # a hard ground rule of observed atoms only that they violate: a row without atoms, which
     # no point satisfies (the reference drops ground rules without a target atom)
@@ -466,7 +468,7 @@ def _logical_matrix(ctx: _Context, rule: ir.LogicalRule, rel: Relation, entries:
     itype = np.int32 if m * k < 2**31 else np.int64
     cols = np.empty((m, k), dtype=np.int32)  # free atoms' variables, -1 for the others
     for j, (_, _, index, pos, _) in enumerate(entries):
-        cols[:, j] = np.take(index.var32, pos if rows_idx is None else pos[rows_idx])
+        cols[:, j] = index.var32.take(pos if rows_idx is None else pos[rows_idx])
     signs = np.tile(np.array([e[1] for e in entries]), m)
     free = cols >= 0
     if free.all():  # every atom free in every row (the common case): no masks

@@ -346,39 +346,52 @@ class AtomIndex:
         self._wide_rows = args[last]
         return last
 
-    def _key(self, cols: list, n: int) -> np.ndarray:
-        """Keys of query columns (int arrays of ids in ``[0, radix)``, or one int each)."""
-        key = np.zeros(n, dtype=self.codes[0].dtype if self.codes else np.int64) \
-            if all(np.isscalar(c) for c in cols) else None
+    def _key(self, cols: list, n: int, names=None, memo: dict | None = None) -> np.ndarray:
+        """Keys of query columns (int arrays of ids in ``[0, radix)``, or one int each).
+        With ``memo``, a column named ``names[i]`` (a variable) is coded once per code
+        table (atoms of one predicate that share it); the key is never one of its arrays
+        changed in place."""
         base = 0
-        for code, col in zip(self.codes, cols):
-            if np.isscalar(col):
+        parts = []
+        for i, (code, col) in enumerate(zip(self.codes, cols)):
+            if isinstance(col, (int, np.integer)):
                 base += int(code[col])
-            elif key is None:
-                key = np.take(code, col)
+            elif memo is None or names[i] is None:
+                parts.append(code.take(col))
             else:
-                key += np.take(code, col)
-        if base:
+                mk = (id(code), names[i])
+                got = memo.get(mk)
+                if got is None:
+                    got = memo[mk] = code.take(col)
+                parts.append(got)
+        if not parts:
+            return np.full(n, base, dtype=self.codes[0].dtype if self.codes else np.int64)
+        key = parts[0] + parts[1] if len(parts) > 1 else (parts[0] + base if base else parts[0])
+        for part in parts[2:]:
+            key += part
+        if base and len(parts) > 1:
             key += base
         return key
 
-    def positions(self, cols: list, n: int) -> np.ndarray:
+    def positions(self, cols: list, n: int, names=None, memo: dict | None = None) -> np.ndarray:
         """Table positions of the ``n`` atoms whose argument ``i`` is ``cols[i]``: an int
         array of ids in ``[0, radix)``, or one id (negative: a constant not in the
-        database, so every atom is missing); -1 (the missing entry) for atoms not here."""
-        if len(self.kind_t) == 1 or any(np.isscalar(c) and c < 0 for c in cols):
+        database, so every atom is missing); -1 (the missing entry) for atoms not here.
+        ``names``/``memo``: see :meth:`_key`."""
+        if len(self.kind_t) == 1 or any(isinstance(c, (int, np.integer)) and c < 0 for c in cols):
             return np.full(n, -1, dtype=np.int64)
         if self.wide:
             return self._wide_positions(cols, n)
-        q = self._key(cols, n)
+        q = self._key(cols, n, names, memo)
         if self.dense:
-            return np.take(self.slot, q)
+            return self.slot.take(q)
         pos = np.searchsorted(self.keys, q)
         np.minimum(pos, len(self.keys) - 1, out=pos)
         return np.where(self.keys[pos] == q, pos, -1)
 
     def _wide_positions(self, cols: list, n: int) -> np.ndarray:
-        rows = np.stack([np.full(n, c) if np.isscalar(c) else c for c in cols], axis=1).astype(np.int64)
+        rows = np.stack([np.full(n, c) if isinstance(c, (int, np.integer)) else c for c in cols],
+                        axis=1).astype(np.int64)
         both = np.concatenate([self._wide_rows.astype(np.int64), rows])
         _, inv = np.unique(both, axis=0, return_inverse=True)
         inv = inv.reshape(len(both))
