@@ -23,7 +23,7 @@ from pslc.ground import DEFAULT_MAX_GROUND_RULES
 from pslc.ground.arithmetic_rows import CONSTANT_TOLERANCE, ZERO_COEFFICIENT, keep_arithmetic
 from pslc.ground.chunks import DEFAULT_CHUNK_BYTES, chunked_join, rebatch
 from pslc.ground.program import EQ, LE, AtomTable, GroundProgram
-from pslc.ground.relations import AtomIndex, Relation, encode_pair, expand_matches, unique_rows
+from pslc.ground.relations import AtomIndex, Matches, Probe, Relation, pairs, unique_rows
 from pslc.model import ir
 from pslc.model.resolve import evaluate_coefficient
 
@@ -586,11 +586,13 @@ def _summation_candidates(ctx: _Context, rule: ir.ArithmeticRule, atom: ir.RAtom
         if a.kind == ir.ArgKind.CONST:
             mask &= data[:, pos] == ctx.const_id(a.value)
     cand = data[mask]
-    cand = cand[unique_rows(cand, ctx.radix)] if len(cand) else cand
+    if len(cand) and not ctx.indexes[atom.predicate].unique:
+        cand = cand[unique_rows(cand, ctx.radix)]
     fixed = [(pos, a.var) for pos, a in enumerate(atom.args) if a.kind == ir.ArgKind.VAR]
-    if fixed:
-        lk, rk = encode_pair([rel.column(v) for _, v in fixed], [cand[:, p] for p, _ in fixed], ctx.radix)
-        b_idx, c_idx = expand_matches(lk, rk)
+    if fixed:  # the candidates of each binding: its matches in the candidates' value order
+        lo, counts, order = Probe(cand, tuple(p for p, _ in fixed), ctx.radix).ranges(
+            [rel.column(v) for _, v in fixed])
+        b_idx, c_idx = pairs(Matches(lo, counts, order))
     else:
         b_idx = np.repeat(np.arange(len(rel)), len(cand))
         c_idx = np.tile(np.arange(len(cand)), len(rel))

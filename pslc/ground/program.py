@@ -124,7 +124,7 @@ class GroundProgram:
         return (np.flatnonzero(np.diff(self.pot_matrix.indptr) == 0),
                 np.flatnonzero(np.diff(self.con_matrix.indptr) == 0))
 
-    def with_weights(self, weights) -> "GroundProgram":
+    def with_weights(self, weights) -> GroundProgram:
         """The same program with another weight vector (one entry per rule)."""
         w = np.asarray(weights, dtype=np.float64)
         if w.shape != self.weights.shape:

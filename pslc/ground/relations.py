@@ -205,6 +205,16 @@ def matches(left: Relation, right: Relation, radix: int) -> Matches:
     return Matches(lo, counts, order)
 
 
+def pairs(m: Matches) -> tuple[np.ndarray, np.ndarray]:
+    """The matches as pairs (left row, right row), int64, grouped by left row in order."""
+    counts = m.counts
+    total = int(counts.sum())
+    left = np.repeat(np.arange(len(counts), dtype=np.int64), counts)
+    rp = np.repeat((m.lo - (np.cumsum(counts) - counts)).astype(np.int64, copy=False), counts)
+    rp += np.arange(total, dtype=np.int64)
+    return left, (rp if m.order is None else m.order[rp]).astype(np.int64, copy=False)
+
+
 def join_matches(left: Relation, right: Relation, m: Matches) -> Relation:
     """The natural join of ``left`` and ``right`` from their :func:`matches`: pairs grouped
     by left row in order, within a row in the right rows' key order (then row order)."""
@@ -231,35 +241,6 @@ def unique_rows(data: np.ndarray, radix: int | None = None) -> np.ndarray:
     key = encode([data[:, i] for i in range(data.shape[1])], max(r, 1))
     _, first = np.unique(key, return_index=True)
     return np.sort(first)
-
-
-def expand_matches(left_key: np.ndarray, right_key: np.ndarray, space: int | None = None,
-                   check=None) -> tuple[np.ndarray, np.ndarray]:
-    """All pairs ``(i, j)`` with ``left_key[i] == right_key[j]`` (an equi-join).
-
-    With ``space`` (keys known to lie in ``[0, space)``) and a small enough key
-    space, match ranges come from a dense count table instead of binary search.
-    """
-    order = np.argsort(right_key, kind="stable")
-    if space is not None and space <= max(4 * (len(left_key) + len(right_key)), 1 << 16):
-        counts_r = np.bincount(right_key, minlength=space)
-        starts_r = np.cumsum(counts_r) - counts_r
-        lo = starts_r[left_key]
-        counts = counts_r[left_key]
-    else:
-        sorted_keys = right_key[order]
-        lo = np.searchsorted(sorted_keys, left_key, side="left")
-        hi = np.searchsorted(sorted_keys, left_key, side="right")
-        counts = hi - lo
-    total = int(counts.sum())
-    if check is not None:
-        check(total)  # may refuse (raise) before the pairs are allocated
-    left_idx = np.repeat(np.arange(len(left_key), dtype=np.int64), counts)
-    if total == 0:
-        return left_idx, np.zeros(0, dtype=np.int64)
-    starts = np.repeat(lo - np.concatenate([[0], np.cumsum(counts)[:-1]]), counts)
-    right_pos = starts + np.arange(total, dtype=np.int64)
-    return left_idx, order[right_pos]
 
 
 class AtomIndex:
