@@ -130,7 +130,7 @@ class Probe:
     distinct values (in ascending order, and one more code for a value not there), so keys
     sort as the rows' values do; the groups are in that order, rows in a group in row order."""
 
-    DENSE_FACTOR = 8  # a count table when the key space is at most this many times the rows
+    DENSE_FACTOR = 2  # a count table when the key space is at most this many times the rows
     DENSE_MIN = 1 << 20  # (or at most this many keys)
 
     def __init__(self, data: np.ndarray, cols: tuple[int, ...], radix: int):
@@ -155,8 +155,9 @@ class Probe:
         self.order = np.argsort(rk, kind="stable")
         self.dense = space <= max(self.DENSE_FACTOR * len(data), self.DENSE_MIN)
         if self.dense:
-            self.counts_t = np.bincount(rk, minlength=space)
-            self.starts_t = np.cumsum(self.counts_t) - self.counts_t
+            itype = np.int32 if len(data) < 2**31 else np.int64  # kept for the grounding: small
+            self.counts_t = np.bincount(rk, minlength=space).astype(itype)
+            self.starts_t = (np.cumsum(self.counts_t) - self.counts_t).astype(itype)
         else:
             self.sorted = rk[self.order]
 
