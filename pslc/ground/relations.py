@@ -286,7 +286,6 @@ class AtomIndex:
             code = np.full(self.radix, sizes[i] * stride, dtype=ctype)  # "not in this column"
             code[uniq[i]] = np.arange(sizes[i], dtype=ctype) * stride
             self.codes[i] = code
-        self.args = args
         n = len(args)
         if self.wide:
             sel = self._wide_select(args)
@@ -381,8 +380,9 @@ class AtomIndex:
         slot[inv[:len(self._wide_rows)]] = np.arange(len(self._wide_rows))
         return slot[inv[len(self._wide_rows):]]
 
-    def derived(self, name: str, make) -> np.ndarray:
-        """A table computed once from the others (``make(self)``), by name."""
+    def derived(self, name, make):
+        """A table computed once from the others (``make(self)``), by a hashable name
+        (what it holds is up to ``make``: an array, or ``True``/``False`` for a uniform one)."""
         t = self._derived.get(name)
         if t is None:
             t = self._derived[name] = make(self)
