@@ -414,3 +414,22 @@ def load_model():
     from pslc.api import load
 
     return load(PAPER)
+
+
+def test_ranges_cover_the_file_and_start_on_their_lines(tmp_path):
+    from pslc.stream.spill import plan_ranges
+
+    p = tmp_path / "p_obs.tsv"
+    text = TEXT.encode() * 20
+    p.write_bytes(text)
+    ranges = plan_ranges(str(p), 0, 100, 64)
+    assert len(ranges) > 5 and ranges[0].start == 0 and ranges[-1].end == len(text)
+    assert all(a.end == b.start for a, b in zip(ranges, ranges[1:]))
+    for r in ranges:
+        assert text[r.end - 1:r.end] == b"\n"  # cut after a newline
+        before = text[:r.start].replace(b"\r\n", b"\n").replace(b"\r", b"\n")
+        assert r.line == before.count(b"\n") + 1
+        assert (r.head is None) == (r.number == 0) and r.head in (None, b"a\tb\t0.5")
+    long_first = b"x" * 300 + b"\ty\t1\n" + b"a\tb\t0.5\n" * 100
+    p.write_bytes(long_first)
+    assert len(plan_ranges(str(p), 0, 100, 64)) == 1  # a first line longer than a chunk: not cut

@@ -373,6 +373,7 @@ def plan_ranges(path: str, src: int, range_bytes: int, chunk_bytes: int) -> list
             return [_Range(src, 0, 0, size, 1, None)]
         with open(path, "rb") as f:
             first = f.read(chunk_bytes)
+            first = first[:first.rfind(b"\n") + 1]  # whole lines only (none: a first line longer than a chunk)
             head = _first_row(first[3:] if first.startswith(b"\xef\xbb\xbf") else first)
             if head is None:
                 return [_Range(src, 0, 0, size, 1, None)]
