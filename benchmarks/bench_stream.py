@@ -8,12 +8,15 @@ then runs, each in a fresh process and under the same conditions:
   or the size is above ``--memory-max-images``,
 * ``pslc infer ... --stream`` (batches of partitions; ``--batch-mb``, ``--workers``).
 
-Memory is the peak, sampled every 20 ms, of the whole process tree (the command and
-its worker processes) in two measures: the sum of RSS (counts pages the workers
+Memory is the peak, sampled every 20 ms in one run, of the whole process tree (the
+command and its worker processes) in two measures: the sum of RSS (counts pages the workers
 share with their parent once per process, an upper bound) and the sum of PSS
 (shared pages divided among the processes that share them: what the tree really
 holds). Rate = ground rules / end-to-end wall time (process start to files written); CPU s = user +
-system time of the process and its workers (a figure that machine load changes less).
+system time of the process and its workers (a figure that machine load changes less); both
+the best of ``--timing-runs`` further runs that nothing samples (reading /proc every 20 ms
+takes a good part of a core from a 2-core machine: 26.2 s sampled against 17.3 s unwatched
+for 5,000x30 on 17 Dec).
 The load average is printed before and after each run (the machine may be shared).
 It prints a markdown table, and with ``--plot PNG`` draws peak memory against images.
 Figures only; nothing is asserted.
@@ -83,8 +86,21 @@ def _mem(pid: int) -> tuple[int, int]:
         return 0, 0
 
 
+def run_timed(cmd: list[str]) -> dict:
+    """Run ``cmd`` with nothing watching it: wall and CPU seconds of the process and its workers."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    err = proc.stderr.read() if proc.stderr else ""
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise RuntimeError(f"{' '.join(cmd[-8:])} failed:\n{err[-3000:]}")
+    return {"wall": wall, "cpu": usage.ru_utime + usage.ru_stime}
+
+
 def run_sampled(cmd: list[str]) -> dict:
-    """Run ``cmd``; wall time and the peak RSS / PSS sums of its process tree."""
+    """Run ``cmd``; wall time and the peak RSS / PSS sums of its process tree (sampling reads
+    /proc every 20 ms, which takes CPU from a 2-core machine: time with :func:`run_timed`)."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     peak = {"rss": 0, "pss": 0, "procs": 0}
@@ -119,6 +135,11 @@ def bench(data: Path, out: Path, stream: bool, args) -> dict:
         cmd += ["--stream", "--batch-mb", str(args.batch_mb)]
     load0 = os.getloadavg()[0]
     r = run_sampled(cmd)
+    r["sampled_wall"], r["sampled_cpu"] = r["wall"], r["cpu"]
+    for _ in range(args.timing_runs):  # the rate from runs nothing watches (the best of them)
+        shutil.rmtree(out, ignore_errors=True)
+        t = run_timed(cmd)
+        r["wall"], r["cpu"] = min(r["wall"], t["wall"]), min(r["cpu"], t["cpu"])
     r["load"] = (load0, os.getloadavg()[0])
     s = json.loads((out / "summary.json").read_text())
     r.update(ground_rules=s["ground_rules"], objective=s["objective"], rate=s["ground_rules"] / r["wall"],
@@ -133,6 +154,8 @@ def main() -> None:
     ap.add_argument("--memory-max-images", type=int, default=2000, help="in-memory runs up to this size")
     ap.add_argument("--no-memory-path", action="store_true")
     ap.add_argument("--batch-mb", type=float, default=1.0)
+    ap.add_argument("--timing-runs", type=int, default=2,
+                    help="runs without memory sampling per path; wall and CPU are the best of them")
     ap.add_argument("--plot", default=None, help="write the memory curve to this PNG")
     ap.add_argument("--json", default=None, help="also write the rows as JSON here")
     ap.add_argument("--from", dest="sources", nargs="+", default=None, metavar="JSON",

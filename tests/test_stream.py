@@ -432,4 +432,19 @@ def test_ranges_cover_the_file_and_start_on_their_lines(tmp_path):
         assert (r.head is None) == (r.number == 0) and r.head in (None, b"a\tb\t0.5")
     long_first = b"x" * 300 + b"\ty\t1\n" + b"a\tb\t0.5\n" * 100
     p.write_bytes(long_first)
-    assert len(plan_ranges(str(p), 0, 100, 64)) == 1  # a first line longer than a chunk: not cut
+    ranges = plan_ranges(str(p), 0, 100, 64)  # a first line longer than a chunk: read whole, as one reader reads it
+    assert len(ranges) > 1 and {r.head for r in ranges[1:]} == {b"x" * 300 + b"\ty\t1"}
+
+
+def test_a_range_reads_the_chunks_of_the_whole_file(tmp_path):
+    """Ranges start where a chunk of the whole file ends and read the same chunks from there
+    (blocks at the file's multiples of the chunk size), so every chunk parses alike and the
+    spill does not depend on how the file is cut (nor on the number of workers)."""
+    from pslc.stream.spill import plan_ranges, read_chunks
+
+    p = tmp_path / "p_obs.tsv"
+    p.write_bytes(TEXT.encode() * 30)
+    whole = list(read_chunks(str(p), 50))
+    for size in (60, 130, 400):
+        parts = [c for r in plan_ranges(str(p), 0, size, 50) for c in read_chunks(str(p), 50, r.start, r.end, r.line)]
+        assert parts == whole

@@ -140,18 +140,23 @@ def _n_lines(data: bytes) -> int:
 def read_chunks(path: str, chunk_bytes: int = CHUNK_BYTES, start: int = 0, end: int | None = None,
                 line: int = 1) -> Iterator[tuple[bytes, int]]:
     """(bytes, line number of its first line) of ``path`` (of its bytes ``start:end``, the
-    first of them on line ``line``), each cut after a newline."""
-    rest = b""
+    first of them on line ``line``), each cut after a newline.
+
+    Blocks are read at the file's multiples of ``chunk_bytes`` whatever ``start`` is, so a
+    range that starts where a chunk of the whole file ends is read as the same chunks as the
+    whole file (:func:`plan_ranges` cuts only there): every chunk parses alike, and the spill
+    is the same bytes however the file is cut."""
     with open(path, "rb") as f:
         first = start == 0
         f.seek(start)
-        left = None if end is None else end - start
+        pos = -(-start // chunk_bytes) * chunk_bytes  # where the next block of the whole file starts
+        rest = f.read((pos if end is None else min(pos, end)) - start)
+        pos = start + len(rest)
         while True:
-            block = f.read(chunk_bytes if left is None else min(chunk_bytes, left))
+            block = f.read(chunk_bytes if end is None else min(chunk_bytes, end - pos))
             if not block:
                 break
-            if left is not None:
-                left -= len(block)
+            pos += len(block)
             data = rest + block
             cut = data.rfind(b"\n") + 1
             if cut == 0:  # no newline yet: keep reading
@@ -358,40 +363,25 @@ class _SpillJob:
     budget: int
 
 
-def _lines_in(data: bytes) -> int:
-    """Line breaks in ``data`` as :func:`read_chunks` counts them (``\r\n``, ``\n``, ``\r``)."""
-    n = data.count(b"\n")
-    return n + data.count(b"\r") - data.count(b"\r\n") if b"\r" in data else n
-
-
 def plan_ranges(path: str, src: int, range_bytes: int, chunk_bytes: int) -> list[_Range]:
-    """``path`` cut after newlines into ranges of about ``range_bytes`` (one range when it is
-    small, unreadable, or its first chunk has no row to put in front of the others)."""
+    """``path`` cut into ranges of about ``range_bytes``, each where a chunk of the whole file
+    ends (:func:`read_chunks`), with the line it starts on (one range when the file is small
+    or unreadable)."""
     try:
         size = os.stat(path).st_size
         if size <= range_bytes:
             return [_Range(src, 0, 0, size, 1, None)]
         with open(path, "rb") as f:
-            first = f.read(chunk_bytes)
-            first = first[:first.rfind(b"\n") + 1]  # whole lines only (none: a first line longer than a chunk)
-            head = _first_row(first[3:] if first.startswith(b"\xef\xbb\xbf") else first)
-            if head is None:
-                return [_Range(src, 0, 0, size, 1, None)]
-            out, start, line = [], 0, 1
-            while start < size:
-                f.seek(start)
-                data = f.read(range_bytes)
-                cut = len(data)
-                if start + len(data) < size:
-                    cut = data.rfind(b"\n") + 1
-                    while cut == 0:  # no newline in the range yet: read on to one
-                        more = f.read(range_bytes)
-                        data += more
-                        cut = data.rfind(b"\n") + 1 if more else len(data)
-                out.append(_Range(src, len(out), start, start + cut, line, head if out else None))
-                line += _lines_in(data[:cut])
-                start += cut
-            return out
+            bom = 3 if f.read(3) == b"\xef\xbb\xbf" else 0
+        out, start, start_line, head, offset = [], 0, 1, None, 0
+        for chunk, line in read_chunks(path, chunk_bytes):  # the whole file's chunks, one in memory
+            offset += len(chunk) + (bom if offset == 0 else 0)
+            head = head if head is not None else _first_row(chunk)  # the row iter_tables puts in front
+            if head is not None and offset - start >= range_bytes and offset < size:
+                out.append(_Range(src, len(out), start, offset, start_line, head if out else None))
+                start, start_line = offset, line + _n_lines(chunk)
+        out.append(_Range(src, len(out), start, size, start_line, head if out else None))
+        return out
     except OSError:  # the reader reports it
         return [_Range(src, 0, 0, 0, 1, None)]
 
