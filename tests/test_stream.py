@@ -448,3 +448,22 @@ def test_a_range_reads_the_chunks_of_the_whole_file(tmp_path):
     for size in (60, 130, 400):
         parts = [c for r in plan_ranges(str(p), 0, size, 50) for c in read_chunks(str(p), 50, r.start, r.end, r.line)]
         assert parts == whole
+
+
+def test_the_output_is_the_same_on_one_worker_and_on_two_with_many_ranges(data, tmp_path):
+    """The whole streamed run, spill in many ranges on two workers against one range on one
+    worker: the same batches, byte-identical prediction files, the same objective bits."""
+    from pslc.api import load
+    from pslc.stream.run import StreamConfig, stream_infer
+
+    model = load(PAPER)
+    part, _ = detect(model)
+    outs = []
+    for k, (workers, ranges) in enumerate([(1, None), (2, 300)]):
+        out = tmp_path / f"o{k}"
+        cfg = StreamConfig(batch_bytes=3000, chunk_bytes=256, range_bytes=ranges, executor=Executor(workers=workers))
+        outs.append((out, stream_infer(model, data, out, part, config=cfg)))
+    (a, sa), (b, sb) = outs
+    assert sa["stream"]["batches"] == sb["stream"]["batches"] > 2
+    assert (a / "ISTYPE.tsv").read_bytes() == (b / "ISTYPE.tsv").read_bytes()
+    assert sa["objective"] == sb["objective"]

@@ -68,6 +68,7 @@ FINE = 4  # buckets per batch: batches are packed from consecutive buckets, so n
 class StreamConfig:
     batch_bytes: int = BATCH_BYTES
     chunk_bytes: int = CHUNK_BYTES
+    range_bytes: int | None = None  # bytes of a file per spill task (default: a few tasks per worker); no effect on results
     executor: Executor = field(default_factory=lambda: Executor(workers=min(2, os.cpu_count() or 1),
                                                                 tasks_per_worker=4))
     max_errors: int = MAX_ERRORS
@@ -276,7 +277,7 @@ def stream_infer(model, data, out: Path, partitioning: Partitioning, *, ground_c
         say(f"reading {total / 2**20:.1f} MiB of data into about {n_batches} batches "
             f"(partitioned by {partitioning.variable})")
         res = spill(spec, arities, partitioning.positions, store, n_buckets, max_errors=cfg.max_errors,
-                    chunk_bytes=cfg.chunk_bytes, executor=cfg.executor)
+                    chunk_bytes=cfg.chunk_bytes, range_bytes=cfg.range_bytes, executor=cfg.executor)
         if res.errors:
             shutil.rmtree(state, ignore_errors=True)
             raise DataError(res.diagnostics)
