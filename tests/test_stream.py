@@ -1,6 +1,7 @@
 """Streaming inference (`pslc infer --stream`): partition detection, chunked reading,
 buckets, equality with the in-memory path, resuming, and errors."""
 
+import itertools
 import json
 from pathlib import Path
 
@@ -316,7 +317,7 @@ def _spilled(spec, model, part, store, **kw):
     for ref in res.sources:
         for b in range(5):
             if ref.position is not None:
-                t = load_buckets(store, [b], ref, 3 if ref.predicate != "DISTANCE" else 3)
+                t = load_buckets(store, [b], ref, 3)  # every predicate of the paper model has three arguments
                 tables[ref.index, b] = ([c.tolist() for c in t.columns], t.lines.tolist(),
                                         None if t.values is None else t.values.tolist())
     return res, tables
@@ -389,7 +390,7 @@ def test_a_damaged_spill_is_read_again(data, tmp_path, capsys):
     def stop_after_spill(job, batch):
         if not calls:
             calls.append(batch)
-            rec = sorted(job.store.rglob("*.rec"))[0]
+            rec = min(job.store.rglob("*.rec"))
             rec.write_bytes(rec.read_bytes()[:-3])
             raise KeyboardInterrupt
         return real(job, batch)
@@ -424,7 +425,7 @@ def test_ranges_cover_the_file_and_start_on_their_lines(tmp_path):
     p.write_bytes(text)
     ranges = plan_ranges(str(p), 0, 100, 64)
     assert len(ranges) > 5 and ranges[0].start == 0 and ranges[-1].end == len(text)
-    assert all(a.end == b.start for a, b in zip(ranges, ranges[1:]))
+    assert all(a.end == b.start for a, b in itertools.pairwise(ranges))
     for r in ranges:
         assert text[r.end - 1:r.end] == b"\n"  # cut after a newline
         before = text[:r.start].replace(b"\r\n", b"\n").replace(b"\r", b"\n")
