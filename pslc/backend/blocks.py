@@ -31,9 +31,7 @@ class Blocks:
             self.n_components = 1
             atom_grp = np.zeros(n, dtype=np.int32)
         else:
-            linking = kept[(p_len[kept] > 1) & ((t.hinge_id[kept] >= 0) | (t.pot_power[kept] == 2))]
-            self.n_components, comp = linked_components(n, (M, linking), (C, np.flatnonzero(c_len > 1)))
-            del linking
+            self.n_components, comp = atom_components(t)
             hinge_rows = kept[t.hinge_id[kept] >= 0]
             first = M.indices[M.indptr[hinge_rows[p_len[hinge_rows] > 0]]]
             size = np.bincount(comp, minlength=self.n_components) + np.bincount(
@@ -89,16 +87,20 @@ class Blocks:
         return sp.csr_matrix((vals, self.local[cols], indptr), shape=(len(rows), n_cols))
 
 
-def linked_components(n: int, *parts) -> tuple[int, np.ndarray]:
-    """Connected components of the atoms, each row of the ``(matrix, rows)`` parts linking
-    the atoms it touches (a star from its first atom), labelled in order of each
-    component's smallest atom."""
+def atom_components(t: Terms) -> tuple[int, np.ndarray]:
+    """Connected components of the atoms, labelled in order of each component's smallest
+    atom: atoms are linked by a constraint row, and by a potential row that some point
+    activates and that couples them (a hinge, or a squared potential; a linear one adds
+    per atom) — each row a star from its first atom."""
+    M, C = t.pot_matrix, t.con_matrix
+    p_len, c_len = np.diff(M.indptr), np.diff(C.indptr)
+    linking = np.flatnonzero((t.hinge_id != NEVER) & (p_len > 1) & ((t.hinge_id >= 0) | (t.pot_power == 2)))
 
     def edges():
-        for mat, rows in parts:
-            yield from star_edges(mat, rows)
+        yield from star_edges(M, linking)
+        yield from star_edges(C, np.flatnonzero(c_len > 1))
 
-    return components(n, edges=edges())
+    return components(t.n, edges=edges())
 
 
 def _greedy_groups(size: np.ndarray, target: int) -> np.ndarray:

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pslc.backend.blocks import Blocks, linked_components
+from pslc.backend.blocks import Blocks, atom_components
 from pslc.backend.clarabel_backend import SolverConfig, solve_conic
-from pslc.backend.conic import NEVER, InverseData, Terms, activity_bounds, assemble, atom_objective
+from pslc.backend.conic import InverseData, Terms, activity_bounds, assemble, atom_objective
 from pslc.backend.solution import Solution, Status
 from pslc.ground.graph import gather_rows
 from pslc.ground.program import EQ, GroundProgram
@@ -160,14 +160,9 @@ def _result(t: Terms, res, cand, work, eq, le, sel, iters, rounds, spent) -> Blo
 def _affected(t: Terms, rows: np.ndarray) -> np.ndarray:
     """The atoms of the block's components (atoms linked as in :class:`Blocks`) that
     ``rows`` touch (``t.components`` where the blocks found them: a block is whole components)."""
-    M, C = t.pot_matrix, t.con_matrix
-    comp = t.components
-    if comp is None:
-        p_len, c_len = np.diff(M.indptr), np.diff(C.indptr)
-        linking = np.flatnonzero((t.hinge_id != NEVER) & (p_len > 1) & ((t.hinge_id >= 0) | (t.pot_power == 2)))
-        _, comp = linked_components(t.n, (M, linking), (C, np.flatnonzero(c_len > 1)))
+    comp = t.components if t.components is not None else atom_components(t)[1]
     hit = np.zeros(int(comp.max()) + 1 if t.n else 0, dtype=bool)
-    hit[comp[gather_rows(M, rows)[1]]] = True
+    hit[comp[gather_rows(t.pot_matrix, rows)[1]]] = True
     return hit[comp]
 
 

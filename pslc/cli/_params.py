@@ -21,6 +21,15 @@ def _plain(kind: click.ParamType, value, param, ctx) -> None:
 class Int(click.IntRange):
     """An integer (in a range, when given), written in ASCII digits."""
 
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        if self.min is None and self.max is None:
+            self.name = "integer"  # help says INTEGER, as for click's int, not INTEGER RANGE
+
+    def _describe_range(self) -> str:
+        # no range to describe for a plain integer (click would print `x<=None`)
+        return "" if self.min is None and self.max is None else super()._describe_range()
+
     def convert(self, value, param, ctx):
         _plain(self, value, param, ctx)
         return super().convert(value, param, ctx)

@@ -14,7 +14,7 @@ from pslc.cli._params import Int
               help="number of scenes")
 @click.option("--seed", type=Int(), default=0, show_default=True)
 @click.option("-o", "--output", type=click.Path(file_okay=False, path_type=Path), required=True)
-@click.option("--size", type=(int, int), default=None, metavar="H W",
+@click.option("--size", type=(Int(), Int()), default=None, metavar="H W",
               help="image height and width (default 256 512)")
 @click.option("--config", "config", type=click.Path(exists=True, dir_okay=False), default=None,
               help="generator configuration (YAML or JSON; see `pslc docs scenes`)")

@@ -206,10 +206,10 @@ class _Context:
         return self.rank[left] < self.rank[right]
 
     def lookup(self, atom: ir.RAtom, rel: Relation):
-        args, _ = self.ground_args(atom, rel)
+        """(kind, variable, value) of the atom under each binding of ``rel``."""
         index = self.indexes[atom.predicate]
         pos = self.positions(atom, rel)
-        return index.kind_t[pos], index.var_t[pos], index.value_t[pos], args
+        return index.kind_t[pos], index.var_t[pos], index.value_t[pos]
 
     def check_memory(self, rule: ir.Rule, need: float, what: str) -> None:
         """PSL455 when ``need`` bytes would not fit the budget (before they are allocated)."""
@@ -259,6 +259,16 @@ class _Context:
             else:
                 rest.append(sa)
         return rel, rest
+
+    def missing_targets(self, rule: ir.Rule, atom: ir.RAtom, rel: Relation, rows: np.ndarray) -> None:
+        """Report (``missing_targets = error``) the first three of the bindings ``rows`` of
+        ``rel`` where ``atom`` is an open atom that is not a target (its arguments are built
+        only for those)."""
+        if self.config.missing_targets != "error":
+            return
+        for i in np.flatnonzero(rows)[:3]:
+            args, _ = self.ground_args(atom, Relation(rel.vars, rel.data[i:i + 1]))
+            self.missing_target(rule, atom, args[0])
 
     def missing_target(self, rule: ir.Rule, atom: ir.RAtom, args_row: np.ndarray) -> None:
         from pslc.data.load import missing_target_diagnostic
@@ -424,10 +434,7 @@ def _logical_rows(ctx: _Context, rule: ir.LogicalRule, p_std, n_std, rel: Relati
                 miss &= keep
             if miss.any():
                 unlisted = miss if unlisted is None else unlisted | miss
-                if ctx.config.missing_targets == "error":
-                    for i in np.flatnonzero(miss)[:3]:
-                        args, _ = ctx.ground_args(atom, Relation(rel.vars, rel.data[i:i + 1]))
-                        ctx.missing_target(rule, atom, args[0])
+                ctx.missing_targets(rule, atom, rel, miss)
     if unlisted is not None:
         keep &= ~unlisted
     counted = int(np.count_nonzero(keep))  # the reference keeps tautologies (and counts them)
@@ -514,17 +521,17 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
     for t in std_terms:
         a = t.atom
         if not any(x.kind == ir.ArgKind.SUM for x in a.args):
-            kind, var, value, args = ctx.lookup(a, rel)
-            term_parts.append((t, np.arange(n), kind, var, value, args))
+            kind, var, value = ctx.lookup(a, rel)
+            term_parts.append((t, np.arange(n), kind, var, value, rel))
             continue
         b_idx, kind, var, value, cand_vals = _summation_candidates(ctx, rule, a, rel)
         for sv in cand_vals:
             card[sv] = np.bincount(b_idx, minlength=n)
-        term_parts.append((t, b_idx, kind, var, value, None))
+        term_parts.append((t, b_idx, kind, var, value, None))  # a summed atom: not reported
     coef_cache = _CoefficientEvaluator(rule, card, n)
     n_terms = np.zeros(n, dtype=np.int64)  # atoms per ground rule, observed ones included
     n_free = np.zeros(n, dtype=np.int64)  # target atoms per ground rule, whatever their coefficient
-    for t, b_idx, kind, var, value, args in term_parts:
+    for t, b_idx, kind, var, value, own in term_parts:
         n_terms += np.bincount(b_idx, minlength=n)
         coef = coef_cache.term(t)[b_idx]
         free = kind == AtomIndex.FREE
@@ -535,9 +542,8 @@ def _ground_arithmetic(ctx: _Context, rule: ir.ArithmeticRule):
             miss = kind == AtomIndex.MISSING
             if miss.any():
                 unlisted[b_idx[miss]] = True
-                if ctx.config.missing_targets == "error" and args is not None:
-                    for i in np.flatnonzero(miss)[:3]:
-                        ctx.missing_target(rule, t.atom, args[i])
+                if own is not None:  # the atom's rows are the bindings'
+                    ctx.missing_targets(rule, t.atom, own, miss)
         nz = free & (coef != 0.0)
         r_list.append(b_idx[nz])
         c_list.append(var[nz])
@@ -618,7 +624,7 @@ def _filter_literal(ctx, rule, lit: ir.FilterLiteral, rel: Relation, b_idx, sv: 
                    np.zeros((len(b_idx), 0), np.int32))
     if lit.atom.is_special:
         return ctx.special_true(lit.atom, sub)
-    kind, _, value, _ = ctx.lookup(lit.atom, sub)
+    kind, _, value = ctx.lookup(lit.atom, sub)
     return (kind == AtomIndex.OBSERVED) & (value > 0.0)
 
 

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pslc.ground.graph import ranges
+
 _INT64_LIMIT = 2**62
 
 
@@ -41,6 +43,32 @@ def encode_pair(left: list[np.ndarray], right: list[np.ndarray], radix: int) -> 
     both = [np.concatenate([a, b]) for a, b in zip(left, right)]
     key = encode(both, radix)
     return key[:n_left], key[n_left:]
+
+
+def key_space(uniq: list[np.ndarray]) -> int:
+    """The number of keys of columns coded by their distinct values (one more code each
+    for a value not there)."""
+    space = 1
+    for u in uniq:
+        space *= len(u) + 1
+    return space
+
+
+def column_codes(uniq: list[np.ndarray], radix: int, space: int, order=None) -> list[np.ndarray]:
+    """Per column a table id -> code: the rank of the id among the column's distinct
+    values ``uniq[i]`` (one more code for an id not there), weighted by the column's
+    stride, so that a key is the sum of its columns' codes; columns take strides in
+    ``order`` (the first varies slowest)."""
+    codes: list[np.ndarray] = [np.zeros(0, np.int64)] * len(uniq)
+    stride = space
+    ctype = np.int32 if space < 2**31 else np.int64
+    for i in range(len(uniq)) if order is None else order:
+        size = len(uniq[i])
+        stride //= size + 1
+        code = np.full(radix, size * stride, dtype=ctype)  # "not in this column"
+        code[uniq[i]] = np.arange(size, dtype=ctype) * stride
+        codes[i] = code
+    return codes
 
 
 def present(col: np.ndarray, radix: int) -> np.ndarray:
@@ -136,21 +164,12 @@ class Probe:
     def __init__(self, data: np.ndarray, cols: tuple[int, ...], radix: int):
         radix = max(int(radix), 1)
         uniq = [present(data[:, c], radix) for c in cols]
-        space = 1
-        for u in uniq:
-            space *= len(u) + 1
+        space = key_space(uniq)
         self.fallback = space >= _INT64_LIMIT
         if self.fallback:  # keys from the joint encoding of each probe (rare: many wide columns)
             self.data, self.cols, self.radix = data, cols, radix
             return
-        self.codes = []
-        stride = space
-        ctype = np.int32 if space < 2**31 else np.int64
-        for u in uniq:
-            stride //= len(u) + 1
-            code = np.full(radix, len(u) * stride, dtype=ctype)
-            code[u] = np.arange(len(u), dtype=ctype) * stride
-            self.codes.append(code)
+        self.codes = column_codes(uniq, radix, space)
         rk = self.keys([data[:, c] for c in cols])
         self.order = np.argsort(rk, kind="stable")
         self.dense = space <= max(self.DENSE_FACTOR * len(data), self.DENSE_MIN)
@@ -195,6 +214,11 @@ class Matches:
     def slice(self, a: int, b: int) -> Matches:
         return Matches(self.lo[a:b], self.counts[a:b], self.order)
 
+    def right_rows(self) -> np.ndarray:
+        """The right row of every match, grouped by left row in order."""
+        rp = ranges(self.lo, self.counts)
+        return rp if self.order is None else self.order[rp]
+
 
 def matches(left: Relation, right: Relation, radix: int) -> Matches:
     """The matches of each left row in ``right`` on their shared variables (nothing of the
@@ -208,12 +232,8 @@ def matches(left: Relation, right: Relation, radix: int) -> Matches:
 
 def pairs(m: Matches) -> tuple[np.ndarray, np.ndarray]:
     """The matches as pairs (left row, right row), int64, grouped by left row in order."""
-    counts = m.counts
-    total = int(counts.sum())
-    left = np.repeat(np.arange(len(counts), dtype=np.int64), counts)
-    rp = np.repeat((m.lo - (np.cumsum(counts) - counts)).astype(np.int64, copy=False), counts)
-    rp += np.arange(total, dtype=np.int64)
-    return left, (rp if m.order is None else m.order[rp]).astype(np.int64, copy=False)
+    left = np.repeat(np.arange(len(m.counts), dtype=np.int64), m.counts)
+    return left, m.right_rows().astype(np.int64, copy=False)
 
 
 def join_matches(left: Relation, right: Relation, m: Matches) -> Relation:
@@ -226,11 +246,7 @@ def join_matches(left: Relation, right: Relation, m: Matches) -> Relation:
     for j in range(len(left.vars)):  # a column's repeat is cheaper than a gather of rows
         out[:, j] = np.repeat(left.data[:, j], counts)
     if extra and total:
-        ends = np.cumsum(counts)
-        rp = np.repeat(m.lo - (ends - counts), counts)
-        rp += np.arange(total, dtype=np.int64)
-        ri = rp if m.order is None else m.order[rp]
-        out[:, len(left.vars):] = right.columns(extra)[ri]
+        out[:, len(left.vars):] = right.columns(extra)[m.right_rows()]
     return Relation(left.vars + extra, out)
 
 
@@ -270,22 +286,13 @@ class AtomIndex:
         value = np.concatenate([obs_values, np.zeros(len(target_args))])
         # per-column codes, weighted by the column's stride: a key is their sum
         uniq = [present(args[:, i], self.radix) for i in range(arity)]
-        sizes = [len(u) for u in uniq]
-        space = 1
-        for sz in sizes:
-            space *= sz + 1
+        space = key_space(uniq)
         self.wide = space >= _INT64_LIMIT
         self.dense = space <= self.DENSE_LIMIT
-        self.codes: list[np.ndarray] = [np.zeros(0, np.int64)] * arity
-        stride = space
-        ctype = np.int32 if space < 2**31 else np.int64
         # the column with the most values varies slowest: rows that share it (a batch's
         # images) look up nearby entries
-        for i in sorted(range(arity), key=lambda i: -sizes[i]) if not self.wide else ():
-            stride //= sizes[i] + 1
-            code = np.full(self.radix, sizes[i] * stride, dtype=ctype)  # "not in this column"
-            code[uniq[i]] = np.arange(sizes[i], dtype=ctype) * stride
-            self.codes[i] = code
+        self.codes = [np.zeros(0, np.int64)] * arity if self.wide else column_codes(
+            uniq, self.radix, space, sorted(range(arity), key=lambda i: -len(uniq[i])))
         n = len(args)
         if self.wide:
             sel = self._wide_select(args)

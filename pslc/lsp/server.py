@@ -17,6 +17,7 @@ import functools
 import gc
 import logging
 import re
+import sys
 import threading
 import traceback
 from concurrent.futures import ThreadPoolExecutor
@@ -298,14 +299,14 @@ class GuardedInput:
 
     def __init__(self, raw):
         self.raw = raw
-        self.broken: str | None = None
+        self.broken = False
 
     def readline(self) -> bytes:
         line = self.raw.readline()
         m = _LENGTH.match(line)
         if m:
             value = m.group(1)
-            if not value.isdigit() or not value.isascii():
+            if not value.isdigit():  # bytes: ASCII digits only
                 return self._stop(f"the client sent `Content-Length: {value.decode('latin-1')[:40]}`, not a length")
             if int(value) > MAX_MESSAGE:
                 return self._stop(f"the client announced a message of {int(value):,} bytes, more than the "
@@ -316,7 +317,7 @@ class GuardedInput:
         return self.raw.read(n)
 
     def _stop(self, why: str) -> bytes:
-        self.broken = why
+        self.broken = True
         log.error("%s: the input is not a Language Server Protocol stream; stopping", why)
         return b""
 
@@ -350,8 +351,6 @@ class _OneLine(logging.Filter):
 def main() -> int:
     """``pslc lsp``: serve on standard input and output until the client says exit (1 when
     the input stopped being an LSP stream)."""
-    import sys
-
     logging.basicConfig(level=logging.WARNING, format="%(name)s: %(message)s")
     for handler in logging.getLogger().handlers:
         handler.addFilter(_OneLine())

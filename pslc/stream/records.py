@@ -49,19 +49,19 @@ def read_records(path: Path) -> list[dict[str, np.ndarray]]:
             raise RecordError(f"{path}: not a spill record at byte {pos}")
         size = int.from_bytes(buf[pos + 8:pos + 16], "little")
         try:
-            head = json.loads(bytes(buf[pos + 16:pos + 16 + size]))
-        except ValueError:
+            head = [(str(name), np.dtype(dt), int(length))
+                    for name, dt, length in json.loads(bytes(buf[pos + 16:pos + 16 + size]))]
+        except (ValueError, TypeError):  # not JSON, not [[name, dtype, length], ...], not a dtype
             raise RecordError(f"{path}: damaged record header at byte {pos}") from None
         pos += 16 + size
         rec = {}
-        for name, dt, length in head:
-            dtype = np.dtype(dt)
-            if dtype.kind not in _KINDS or dtype.hasobject:
-                raise RecordError(f"{path}: dtype {dt} is not spilled")
-            nbytes = dtype.itemsize * int(length)
+        for name, dtype, length in head:
+            if dtype.kind not in _KINDS or length < 0:
+                raise RecordError(f"{path}: a {dtype} array of {length} is not spilled")
+            nbytes = dtype.itemsize * length
             if pos + nbytes > n:
                 raise RecordError(f"{path}: record cut at byte {n}")
-            rec[name] = np.frombuffer(buf, dtype=dtype, count=int(length), offset=pos)
+            rec[name] = np.frombuffer(buf, dtype=dtype, count=length, offset=pos)
             pos += nbytes
         out.append(rec)
     return out

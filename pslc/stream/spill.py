@@ -6,13 +6,13 @@ parsed and checked by the same reader as a whole file (:func:`pslc.data.tsv.pars
 with the file's first row put in front of it, so that the column count the first row
 decides applies to every chunk; line numbers are those of the file. A row goes to
 bucket ``hash(constant) mod n_buckets`` (a hash of its bytes, the same for every
-file and run), stored as raw numpy arrays (records of :func:`write_record`: a JSON
-header naming each array's dtype and length, then the bytes; no pickle). Memory is
-one chunk, whatever the file's size.
+file and run), stored as raw numpy arrays (:mod:`pslc.stream.records`: a JSON header
+naming each array's dtype and length, then the bytes; no pickle). Memory is one chunk,
+whatever the file's size.
 
-Large files are cut at newlines into ranges of about ``range_bytes`` (the line number
-each starts at counted first), and the ranges are spilled in the executor's workers,
-each to its own files; a bucket reads a source's ranges in order, so its rows are in
+Large files are cut into ranges of about ``range_bytes``, where a chunk of the whole
+file ends (:func:`plan_ranges`, which counts the line each starts on), and the ranges
+are spilled in the executor's workers, each to its own files; a bucket reads a source's ranges in order, so its rows are in
 file order and the spill is the same whatever the number of workers. Errors are
 gathered per file in range order and capped as one reader would cap them.
 
@@ -100,15 +100,18 @@ def sources_of(spec: DataSpec, positions: dict[str, int], split: str = "infer") 
     return out
 
 
+def _size(ref: SourceRef) -> int:
+    """The bytes of a source's file (0 for inline rows, or a file the system refuses)."""
+    if ref.item.path is None:
+        return 0
+    try:
+        return os.stat(ref.item.path).st_size
+    except OSError:
+        return 0
+
+
 def data_bytes(spec: DataSpec, split: str = "infer") -> int:
-    total = 0
-    for ref in sources_of(spec, {}, split):
-        if ref.item.path is not None:
-            try:
-                total += os.stat(ref.item.path).st_size
-            except OSError:
-                pass
-    return total
+    return sum(_size(ref) for ref in sources_of(spec, {}, split))
 
 
 # -- chunked reading ------------------------------------------------------------------------
@@ -406,13 +409,6 @@ def spill_range(job: _SpillJob, r: _Range) -> dict:
             "arity": arity, "fatal": fatal}
 
 
-def _size(ref: SourceRef) -> int | None:
-    try:
-        return os.stat(ref.item.path).st_size
-    except OSError:
-        return None
-
-
 def spill(spec: DataSpec, arities: dict[str, int], positions: dict[str, int], store: Path, n_buckets: int,
           split: str = "infer", max_errors: int = MAX_ERRORS, chunk_bytes: int = CHUNK_BYTES,
           flush_bytes: int = 1 << 18, budget: int = 16 << 20, range_bytes: int | None = None,
@@ -458,9 +454,7 @@ def spill(spec: DataSpec, arities: dict[str, int], positions: dict[str, int], st
                 res.arities[ref.predicate] = arity
         else:
             sizes += _spill_here(ref, res, job)
-        if ref.item.path is not None:
-            size = _size(ref)
-            res.bytes_read += size or 0
+        res.bytes_read += _size(ref)
     res.sizes = sizes.tolist()
     return res
 
